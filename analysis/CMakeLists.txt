@@ -1,0 +1,5 @@
+add_library(homeo_analysis
+  src/metrics.cc
+)
+add_library(homeo::analysis ALIAS homeo_analysis)
+target_include_directories(homeo_analysis PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

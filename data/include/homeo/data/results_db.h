@@ -1,0 +1,100 @@
+#pragma once
+// results.sqlite (DESIGN.md Storage): WAL, one writer connection, batched transactions,
+// readers open read-only. The schema is documented in docs/schema.md.
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <unordered_map>
+#include <variant>
+#include <vector>
+
+namespace homeo::data {
+
+/// A parameter value as stored (SQLite's own types: INTEGER, REAL, TEXT; bools as 0/1).
+using DbValue = std::variant<std::int64_t, double, std::string>;
+
+/// A trial as planned: identity, seed and resolved parameters.
+struct PlannedTrial {
+  std::string key;
+  std::int64_t seed = 0;
+  int point = 0;       ///< parameter point index in expansion order
+  int repetition = 0;
+  std::vector<std::pair<std::string, DbValue>> parameters;
+};
+
+/// The outcome of one trial, written by the single writer.
+struct TrialRecord {
+  std::string key;
+  bool failed = false;
+  std::string error;            ///< reason when failed
+  std::int64_t error_step = -1; ///< control step of the failure
+  std::int64_t steps = 0;       ///< control steps simulated
+  double wall_time = 0.0;       ///< seconds
+  std::string trajectory;       ///< path relative to the run directory
+  std::vector<std::pair<std::string, double>> metrics;  ///< NaN is stored as NULL
+};
+
+/// Counts of trials by status among the active (current-plan) trials.
+struct StatusCounts {
+  std::int64_t pending = 0, done = 0, failed = 0;
+  std::int64_t total() const { return pending + done + failed; }
+};
+
+struct FailureRow {
+  std::string key, error, finished_at;
+  std::int64_t step = -1;
+};
+
+/// One connection to results.sqlite. Writer: creates the schema. Reader: read-only.
+class ResultsDb {
+ public:
+  /// Opens (creating if needed) the database for writing.
+  static ResultsDb OpenWriter(const std::string& path);
+  /// Opens an existing database read-only; throws StorageError if it is missing.
+  static ResultsDb OpenReader(const std::string& path);
+  ~ResultsDb();
+  ResultsDb(ResultsDb&&) noexcept;
+  ResultsDb& operator=(ResultsDb&&) noexcept;
+
+  /// Stores the spec text (kept by hash), the study row, inserts new trials as pending, marks the
+  /// plan's trials active (others inactive) and rebuilds the `results` view with one column per
+  /// parameter path and per metric name (`metric_names` plus any already stored).
+  void RegisterPlan(const std::string& study, std::int64_t study_seed, const std::string& spec_hash,
+                    const std::string& spec_text, const std::vector<PlannedTrial>& trials,
+                    const std::vector<std::string>& metric_names);
+
+  /// Keys and trajectory paths of the active trials that are done.
+  std::vector<std::pair<std::string, std::string>> DoneTrials();
+  /// Sets trials back to pending (e.g. their trajectory file is missing).
+  void MarkPending(const std::vector<std::string>& keys, const std::string& why);
+
+  void Begin();
+  void Commit();
+  /// Stores a trial's metrics and status (done or failed) — call inside Begin/Commit.
+  void Record(const TrialRecord& r);
+  /// Appends a row to the events table.
+  void Event(const std::string& kind, const std::string& message);
+
+  StatusCounts Counts();
+  std::vector<FailureRow> LastFailures(int limit);
+  std::optional<std::string> StudyName();
+
+  /// Runs one SQL statement and returns header + rows as text (NULL as empty optional).
+  struct Table {
+    std::vector<std::string> columns;
+    std::vector<std::vector<std::optional<std::string>>> rows;
+  };
+  Table Query(const std::string& sql);
+
+  /// SQLite library version.
+  static std::string Version();
+
+ private:
+  struct Impl;
+  explicit ResultsDb(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace homeo::data

@@ -1,0 +1,71 @@
+#pragma once
+// One HDF5 file per trial (DESIGN.md Storage): extendible, chunked, shuffle + deflate datasets
+// of doubles, written as <path>.tmp, flushed, closed and renamed into place by Commit().
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace homeo::data {
+
+/// A time series: one row per recorded step, `columns` doubles a row ("x": n columns).
+/// A snapshot series: one `rows`×`columns` matrix per snapshot (3-D dataset K×rows×cols).
+struct SeriesSpec {
+  std::string name;                       ///< dataset path, e.g. "x" or "controller/C"
+  int rows = 0;                           ///< 0 for a time series, >0 for a snapshot series
+  int columns = 1;
+  std::string unit;                       ///< attribute "unit"
+  std::vector<std::string> column_names;  ///< attribute "columns" (comma separated), optional
+};
+
+/// Root attributes of a trajectory file.
+struct TrajectoryAttributes {
+  std::string key;
+  std::uint64_t seed = 0;
+  std::string study;
+  std::string parameters_json;
+  std::string homeo_version;
+  std::string model_version;
+};
+
+/// A block of rows for every series of a file, row-major, appended together.
+struct TrajectoryChunk {
+  std::vector<std::vector<double>> data;  ///< data[i] for series i: whole rows / snapshots
+};
+
+/// Writer of one trajectory file. Not thread-safe: used by the single writer thread.
+class TrajectoryFile {
+ public:
+  /// Creates `<final_path>.tmp` with the given datasets and attributes.
+  TrajectoryFile(const std::string& final_path, const std::vector<SeriesSpec>& series,
+                 const TrajectoryAttributes& attrs, int deflate_level = 4);
+  ~TrajectoryFile();  ///< Abandons an uncommitted file (closed and removed).
+  TrajectoryFile(const TrajectoryFile&) = delete;
+  TrajectoryFile& operator=(const TrajectoryFile&) = delete;
+
+  /// Appends a chunk (data[i].size() must be a multiple of series i's row size) and flushes.
+  void Append(const TrajectoryChunk& chunk);
+  /// Flushes, closes and renames `<final>.tmp` to `<final>`. After it the object is inert.
+  void Commit();
+
+  const std::string& final_path() const { return final_path_; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  std::string final_path_;
+};
+
+/// Reads one dataset of doubles from an HDF5 file (for tests and analysis).
+/// dims receives the dataset's shape.
+std::vector<double> ReadDataset(const std::string& path, const std::string& dataset,
+                                std::vector<std::uint64_t>* dims = nullptr);
+/// Reads a string attribute of the root group.
+std::string ReadRootAttribute(const std::string& path, const std::string& name);
+/// True if the file opens as HDF5 and has dataset "t".
+bool IsReadableTrajectory(const std::string& path);
+/// The HDF5 library version, e.g. "1.10.8".
+std::string Hdf5Version();
+
+}  // namespace homeo::data

@@ -1,0 +1,372 @@
+#include "homeo/data/results_db.h"
+
+#include <sqlite3.h>
+
+#include <cmath>
+#include <filesystem>
+#include <set>
+#include <utility>
+
+#include "homeo/data/storage_error.h"
+
+namespace homeo::data {
+namespace {
+
+constexpr int kSchemaVersion = 1;
+
+const char* kSchema = R"SQL(
+CREATE TABLE IF NOT EXISTS meta(
+  name  TEXT PRIMARY KEY,
+  value TEXT);
+CREATE TABLE IF NOT EXISTS specs(
+  hash         TEXT PRIMARY KEY,
+  submitted_at TEXT NOT NULL,
+  text         TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS studies(
+  name       TEXT PRIMARY KEY,
+  seed       INTEGER NOT NULL,
+  spec_hash  TEXT NOT NULL REFERENCES specs(hash),
+  created_at TEXT NOT NULL,
+  updated_at TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS trials(
+  key         TEXT PRIMARY KEY,
+  point       INTEGER NOT NULL,
+  repetition  INTEGER NOT NULL,
+  seed        INTEGER NOT NULL,
+  status      TEXT NOT NULL CHECK (status IN ('pending', 'done', 'failed')),
+  active      INTEGER NOT NULL DEFAULT 1,
+  steps       INTEGER,
+  wall_time   REAL,
+  error       TEXT,
+  error_step  INTEGER,
+  trajectory  TEXT,
+  spec_hash   TEXT NOT NULL,
+  finished_at TEXT);
+CREATE TABLE IF NOT EXISTS parameters(
+  trial_key TEXT NOT NULL REFERENCES trials(key),
+  path      TEXT NOT NULL,
+  value,
+  PRIMARY KEY (trial_key, path)) WITHOUT ROWID;
+CREATE TABLE IF NOT EXISTS metrics(
+  trial_key TEXT NOT NULL REFERENCES trials(key),
+  name      TEXT NOT NULL,
+  value     REAL,
+  PRIMARY KEY (trial_key, name)) WITHOUT ROWID;
+CREATE TABLE IF NOT EXISTS metric_names(
+  name TEXT PRIMARY KEY);
+CREATE TABLE IF NOT EXISTS events(
+  id      INTEGER PRIMARY KEY,
+  time    TEXT NOT NULL,
+  kind    TEXT NOT NULL,
+  message TEXT NOT NULL);
+CREATE INDEX IF NOT EXISTS trials_status ON trials(active, status);
+)SQL";
+
+/// RAII prepared statement.
+class Stmt {
+ public:
+  Stmt(sqlite3* db, const std::string& sql) : db_(db) {
+    if (sqlite3_prepare_v2(db, sql.c_str(), -1, &stmt_, nullptr) != SQLITE_OK)
+      throw StorageError("SQLite: " + std::string(sqlite3_errmsg(db)) + " in: " + sql);
+  }
+  ~Stmt() { sqlite3_finalize(stmt_); }
+  Stmt(const Stmt&) = delete;
+  Stmt& operator=(const Stmt&) = delete;
+
+  Stmt& Bind(int i, const std::string& s) {
+    Ok(sqlite3_bind_text(stmt_, i, s.data(), static_cast<int>(s.size()), SQLITE_TRANSIENT));
+    return *this;
+  }
+  Stmt& Bind(int i, std::int64_t v) {
+    Ok(sqlite3_bind_int64(stmt_, i, v));
+    return *this;
+  }
+  Stmt& Bind(int i, double v) {
+    Ok(std::isfinite(v) ? sqlite3_bind_double(stmt_, i, v) : sqlite3_bind_null(stmt_, i));
+    return *this;
+  }
+  Stmt& BindNull(int i) {
+    Ok(sqlite3_bind_null(stmt_, i));
+    return *this;
+  }
+  Stmt& Bind(int i, const DbValue& v) {
+    std::visit([&](const auto& x) { Bind(i, x); }, v);
+    return *this;
+  }
+  /// Steps once; true if a row is available.
+  bool Step() {
+    const int rc = sqlite3_step(stmt_);
+    if (rc == SQLITE_ROW) return true;
+    if (rc == SQLITE_DONE) return false;
+    throw StorageError("SQLite: " + std::string(sqlite3_errmsg(db_)));
+  }
+  void Run() {
+    while (Step()) {
+    }
+    Reset();
+  }
+  void Reset() {
+    sqlite3_reset(stmt_);
+    sqlite3_clear_bindings(stmt_);
+  }
+  std::string Text(int c) const {
+    const auto* p = sqlite3_column_text(stmt_, c);
+    return p ? std::string(reinterpret_cast<const char*>(p)) : std::string();
+  }
+  std::int64_t Int(int c) const { return sqlite3_column_int64(stmt_, c); }
+  bool IsNull(int c) const { return sqlite3_column_type(stmt_, c) == SQLITE_NULL; }
+  sqlite3_stmt* get() const { return stmt_; }
+
+ private:
+  void Ok(int rc) {
+    if (rc != SQLITE_OK) throw StorageError("SQLite bind: " + std::string(sqlite3_errmsg(db_)));
+  }
+  sqlite3* db_;
+  sqlite3_stmt* stmt_ = nullptr;
+};
+
+std::string QuoteIdent(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) out += (c == '"') ? std::string("\"\"") : std::string(1, c);
+  return out + "\"";
+}
+
+std::string QuoteLiteral(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += (c == '\'') ? std::string("''") : std::string(1, c);
+  return out + "'";
+}
+
+}  // namespace
+
+struct ResultsDb::Impl {
+  sqlite3* db = nullptr;
+  bool writer = false;
+  ~Impl() {
+    if (db) sqlite3_close_v2(db);
+  }
+  void Exec(const std::string& sql) {
+    char* err = nullptr;
+    if (sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &err) != SQLITE_OK) {
+      std::string msg = err ? err : sqlite3_errmsg(db);
+      sqlite3_free(err);
+      throw StorageError("SQLite: " + msg);
+    }
+  }
+};
+
+ResultsDb::ResultsDb(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+ResultsDb::~ResultsDb() = default;
+ResultsDb::ResultsDb(ResultsDb&&) noexcept = default;
+ResultsDb& ResultsDb::operator=(ResultsDb&&) noexcept = default;
+
+ResultsDb ResultsDb::OpenWriter(const std::string& path) {
+  auto impl = std::make_unique<Impl>();
+  impl->writer = true;
+  if (sqlite3_open_v2(path.c_str(), &impl->db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE,
+                      nullptr) != SQLITE_OK)
+    throw StorageError("cannot open " + path + ": " +
+                       (impl->db ? sqlite3_errmsg(impl->db) : "out of memory"));
+  sqlite3_busy_timeout(impl->db, 10000);
+  impl->Exec("PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL; PRAGMA foreign_keys=ON;");
+  impl->Exec("BEGIN IMMEDIATE;");
+  impl->Exec(kSchema);
+  {
+    Stmt v(impl->db, "SELECT value FROM meta WHERE name = 'schema_version'");
+    if (v.Step() && std::stoi(v.Text(0)) != kSchemaVersion)
+      throw StorageError(path + " has schema version " + v.Text(0) + "; this homeo writes " +
+                         std::to_string(kSchemaVersion));
+  }
+  impl->Exec("INSERT OR IGNORE INTO meta(name, value) VALUES ('schema_version', '" +
+             std::to_string(kSchemaVersion) + "');");
+  impl->Exec("COMMIT;");
+  return ResultsDb(std::move(impl));
+}
+
+ResultsDb ResultsDb::OpenReader(const std::string& path) {
+  if (!std::filesystem::exists(path)) throw StorageError(path + " does not exist");
+  auto impl = std::make_unique<Impl>();
+  if (sqlite3_open_v2(path.c_str(), &impl->db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK)
+    throw StorageError("cannot open " + path + ": " +
+                       (impl->db ? sqlite3_errmsg(impl->db) : "out of memory"));
+  sqlite3_busy_timeout(impl->db, 10000);
+  return ResultsDb(std::move(impl));
+}
+
+void ResultsDb::Begin() { impl_->Exec("BEGIN IMMEDIATE;"); }
+void ResultsDb::Commit() { impl_->Exec("COMMIT;"); }
+
+static std::string Now(sqlite3* db) {
+  Stmt s(db, "SELECT strftime('%Y-%m-%dT%H:%M:%fZ', 'now')");
+  s.Step();
+  return s.Text(0);
+}
+
+void ResultsDb::RegisterPlan(const std::string& study, std::int64_t study_seed,
+                             const std::string& spec_hash, const std::string& spec_text,
+                             const std::vector<PlannedTrial>& trials,
+                             const std::vector<std::string>& metric_names) {
+  sqlite3* db = impl_->db;
+  Begin();
+  try {
+    const std::string now = Now(db);
+    Stmt(db, "INSERT OR IGNORE INTO specs(hash, submitted_at, text) VALUES (?, ?, ?)")
+        .Bind(1, spec_hash).Bind(2, now).Bind(3, spec_text).Run();
+    Stmt(db,
+         "INSERT INTO studies(name, seed, spec_hash, created_at, updated_at) VALUES (?, ?, ?, ?, ?) "
+         "ON CONFLICT(name) DO UPDATE SET seed = excluded.seed, spec_hash = excluded.spec_hash, "
+         "updated_at = excluded.updated_at")
+        .Bind(1, study).Bind(2, study_seed).Bind(3, spec_hash).Bind(4, now).Bind(5, now).Run();
+    impl_->Exec("UPDATE trials SET active = 0;");
+    Stmt ins(db,
+             "INSERT INTO trials(key, point, repetition, seed, status, active, spec_hash) "
+             "VALUES (?, ?, ?, ?, 'pending', 1, ?) "
+             "ON CONFLICT(key) DO UPDATE SET active = 1, point = excluded.point");
+    Stmt par(db, "INSERT OR REPLACE INTO parameters(trial_key, path, value) VALUES (?, ?, ?)");
+    for (const auto& t : trials) {
+      ins.Bind(1, t.key).Bind(2, std::int64_t{t.point}).Bind(3, std::int64_t{t.repetition})
+          .Bind(4, t.seed).Bind(5, spec_hash);
+      ins.Run();
+      for (const auto& [path, value] : t.parameters) {
+        par.Bind(1, t.key).Bind(2, path).Bind(3, value);
+        par.Run();
+      }
+    }
+    Stmt mn(db, "INSERT OR IGNORE INTO metric_names(name) VALUES (?)");
+    for (const auto& m : metric_names) {
+      mn.Bind(1, m);
+      mn.Run();
+    }
+    // Rebuild the wide view: one column per parameter path and metric name.
+    std::vector<std::string> paths, names;
+    {
+      Stmt s(db, "SELECT DISTINCT path FROM parameters ORDER BY path");
+      while (s.Step()) paths.push_back(s.Text(0));
+      Stmt m(db, "SELECT name FROM metric_names ORDER BY name");
+      while (m.Step()) names.push_back(m.Text(0));
+    }
+    std::string view =
+        "CREATE VIEW results AS SELECT t.key AS key, t.status AS status, t.repetition AS "
+        "repetition, t.seed AS seed, t.wall_time AS wall_time, t.steps AS steps, t.error AS error";
+    for (const auto& p : paths)
+      view += ",\n  (SELECT value FROM parameters WHERE trial_key = t.key AND path = " +
+              QuoteLiteral(p) + ") AS " + QuoteIdent(p);
+    for (const auto& n : names)
+      view += ",\n  (SELECT value FROM metrics WHERE trial_key = t.key AND name = " +
+              QuoteLiteral(n) + ") AS " + QuoteIdent(n);
+    view += "\nFROM trials t WHERE t.active = 1 ORDER BY t.point, t.repetition;";
+    impl_->Exec("DROP VIEW IF EXISTS results;");
+    impl_->Exec(view);
+    Stmt(db, "INSERT INTO events(time, kind, message) VALUES (?, 'plan', ?)")
+        .Bind(1, now)
+        .Bind(2, "registered " + std::to_string(trials.size()) + " trials, spec " + spec_hash)
+        .Run();
+    Commit();
+  } catch (...) {
+    sqlite3_exec(db, "ROLLBACK;", nullptr, nullptr, nullptr);
+    throw;
+  }
+}
+
+std::vector<std::pair<std::string, std::string>> ResultsDb::DoneTrials() {
+  std::vector<std::pair<std::string, std::string>> out;
+  Stmt s(impl_->db, "SELECT key, trajectory FROM trials WHERE active = 1 AND status = 'done'");
+  while (s.Step()) out.emplace_back(s.Text(0), s.Text(1));
+  return out;
+}
+
+void ResultsDb::MarkPending(const std::vector<std::string>& keys, const std::string& why) {
+  if (keys.empty()) return;
+  Begin();
+  Stmt s(impl_->db, "UPDATE trials SET status = 'pending', finished_at = NULL WHERE key = ?");
+  for (const auto& k : keys) {
+    s.Bind(1, k);
+    s.Run();
+    Event("rerun", k + ": " + why);
+  }
+  Commit();
+}
+
+void ResultsDb::Record(const TrialRecord& r) {
+  sqlite3* db = impl_->db;
+  Stmt up(db,
+          "UPDATE trials SET status = ?, steps = ?, wall_time = ?, error = ?, error_step = ?, "
+          "trajectory = ?, finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') WHERE key = ?");
+  up.Bind(1, std::string(r.failed ? "failed" : "done")).Bind(2, r.steps).Bind(3, r.wall_time);
+  if (r.failed) {
+    up.Bind(4, r.error).Bind(5, r.error_step);
+  } else {
+    up.BindNull(4).BindNull(5);
+  }
+  if (r.trajectory.empty())
+    up.BindNull(6);
+  else
+    up.Bind(6, r.trajectory);
+  up.Bind(7, r.key);
+  up.Run();
+  if (sqlite3_changes(db) != 1) throw StorageError("trial " + r.key + " is not in the plan");
+  Stmt del(db, "DELETE FROM metrics WHERE trial_key = ?");
+  del.Bind(1, r.key).Run();
+  Stmt ins(db, "INSERT INTO metrics(trial_key, name, value) VALUES (?, ?, ?)");
+  for (const auto& [name, value] : r.metrics) {
+    ins.Bind(1, r.key).Bind(2, name).Bind(3, value);
+    ins.Run();
+  }
+  if (r.failed) Event("failed", r.key + " at step " + std::to_string(r.error_step) + ": " + r.error);
+}
+
+void ResultsDb::Event(const std::string& kind, const std::string& message) {
+  Stmt(impl_->db,
+       "INSERT INTO events(time, kind, message) VALUES (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'), ?, ?)")
+      .Bind(1, kind).Bind(2, message).Run();
+}
+
+StatusCounts ResultsDb::Counts() {
+  StatusCounts c;
+  Stmt s(impl_->db, "SELECT status, count(*) FROM trials WHERE active = 1 GROUP BY status");
+  while (s.Step()) {
+    const std::string st = s.Text(0);
+    if (st == "pending") c.pending = s.Int(1);
+    if (st == "done") c.done = s.Int(1);
+    if (st == "failed") c.failed = s.Int(1);
+  }
+  return c;
+}
+
+std::vector<FailureRow> ResultsDb::LastFailures(int limit) {
+  std::vector<FailureRow> out;
+  Stmt s(impl_->db,
+         "SELECT key, error, error_step, finished_at FROM trials WHERE active = 1 AND status = "
+         "'failed' ORDER BY finished_at DESC LIMIT ?");
+  s.Bind(1, std::int64_t{limit});
+  while (s.Step()) out.push_back({s.Text(0), s.Text(1), s.Text(3), s.Int(2)});
+  return out;
+}
+
+std::optional<std::string> ResultsDb::StudyName() {
+  Stmt s(impl_->db, "SELECT name FROM studies ORDER BY updated_at DESC LIMIT 1");
+  if (s.Step()) return s.Text(0);
+  return std::nullopt;
+}
+
+ResultsDb::Table ResultsDb::Query(const std::string& sql) {
+  Table t;
+  Stmt s(impl_->db, sql);
+  const int n = sqlite3_column_count(s.get());
+  for (int i = 0; i < n; ++i) t.columns.emplace_back(sqlite3_column_name(s.get(), i));
+  while (s.Step()) {
+    std::vector<std::optional<std::string>> row;
+    for (int i = 0; i < n; ++i) {
+      if (s.IsNull(i))
+        row.emplace_back(std::nullopt);
+      else
+        row.emplace_back(s.Text(i));
+    }
+    t.rows.push_back(std::move(row));
+  }
+  return t;
+}
+
+std::string ResultsDb::Version() { return sqlite3_libversion(); }
+
+}  // namespace homeo::data

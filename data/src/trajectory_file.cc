@@ -1,0 +1,249 @@
+#include "homeo/data/trajectory_file.h"
+
+#include <hdf5.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <utility>
+
+#include "homeo/data/storage_error.h"
+
+namespace homeo::data {
+namespace {
+
+/// RAII owner of an HDF5 identifier with its matching close function.
+class Hid {
+ public:
+  using Closer = herr_t (*)(hid_t);
+  Hid() = default;
+  Hid(hid_t id, Closer closer, const char* what) : id_(id), closer_(closer) {
+    if (id_ < 0) throw StorageError(std::string("HDF5: ") + what + " failed");
+  }
+  ~Hid() { Reset(); }
+  Hid(Hid&& o) noexcept : id_(std::exchange(o.id_, -1)), closer_(o.closer_) {}
+  Hid& operator=(Hid&& o) noexcept {
+    if (this != &o) {
+      Reset();
+      id_ = std::exchange(o.id_, -1);
+      closer_ = o.closer_;
+    }
+    return *this;
+  }
+  hid_t get() const { return id_; }
+  void Reset() {
+    if (id_ >= 0 && closer_) closer_(id_);
+    id_ = -1;
+  }
+
+ private:
+  hid_t id_ = -1;
+  Closer closer_ = nullptr;
+};
+
+void Check(herr_t rc, const char* what) {
+  if (rc < 0) throw StorageError(std::string("HDF5: ") + what + " failed");
+}
+
+/// Silences HDF5's default error stack printing; errors become StorageError instead.
+void QuietHdf5() {
+  static bool done = [] {
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+    return true;
+  }();
+  (void)done;
+}
+
+void WriteStringAttribute(hid_t obj, const char* name, const std::string& value) {
+  Hid type(H5Tcopy(H5T_C_S1), H5Tclose, "H5Tcopy");
+  Check(H5Tset_size(type.get(), value.empty() ? 1 : value.size()), "H5Tset_size");
+  Check(H5Tset_cset(type.get(), H5T_CSET_UTF8), "H5Tset_cset");
+  Hid space(H5Screate(H5S_SCALAR), H5Sclose, "H5Screate");
+  Hid attr(H5Acreate2(obj, name, type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose,
+           "H5Acreate2");
+  const char* data = value.empty() ? "" : value.c_str();
+  Check(H5Awrite(attr.get(), type.get(), data), "H5Awrite");
+}
+
+void WriteU64Attribute(hid_t obj, const char* name, std::uint64_t value) {
+  Hid space(H5Screate(H5S_SCALAR), H5Sclose, "H5Screate");
+  Hid attr(H5Acreate2(obj, name, H5T_NATIVE_UINT64, space.get(), H5P_DEFAULT, H5P_DEFAULT),
+           H5Aclose, "H5Acreate2");
+  Check(H5Awrite(attr.get(), H5T_NATIVE_UINT64, &value), "H5Awrite");
+}
+
+std::string Join(const std::vector<std::string>& v) {
+  std::string s;
+  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? "," : "") + v[i];
+  return s;
+}
+
+}  // namespace
+
+struct TrajectoryFile::Impl {
+  struct Series {
+    SeriesSpec spec;
+    Hid dataset;
+    hsize_t count = 0;  // rows (time series) or snapshots so far
+    std::size_t row_size = 0;
+  };
+  std::string tmp_path;
+  Hid file;
+  std::vector<Series> series;
+  bool committed = false;
+};
+
+TrajectoryFile::TrajectoryFile(const std::string& final_path,
+                               const std::vector<SeriesSpec>& series,
+                               const TrajectoryAttributes& attrs, int deflate_level)
+    : impl_(std::make_unique<Impl>()), final_path_(final_path) {
+  QuietHdf5();
+  impl_->tmp_path = final_path + ".tmp";
+  // No object timestamps: identical trials give identical files.
+  Hid fcpl(H5Pcreate(H5P_FILE_CREATE), H5Pclose, "H5Pcreate");
+  impl_->file = Hid(H5Fcreate(impl_->tmp_path.c_str(), H5F_ACC_TRUNC, fcpl.get(), H5P_DEFAULT),
+                    H5Fclose, ("create " + impl_->tmp_path).c_str());
+  hid_t f = impl_->file.get();
+  WriteStringAttribute(f, "key", attrs.key);
+  WriteU64Attribute(f, "seed", attrs.seed);
+  WriteStringAttribute(f, "study", attrs.study);
+  WriteStringAttribute(f, "parameters", attrs.parameters_json);
+  WriteStringAttribute(f, "homeo_version", attrs.homeo_version);
+  WriteStringAttribute(f, "model_version", attrs.model_version);
+
+  Hid lcpl(H5Pcreate(H5P_LINK_CREATE), H5Pclose, "H5Pcreate");
+  Check(H5Pset_create_intermediate_group(lcpl.get(), 1), "H5Pset_create_intermediate_group");
+  for (const auto& s : series) {
+    Impl::Series out;
+    out.spec = s;
+    const bool snapshot = s.rows > 0;
+    out.row_size = static_cast<std::size_t>(snapshot ? s.rows * s.columns : s.columns);
+    const int rank = snapshot ? 3 : (s.columns == 1 && s.column_names.empty() ? 1 : 2);
+    hsize_t dims[3] = {0, 0, 0}, maxdims[3], chunk[3];
+    dims[1] = maxdims[1] = static_cast<hsize_t>(snapshot ? s.rows : s.columns);
+    dims[2] = maxdims[2] = static_cast<hsize_t>(s.columns);
+    maxdims[0] = H5S_UNLIMITED;
+    // ~32 KiB chunks along time.
+    const hsize_t row_bytes = out.row_size * sizeof(double);
+    chunk[0] = std::max<hsize_t>(1, std::min<hsize_t>(4096, 32768 / std::max<hsize_t>(1, row_bytes)));
+    chunk[1] = dims[1];
+    chunk[2] = dims[2];
+    Hid space(H5Screate_simple(rank, dims, maxdims), H5Sclose, "H5Screate_simple");
+    Hid dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, "H5Pcreate");
+    Check(H5Pset_chunk(dcpl.get(), rank, chunk), "H5Pset_chunk");
+    Check(H5Pset_shuffle(dcpl.get()), "H5Pset_shuffle");
+    if (deflate_level > 0) Check(H5Pset_deflate(dcpl.get(), deflate_level), "H5Pset_deflate");
+    Check(H5Pset_obj_track_times(dcpl.get(), false), "H5Pset_obj_track_times");
+    out.dataset = Hid(H5Dcreate2(f, s.name.c_str(), H5T_IEEE_F64LE, space.get(), lcpl.get(),
+                                 dcpl.get(), H5P_DEFAULT),
+                      H5Dclose, ("create dataset " + s.name).c_str());
+    if (!s.unit.empty()) WriteStringAttribute(out.dataset.get(), "unit", s.unit);
+    if (!s.column_names.empty())
+      WriteStringAttribute(out.dataset.get(), "columns", Join(s.column_names));
+    impl_->series.push_back(std::move(out));
+  }
+  Check(H5Fflush(f, H5F_SCOPE_GLOBAL), "H5Fflush");
+}
+
+TrajectoryFile::~TrajectoryFile() {
+  if (impl_ && !impl_->committed) {
+    impl_->series.clear();
+    impl_->file.Reset();
+    std::remove(impl_->tmp_path.c_str());
+  }
+}
+
+void TrajectoryFile::Append(const TrajectoryChunk& chunk) {
+  if (chunk.data.size() != impl_->series.size())
+    throw StorageError("trajectory chunk has the wrong number of series");
+  for (std::size_t i = 0; i < chunk.data.size(); ++i) {
+    auto& s = impl_->series[i];
+    const auto& d = chunk.data[i];
+    if (d.empty()) continue;
+    if (d.size() % s.row_size != 0)
+      throw StorageError("trajectory chunk for " + s.spec.name + " is not whole rows");
+    const hsize_t n = d.size() / s.row_size;
+    const bool snapshot = s.spec.rows > 0;
+    const int rank = snapshot ? 3 : (s.spec.columns == 1 && s.spec.column_names.empty() ? 1 : 2);
+    hsize_t new_dims[3] = {s.count + n, static_cast<hsize_t>(snapshot ? s.spec.rows : s.spec.columns),
+                           static_cast<hsize_t>(s.spec.columns)};
+    Check(H5Dset_extent(s.dataset.get(), new_dims), "H5Dset_extent");
+    Hid fspace(H5Dget_space(s.dataset.get()), H5Sclose, "H5Dget_space");
+    hsize_t start[3] = {s.count, 0, 0};
+    hsize_t count[3] = {n, new_dims[1], new_dims[2]};
+    Check(H5Sselect_hyperslab(fspace.get(), H5S_SELECT_SET, start, nullptr, count, nullptr),
+          "H5Sselect_hyperslab");
+    Hid mspace(H5Screate_simple(rank, count, nullptr), H5Sclose, "H5Screate_simple");
+    Check(H5Dwrite(s.dataset.get(), H5T_NATIVE_DOUBLE, mspace.get(), fspace.get(), H5P_DEFAULT,
+                   d.data()),
+          ("write " + s.spec.name).c_str());
+    s.count += n;
+  }
+  Check(H5Fflush(impl_->file.get(), H5F_SCOPE_GLOBAL), "H5Fflush");
+}
+
+void TrajectoryFile::Commit() {
+  if (impl_->committed) return;
+  Check(H5Fflush(impl_->file.get(), H5F_SCOPE_GLOBAL), "H5Fflush");
+  impl_->series.clear();
+  const herr_t rc = H5Fclose(impl_->file.get());
+  impl_->file = Hid();
+  if (rc < 0) throw StorageError("HDF5: closing " + impl_->tmp_path + " failed");
+  std::error_code ec;
+  std::filesystem::rename(impl_->tmp_path, final_path_, ec);
+  if (ec) throw StorageError("renaming " + impl_->tmp_path + ": " + ec.message());
+  impl_->committed = true;
+}
+
+std::vector<double> ReadDataset(const std::string& path, const std::string& dataset,
+                                std::vector<std::uint64_t>* dims_out) {
+  QuietHdf5();
+  Hid file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose,
+           ("open " + path).c_str());
+  Hid ds(H5Dopen2(file.get(), dataset.c_str(), H5P_DEFAULT), H5Dclose,
+         ("open dataset " + dataset + " in " + path).c_str());
+  Hid space(H5Dget_space(ds.get()), H5Sclose, "H5Dget_space");
+  const int rank = H5Sget_simple_extent_ndims(space.get());
+  if (rank < 0) throw StorageError("HDF5: rank of " + dataset);
+  std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
+  H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
+  std::size_t total = 1;
+  for (auto d : dims) total *= d;
+  std::vector<double> out(total);
+  if (total > 0)
+    Check(H5Dread(ds.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()),
+          "H5Dread");
+  if (dims_out) dims_out->assign(dims.begin(), dims.end());
+  return out;
+}
+
+std::string ReadRootAttribute(const std::string& path, const std::string& name) {
+  QuietHdf5();
+  Hid file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose,
+           ("open " + path).c_str());
+  Hid attr(H5Aopen(file.get(), name.c_str(), H5P_DEFAULT), H5Aclose,
+           ("open attribute " + name).c_str());
+  Hid type(H5Aget_type(attr.get()), H5Tclose, "H5Aget_type");
+  const std::size_t size = H5Tget_size(type.get());
+  std::string s(size, '\0');
+  Check(H5Aread(attr.get(), type.get(), s.data()), "H5Aread");
+  while (!s.empty() && s.back() == '\0') s.pop_back();
+  return s;
+}
+
+bool IsReadableTrajectory(const std::string& path) {
+  QuietHdf5();
+  if (H5Fis_hdf5(path.c_str()) <= 0) return false;
+  hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (f < 0) return false;
+  const bool ok = H5Lexists(f, "t", H5P_DEFAULT) > 0;
+  H5Fclose(f);
+  return ok;
+}
+
+std::string Hdf5Version() {
+  unsigned maj = 0, min = 0, rel = 0;
+  H5get_libversion(&maj, &min, &rel);
+  return std::to_string(maj) + "." + std::to_string(min) + "." + std::to_string(rel);
+}
+
+}  // namespace homeo::data

@@ -1,0 +1,107 @@
+#pragma once
+// Study specs: TOML in, validated plain structs out, expanded into a deterministic trial table.
+
+#include <cstdint>
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <variant>
+#include <vector>
+
+namespace homeo::engine {
+
+/// A parameter value: bool, integer, real or string.
+using Value = std::variant<bool, std::int64_t, double, std::string>;
+
+/// Where a value was written.
+struct SourceLoc {
+  std::string file;
+  int line = 0;
+  int column = 0;
+  std::string Str() const;  ///< "file:line:column"
+};
+
+/// Bad user input, with its location: "file:line:column: key: expected ..., found ...".
+class SpecError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// An assignment path = value from the spec (base sections, a variant's `set`, a sweep value).
+struct Assignment {
+  std::string path;
+  Value value;
+  SourceLoc loc;
+};
+
+/// One swept parameter: its path and its list of values.
+struct SweepAxis {
+  std::string path;
+  std::vector<Assignment> values;
+  SourceLoc loc;
+};
+
+/// A sub-sweep with its own fixed values, grid and zip.
+struct Variant {
+  std::string name;
+  std::vector<Assignment> set;
+  std::vector<SweepAxis> grid;
+  std::vector<SweepAxis> zip;
+  SourceLoc loc;
+};
+
+/// [study] settings. They are part of every trial's identity but are not sweepable.
+struct StudySettings {
+  std::string name;
+  std::int64_t seed = 1;
+  std::int64_t repetitions = 1;
+  double duration = 60.0;       ///< simulated seconds per trial
+  double warmup = 0.0;          ///< simulated seconds excluded from metrics
+  std::int64_t record_every = 1;    ///< control steps between trajectory rows
+  std::int64_t snapshot_every = 100;  ///< control steps between parameter snapshots
+  std::string description;
+};
+
+/// A parsed, validated spec.
+struct Spec {
+  std::string file;  ///< path as given
+  std::string text;  ///< file contents
+  std::string hash;  ///< content hash of text (16 hex digits)
+  StudySettings study;
+  std::vector<Assignment> base;  ///< robot.*, controller.*, model.* as written
+  std::vector<SweepAxis> grid;
+  std::vector<SweepAxis> zip;
+  std::vector<Variant> variants;
+};
+
+/// A fully resolved parameter set: every applicable field with its value, sorted by path.
+using ParamSet = std::map<std::string, Value>;
+
+/// One trial of the expanded table.
+struct Trial {
+  std::string key;      ///< content hash (16 hex digits)
+  std::uint64_t seed;   ///< derived from (study seed, key), < 2^63
+  int point;            ///< parameter point index in expansion order
+  int repetition;
+  ParamSet params;
+  std::vector<std::string> swept;  ///< paths that vary in this study (for display)
+};
+
+/// Parses and validates a spec file. Throws SpecError.
+Spec ParseSpecFile(const std::string& path);
+/// Parses spec text (`file` is used in messages).
+Spec ParseSpecText(const std::string& text, const std::string& file);
+
+/// Expands a spec into its trial table, resolving defaults and validating every point.
+/// Throws SpecError (with the location of the offending value) or if the table exceeds
+/// max_trials.
+std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials = 100000);
+
+/// Canonical text of a value (used for keys, JSON and display).
+std::string ValueText(const Value& v);
+/// The parameters of a trial as a JSON object.
+std::string ParamsJson(const ParamSet& p);
+/// 64-bit content hash as 16 hex digits.
+std::string HashHex(const std::string& s);
+
+}  // namespace homeo::engine

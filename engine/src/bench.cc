@@ -1,0 +1,108 @@
+#include "homeo/engine/bench.h"
+
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <thread>
+
+#include "homeo/core/rng.h"
+#include "homeo/engine/spec.h"
+#include "homeo/engine/trial.h"
+#include "homeo/learners/homeokinetic.h"
+#include "homeo/robots/physics.h"
+
+namespace homeo::engine {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Elapsed(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+/// Homeokinetic controller steps per second at m×n on a fixed table of bounded inputs.
+double ControllerRate(int n, int m, double seconds) {
+  learners::HomeokineticParams p;
+  p.n = n;
+  p.m = m;
+  learners::HomeokineticController c(p);
+  Rng rng(42);
+  std::vector<Eigen::VectorXd> xs(1024, Eigen::VectorXd(n));
+  for (auto& x : xs)
+    for (int i = 0; i < n; ++i) x[i] = rng.Uniform(-0.8, 0.8);
+  Eigen::VectorXd y(m);
+  std::int64_t steps = 0;
+  const auto t0 = Clock::now();
+  double el = 0;
+  do {
+    for (int k = 0; k < 4096; ++k) c.Step(xs[static_cast<std::size_t>(steps++ & 1023)], y);
+    el = Elapsed(t0);
+  } while (el < seconds);
+  if (!c.Finite()) std::cerr << "warning: controller diverged during the benchmark\n";
+  return static_cast<double>(steps) / el;
+}
+
+/// Whole-trial control steps per second on `threads` threads, each running trials back to back.
+double TrialRate(const std::string& spec_text, int threads, double seconds) {
+  const Spec spec = ParseSpecText(spec_text, "<bench>");
+  const Trial trial = Expand(spec).front();
+  std::atomic<std::int64_t> steps{0};
+  const auto t0 = Clock::now();
+  tbb::task_arena arena(threads);
+  arena.execute([&] {
+    tbb::parallel_for(0, threads, [&](int) {
+      robots::PrepareThreadForPhysics();
+      TrialOptions o;
+      o.study = &spec.study;
+      o.record = false;
+      while (Elapsed(t0) < seconds) steps += RunTrial(trial, o, nullptr).steps;
+    }, tbb::static_partitioner());
+  });
+  return static_cast<double>(steps.load()) / Elapsed(t0);
+}
+
+const char* kPendulum = R"(
+[study]
+name = "bench"
+duration = 20.0
+[robot]
+kind = "pendulum"
+)";
+
+const char* kToy = R"(
+[study]
+name = "bench"
+duration = 20.0
+[robot]
+kind = "toy1d"
+)";
+
+}  // namespace
+
+int RunBench(double seconds, const std::string& filter) {
+  robots::PrepareThreadForPhysics();
+  const int cores = static_cast<int>(std::thread::hardware_concurrency());
+  std::printf("%-44s %14s %10s\n", "benchmark", "steps/s", "reference");
+  auto row = [&](const std::string& name, auto fn, double reference) {
+    if (!filter.empty() && name.find(filter) == std::string::npos) return;
+    const double r = fn();
+    if (reference > 0)
+      std::printf("%-44s %14.0f %10.0f  (%.2fx)\n", name.c_str(), r, reference, r / reference);
+    else
+      std::printf("%-44s %14.0f %10s\n", name.c_str(), r, "-");
+    std::fflush(stdout);
+  };
+  // Reference: LpzRobots' homeokinetic step on this machine kind (ROBOTS.md).
+  row("homeokinetic step 1x1", [&] { return ControllerRate(1, 1, seconds); }, 0);
+  row("homeokinetic step 4x4", [&] { return ControllerRate(4, 4, seconds); }, 470000);
+  row("homeokinetic step 12x12", [&] { return ControllerRate(12, 12, seconds); }, 75000);
+  row("trial toy1d, 1 thread", [&] { return TrialRate(kToy, 1, seconds); }, 0);
+  row("trial pendulum (ODE), 1 thread", [&] { return TrialRate(kPendulum, 1, seconds); }, 0);
+  row("trial pendulum (ODE), " + std::to_string(cores) + " threads",
+      [&] { return TrialRate(kPendulum, cores, seconds); }, 0);
+  std::printf("(trial rows: control steps/s, homeokinetic controller + linear model, no recording)\n");
+  return 0;
+}
+
+}  // namespace homeo::engine

@@ -1,0 +1,154 @@
+// The homeo command line: plan, run, status, query, bench, spec-doc.
+
+#include <boost/program_options.hpp>
+
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "homeo/data/results_db.h"
+#include "homeo/data/trajectory_file.h"
+#include "homeo/engine/bench.h"
+#include "homeo/engine/run.h"
+#include "homeo/engine/schema.h"
+#include "homeo/robots/physics.h"
+
+namespace po = boost::program_options;
+using namespace homeo::engine;
+
+namespace {
+
+const char* kUsage = R"(homeo — batch experiments with self-organising robot controllers
+
+usage: homeo <command> [options]
+
+commands:
+  plan SPEC              expand a study spec and print its trials (runs nothing)
+  run SPEC               run every trial not yet done (resumes an earlier run)
+  status DIR             counts by status and the last failures of a run directory
+  query DIR "SQL"        run a read-only SQL query on DIR/results.sqlite
+  bench                  throughput of the controller step and of whole trials
+  spec-doc               print the spec reference (docs/spec.md)
+  version                print versions of homeo and its libraries
+
+'homeo <command> --help' shows the options of a command.
+exit codes: 0 all done; 1 storage or internal error; 2 bad input (spec or command line);
+            3 finished but some trials failed; 130 interrupted.
+)";
+
+int Usage(const std::string& error) {
+  std::cerr << "error: " << error << "\n(see 'homeo --help')\n";
+  return kExitBadInput;
+}
+
+/// Parses a sub-command's options; returns false and sets `code` on --help or error.
+bool Parse(const std::vector<std::string>& args, po::options_description& desc,
+           po::positional_options_description& pos, po::variables_map& vm, const char* usage,
+           int& code) {
+  desc.add_options()("help,h", "show this help");
+  try {
+    po::store(po::command_line_parser(args).options(desc).positional(pos).run(), vm);
+    if (vm.count("help")) {
+      std::cout << "usage: " << usage << "\n\n" << desc << "\n";
+      code = kExitOk;
+      return false;
+    }
+    po::notify(vm);
+  } catch (const po::error& e) {
+    std::cerr << "error: " << e.what() << "\nusage: " << usage << " (see --help)\n";
+    code = kExitBadInput;
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::cerr << kUsage;
+    return kExitBadInput;
+  }
+  const std::string cmd = argv[1];
+  const std::vector<std::string> args(argv + 2, argv + argc);
+  if (cmd == "--help" || cmd == "-h" || cmd == "help") {
+    std::cout << kUsage;
+    return kExitOk;
+  }
+  int code = kExitOk;
+  po::variables_map vm;
+  po::positional_options_description pos;
+  try {
+    if (cmd == "run") {
+      po::options_description d("run options");
+      RunOptions o;
+      d.add_options()("spec", po::value(&o.spec_path)->required(), "study spec (TOML)")
+          ("out,o", po::value(&o.out_dir), "run directory (default runs/<study name>)")
+          ("threads,j", po::value(&o.threads)->default_value(0), "worker threads (0: all cores)")
+          ("max-trials", po::value(&o.max_trials)->default_value(100000), "refuse larger sweeps")
+          ("retry-failed", po::bool_switch(&o.retry_failed), "run failed trials again")
+          ("quiet,q", po::bool_switch(&o.quiet), "no progress output");
+      pos.add("spec", 1);
+      if (!Parse(args, d, pos, vm, "homeo run SPEC [--threads N] [--out DIR]", code)) return code;
+      if (o.threads < 0) return Usage("--threads must be >= 0");
+      return RunStudy(o);
+    }
+    if (cmd == "plan") {
+      po::options_description d("plan options");
+      std::string spec;
+      int rows = 20;
+      std::int64_t max_trials = 100000;
+      d.add_options()("spec", po::value(&spec)->required(), "study spec (TOML)")
+          ("rows,n", po::value(&rows)->default_value(20), "rows to print")
+          ("max-trials", po::value(&max_trials)->default_value(100000), "refuse larger sweeps");
+      pos.add("spec", 1);
+      if (!Parse(args, d, pos, vm, "homeo plan SPEC [--rows N]", code)) return code;
+      return PrintPlan(spec, rows, max_trials);
+    }
+    if (cmd == "status") {
+      po::options_description d("status options");
+      std::string dir;
+      d.add_options()("dir", po::value(&dir)->required(), "run directory");
+      pos.add("dir", 1);
+      if (!Parse(args, d, pos, vm, "homeo status DIR", code)) return code;
+      return PrintStatus(dir);
+    }
+    if (cmd == "query") {
+      po::options_description d("query options");
+      std::string dir, sql, format = "table";
+      d.add_options()("dir", po::value(&dir)->required(), "run directory")
+          ("sql", po::value(&sql)->required(), "one SQL statement (read-only)")
+          ("format,f", po::value(&format)->default_value("table"), "table, csv or json");
+      pos.add("dir", 1).add("sql", 1);
+      if (!Parse(args, d, pos, vm, "homeo query DIR \"SQL\" [--format table|csv|json]", code)) return code;
+      return RunQuery(dir, sql, format);
+    }
+    if (cmd == "bench") {
+      po::options_description d("bench options");
+      double seconds = 1.0;
+      std::string filter;
+      d.add_options()("seconds,s", po::value(&seconds)->default_value(1.0), "measuring time per row")
+          ("filter", po::value(&filter), "only rows whose name contains this text");
+      if (!Parse(args, d, pos, vm, "homeo bench [--seconds S] [--filter TEXT]", code)) return code;
+      if (!(seconds > 0)) return Usage("--seconds must be > 0");
+      return RunBench(seconds, filter);
+    }
+    if (cmd == "spec-doc") {
+      po::options_description d("spec-doc options");
+      if (!Parse(args, d, pos, vm, "homeo spec-doc", code)) return code;
+      std::cout << SpecReferenceMarkdown();
+      return kExitOk;
+    }
+    if (cmd == "version" || cmd == "--version") {
+      homeo::robots::InitPhysics();
+      std::cout << "homeo " << HOMEO_VERSION << " (" << HOMEO_GIT_COMMIT << ", " << HOMEO_MODEL_VERSION << ")\n"
+                << "ODE " << homeo::robots::PhysicsConfiguration() << "\n"
+                << "HDF5 " << homeo::data::Hdf5Version() << "\nSQLite " << homeo::data::ResultsDb::Version() << "\n";
+      return kExitOk;
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitError;
+  }
+  return Usage("unknown command \"" + cmd + "\"");
+}

@@ -1,0 +1,608 @@
+#include "homeo/engine/run.h"
+
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <tbb/concurrent_queue.h>
+#include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstring>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <limits>
+#include <map>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "homeo/data/results_db.h"
+#include "homeo/data/storage_error.h"
+#include "homeo/data/trajectory_file.h"
+#include "homeo/engine/spec.h"
+#include "homeo/engine/trial.h"
+#include "homeo/robots/physics.h"
+
+namespace fs = std::filesystem;
+
+namespace homeo::engine {
+namespace {
+
+std::atomic<int> g_signals{0};
+
+extern "C" void OnSignal(int) {
+  if (g_signals.fetch_add(1) >= 1) _exit(kExitInterrupted);  // second signal: leave at once
+}
+
+void InstallSignalHandlers() {
+  struct sigaction sa{};
+  sa.sa_handler = OnSignal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
+/// Exclusive lock on <dir>/.lock holding our PID; refuses if another process has it.
+class DirLock {
+ public:
+  explicit DirLock(const fs::path& dir) {
+    const std::string path = (dir / ".lock").string();
+    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw data::StorageError("cannot open " + path + ": " + std::strerror(errno));
+    if (flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      char buf[32] = {0};
+      const ssize_t n = pread(fd_, buf, sizeof buf - 1, 0);
+      ::close(fd_);
+      fd_ = -1;
+      std::string pid = n > 0 ? std::string(buf, static_cast<std::size_t>(n)) : "unknown";
+      while (!pid.empty() && (pid.back() == '\n' || pid.back() == ' ')) pid.pop_back();
+      busy_pid_ = pid;
+      return;
+    }
+    const std::string me = std::to_string(getpid()) + "\n";
+    if (ftruncate(fd_, 0) != 0 || pwrite(fd_, me.data(), me.size(), 0) < 0) {
+      // The lock holds regardless of the PID text.
+    }
+  }
+  ~DirLock() {
+    if (fd_ >= 0) {
+      if (ftruncate(fd_, 0) != 0) {
+      }
+      ::close(fd_);
+    }
+  }
+  bool held() const { return fd_ >= 0; }
+  const std::string& busy_pid() const { return busy_pid_; }
+
+ private:
+  int fd_ = -1;
+  std::string busy_pid_;
+};
+
+/// Messages from workers to the single writer thread.
+struct WriterMsg {
+  enum Kind { kOpen, kChunk, kFinish, kAbandon, kStop } kind = kStop;
+  std::string key;
+  std::vector<data::SeriesSpec> series;
+  data::TrajectoryAttributes attrs;
+  data::TrajectoryChunk chunk;
+  data::TrialRecord record;
+};
+
+/// The single writer: owns every open HDF5 file and the SQLite write connection.
+class Writer final : public TrajectorySink {
+ public:
+  Writer(fs::path dir, data::ResultsDb& db) : dir_(std::move(dir)), db_(db) {
+    queue_.set_capacity(256);
+    thread_ = std::thread([this] { Loop(); });
+  }
+  ~Writer() override { Stop(); }
+
+  void Open(const std::string& key, const std::vector<data::SeriesSpec>& series,
+            const data::TrajectoryAttributes& attrs) override {
+    WriterMsg m;
+    m.kind = WriterMsg::kOpen;
+    m.key = key;
+    m.series = series;
+    m.attrs = attrs;
+    queue_.push(std::move(m));
+  }
+  void Chunk(const std::string& key, data::TrajectoryChunk&& chunk) override {
+    WriterMsg m;
+    m.kind = WriterMsg::kChunk;
+    m.key = key;
+    m.chunk = std::move(chunk);
+    queue_.push(std::move(m));
+  }
+  void Finish(const std::string& key, data::TrajectoryChunk&& last, data::TrialRecord&& rec) override {
+    WriterMsg m;
+    m.kind = WriterMsg::kFinish;
+    m.key = key;
+    m.chunk = std::move(last);
+    m.record = std::move(rec);
+    queue_.push(std::move(m));
+  }
+  void Abandon(const std::string& key) override {
+    WriterMsg m;
+    m.kind = WriterMsg::kAbandon;
+    m.key = key;
+    queue_.push(std::move(m));
+  }
+  void Stop() {
+    if (thread_.joinable()) {
+      queue_.push(WriterMsg{});
+      thread_.join();
+    }
+  }
+  /// First storage error, if any ("" when none).
+  std::string error() const {
+    std::lock_guard<std::mutex> g(mu_);
+    return error_;
+  }
+  bool failed() const { return failed_.load(); }
+  std::int64_t committed_done() const { return done_.load(); }
+  std::int64_t committed_failed() const { return nfailed_.load(); }
+
+ private:
+  void Handle(WriterMsg& m) {
+    switch (m.kind) {
+      case WriterMsg::kOpen:
+        files_[m.key] = std::make_unique<data::TrajectoryFile>((dir_ / TrajectoryPath(m.key)).string(), m.series, m.attrs);
+        break;
+      case WriterMsg::kChunk:
+        files_.at(m.key)->Append(m.chunk);
+        break;
+      case WriterMsg::kFinish: {
+        auto it = files_.find(m.key);
+        if (it != files_.end()) {
+          it->second->Append(m.chunk);
+          it->second->Commit();  // HDF5 renamed into place before the trial becomes done
+          files_.erase(it);
+        }
+        if (!in_txn_) {
+          db_.Begin();
+          in_txn_ = true;
+        }
+        db_.Record(m.record);
+        pending_.push_back(m.record.failed);
+        break;
+      }
+      case WriterMsg::kAbandon:
+        files_.erase(m.key);  // destructor removes the .tmp file
+        break;
+      case WriterMsg::kStop:
+        break;
+    }
+  }
+  void CommitBatch() {
+    if (!in_txn_) return;
+    db_.Commit();
+    in_txn_ = false;
+    for (bool f : pending_) (f ? nfailed_ : done_).fetch_add(1);
+    pending_.clear();
+  }
+  void Loop() {
+    bool stop = false;
+    while (!stop) {
+      WriterMsg m;
+      queue_.pop(m);
+      int handled = 0;
+      for (;;) {
+        if (m.kind == WriterMsg::kStop) stop = true;
+        if (!failed_) {
+          try {
+            Handle(m);
+          } catch (const std::exception& e) {
+            std::lock_guard<std::mutex> g(mu_);
+            error_ = e.what();
+            failed_ = true;
+          }
+        }
+        if (stop || ++handled >= 512 || !queue_.try_pop(m)) break;
+      }
+      if (!failed_) {
+        try {
+          CommitBatch();
+        } catch (const std::exception& e) {
+          std::lock_guard<std::mutex> g(mu_);
+          error_ = e.what();
+          failed_ = true;
+        }
+      }
+    }
+    files_.clear();
+  }
+
+  fs::path dir_;
+  data::ResultsDb& db_;
+  tbb::concurrent_bounded_queue<WriterMsg> queue_;
+  std::thread thread_;
+  std::map<std::string, std::unique_ptr<data::TrajectoryFile>> files_;
+  bool in_txn_ = false;
+  std::vector<bool> pending_;
+  std::atomic<std::int64_t> done_{0}, nfailed_{0};
+  mutable std::mutex mu_;
+  std::string error_;
+  std::atomic<bool> failed_{false};
+};
+
+std::string FormatDuration(double s) {
+  if (!std::isfinite(s) || s < 0) return "--";
+  char buf[32];
+  const long t = static_cast<long>(s + 0.5);
+  if (t >= 3600) std::snprintf(buf, sizeof buf, "%ldh%02ldm", t / 3600, (t / 60) % 60);
+  else if (t >= 60) std::snprintf(buf, sizeof buf, "%ldm%02lds", t / 60, t % 60);
+  else std::snprintf(buf, sizeof buf, "%lds", t);
+  return buf;
+}
+
+void WriteFileAtomic(const fs::path& p, const std::string& text) {
+  const fs::path tmp = p.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out << text;
+    out.flush();
+    if (!out) throw data::StorageError("cannot write " + tmp.string());
+  }
+  fs::rename(tmp, p);
+}
+
+std::vector<data::PlannedTrial> ToPlanned(const std::vector<Trial>& trials) {
+  std::vector<data::PlannedTrial> out;
+  out.reserve(trials.size());
+  for (const auto& t : trials) {
+    data::PlannedTrial p;
+    p.key = t.key;
+    p.seed = static_cast<std::int64_t>(t.seed);
+    p.point = t.point;
+    p.repetition = t.repetition;
+    for (const auto& [path, v] : t.params) {
+      data::DbValue dv;
+      if (auto b = std::get_if<bool>(&v)) dv = std::int64_t{*b ? 1 : 0};
+      else if (auto i = std::get_if<std::int64_t>(&v)) dv = *i;
+      else if (auto d = std::get_if<double>(&v)) dv = *d;
+      else dv = std::get<std::string>(v);
+      p.parameters.emplace_back(path, std::move(dv));
+    }
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
+}  // namespace
+
+int RunStudy(const RunOptions& opt) {
+  // 1. Everything that can be wrong with the input is found before anything is created.
+  Spec spec;
+  std::vector<Trial> trials;
+  try {
+    spec = ParseSpecFile(opt.spec_path);
+    trials = Expand(spec, opt.max_trials);
+  } catch (const SpecError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitBadInput;
+  }
+  const fs::path dir = opt.out_dir.empty() ? fs::path("runs") / spec.study.name : fs::path(opt.out_dir);
+  if (fs::exists(dir) && !fs::is_directory(dir)) {
+    std::cerr << "error: " << dir.string() << " exists and is not a directory\n";
+    return kExitBadInput;
+  }
+  if (fs::exists(dir) && !fs::is_empty(dir) && !fs::exists(dir / "results.sqlite")) {
+    std::cerr << "error: " << dir.string() << " is not empty and is not a homeo run directory (no results.sqlite)\n";
+    return kExitBadInput;
+  }
+
+  try {
+    fs::create_directories(dir / "trajectories");
+    DirLock lock(dir);
+    if (!lock.held()) {
+      std::cerr << "error: " << dir.string() << " is in use by another homeo process (pid " << lock.busy_pid() << ")\n";
+      return kExitBadInput;
+    }
+    WriteFileAtomic(dir / "study.toml", spec.text);
+    auto db = data::ResultsDb::OpenWriter((dir / "results.sqlite").string());
+    std::set<std::string> kinds;
+    for (const auto& t : trials) kinds.insert(std::get<std::string>(t.params.at("robot.kind")));
+    std::vector<std::string> metric_names;
+    for (const auto& k : kinds)
+      for (const auto& m : MetricNames(k)) metric_names.push_back(m);
+    db.RegisterPlan(spec.study.name, spec.study.seed, spec.hash, spec.text, ToPlanned(trials), metric_names);
+
+    // 2. Resume: drop leftover temporary files; a done trial whose file is unreadable runs again.
+    for (const auto& e : fs::directory_iterator(dir / "trajectories"))
+      if (e.path().extension() == ".tmp") fs::remove(e.path());
+    std::set<std::string> done;
+    std::vector<std::string> broken;
+    for (const auto& [key, path] : db.DoneTrials()) {
+      if (!path.empty() && !data::IsReadableTrajectory((dir / path).string())) broken.push_back(key);
+      else done.insert(key);
+    }
+    if (!broken.empty()) {
+      std::cerr << "note: " << broken.size() << " done trial(s) have a missing or unreadable trajectory file; running them again\n";
+      db.MarkPending(broken, "trajectory file missing or unreadable");
+    }
+    std::set<std::string> failed_before;
+    {
+      auto t = db.Query("SELECT key FROM trials WHERE active = 1 AND status = 'failed'");
+      for (const auto& r : t.rows) failed_before.insert(*r[0]);
+    }
+    std::vector<const Trial*> todo;
+    for (const auto& t : trials) {
+      if (done.count(t.key)) continue;
+      if (failed_before.count(t.key) && !opt.retry_failed) continue;
+      todo.push_back(&t);
+    }
+    const std::int64_t total = static_cast<std::int64_t>(trials.size());
+    const std::int64_t already = total - static_cast<std::int64_t>(todo.size());
+    const int threads = opt.threads > 0 ? opt.threads : static_cast<int>(std::thread::hardware_concurrency());
+    if (!opt.quiet) {
+      std::cerr << "homeo: study \"" << spec.study.name << "\": " << total << " trials, " << already
+                << " already finished, " << todo.size() << " to run on " << threads << " thread(s) -> "
+                << dir.string() << "\n";
+    }
+
+    // 3. Run on the pool; the main thread shows progress and watches for signals.
+    g_signals = 0;
+    InstallSignalHandlers();
+    std::atomic<bool> stop_new{false}, abort_running{false};
+    std::atomic<std::int64_t> sim_steps{0}, run_done{0}, run_failed{0};
+    Writer writer(dir, db);
+    TrialOptions topt;
+    topt.study = &spec.study;
+    topt.abort = &abort_running;
+    std::exception_ptr worker_error;
+    std::mutex err_mu;
+    std::atomic<bool> finished{false};
+    // Worker threads are joined before we return (finalize): no TBB thread outlives the run.
+    tbb::task_scheduler_handle tbb_handle{tbb::attach{}};
+    std::thread pool([&] {
+      tbb::task_arena arena(threads);
+      arena.execute([&] {
+        tbb::parallel_for(
+            tbb::blocked_range<std::size_t>(0, todo.size(), 1),
+            [&](const tbb::blocked_range<std::size_t>& r) {
+              robots::PrepareThreadForPhysics();
+              for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                if (stop_new.load() || writer.failed()) return;
+                try {
+                  TrialRun tr = RunTrial(*todo[i], topt, &writer);
+                  sim_steps += tr.steps;
+                  if (!tr.interrupted) (tr.record.failed ? run_failed : run_done).fetch_add(1);
+                } catch (...) {
+                  std::lock_guard<std::mutex> g(err_mu);
+                  if (!worker_error) worker_error = std::current_exception();
+                  stop_new = true;
+                }
+              }
+            },
+            tbb::simple_partitioner());
+      });
+      finished = true;
+    });
+
+    const bool tty = isatty(STDERR_FILENO) && !opt.quiet;
+    const auto start = std::chrono::steady_clock::now();
+    auto last_line = start;
+    std::chrono::steady_clock::time_point first_signal{};
+    auto progress = [&](bool final) {
+      const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      const std::int64_t d = run_done + run_failed;
+      const std::int64_t remaining = static_cast<std::int64_t>(todo.size()) - d;
+      const double eta = d > 0 ? el / static_cast<double>(d) * static_cast<double>(remaining) : std::numeric_limits<double>::quiet_NaN();
+      const double rate = el > 0 ? static_cast<double>(sim_steps.load()) * 0.01 / el : 0;
+      char buf[256];
+      std::snprintf(buf, sizeof buf, "%lld/%lld trials, %lld failed, ETA %s, %.0f sim-s/s",
+                    static_cast<long long>(already + d), static_cast<long long>(total),
+                    static_cast<long long>(run_failed.load()), FormatDuration(final ? 0 : eta).c_str(), rate);
+      if (tty) {
+        const int width = 30;
+        const int filled = total > 0 ? static_cast<int>(width * (already + d) / total) : width;
+        std::string bar(static_cast<std::size_t>(filled), '#');
+        bar.resize(width, '-');
+        std::cerr << "\r[" << bar << "] " << buf << "\033[K" << (final ? "\n" : "") << std::flush;
+      } else if (!opt.quiet) {
+        std::cerr << "progress: " << buf << "\n";
+      }
+    };
+    while (!finished.load()) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      const auto now = std::chrono::steady_clock::now();
+      if (g_signals.load() > 0 && !stop_new.load()) {
+        stop_new = true;
+        first_signal = now;
+        if (!opt.quiet)
+          std::cerr << (tty ? "\n" : "") << "homeo: interrupted; finishing running trials (up to "
+                    << opt.grace_seconds << " s), press Ctrl-C again to stop at once\n";
+      }
+      if (stop_new.load() && g_signals.load() > 0 &&
+          std::chrono::duration<double>(now - first_signal).count() > opt.grace_seconds)
+        abort_running = true;
+      if (tty ? now - last_line > std::chrono::milliseconds(200) : now - last_line > std::chrono::seconds(5)) {
+        progress(false);
+        last_line = now;
+      }
+    }
+    pool.join();
+    tbb::finalize(tbb_handle, std::nothrow);
+    writer.Stop();
+    if (!opt.quiet) progress(true);
+    if (worker_error) std::rethrow_exception(worker_error);
+    if (writer.failed()) {
+      std::cerr << "error: storage: " << writer.error() << "\n";
+      return kExitError;
+    }
+    const bool interrupted = g_signals.load() > 0;
+    const auto counts = db.Counts();
+    std::signal(SIGINT, SIG_DFL);
+    std::signal(SIGTERM, SIG_DFL);
+    if (!opt.quiet) {
+      std::cerr << "homeo: " << counts.done << " done, " << counts.failed << " failed, " << counts.pending
+                << " pending\n";
+      if (counts.failed > 0) std::cerr << "homeo: see failures with: homeo status " << dir.string() << "\n";
+    }
+    if (interrupted) {
+      if (!opt.quiet) std::cerr << "homeo: resume with: homeo run " << opt.spec_path << " --out " << dir.string() << "\n";
+      return kExitInterrupted;
+    }
+    if (!opt.quiet) {
+      std::cout << "results: " << (dir / "results.sqlite").string() << "\n"
+                << "trajectories: " << (dir / "trajectories").string() << "/<key>.h5\n"
+                << "example query:\n  homeo query " << dir.string()
+                << " \"SELECT \\\"robot.kind\\\", avg(pred_error), count(*) FROM results GROUP BY 1\"\n";
+    }
+    return counts.failed > 0 ? kExitTrialsFailed : kExitOk;
+  } catch (const data::StorageError& e) {
+    std::cerr << "error: storage: " << e.what() << "\n";
+    return kExitError;
+  } catch (const fs::filesystem_error& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitError;
+  }
+}
+
+namespace {
+bool CheckRunDir(const std::string& dir) {
+  if (!fs::is_directory(dir)) {
+    std::cerr << "error: " << dir << " is not a directory\n";
+    return false;
+  }
+  if (!fs::exists(fs::path(dir) / "results.sqlite")) {
+    std::cerr << "error: " << dir << " is not a homeo run directory (no results.sqlite)\n";
+    return false;
+  }
+  return true;
+}
+}  // namespace
+
+int PrintStatus(const std::string& dir) {
+  if (!CheckRunDir(dir)) return kExitBadInput;
+  try {
+    auto db = data::ResultsDb::OpenReader((fs::path(dir) / "results.sqlite").string());
+    const auto c = db.Counts();
+    std::cout << "study: " << db.StudyName().value_or("?") << "\n"
+              << "trials: " << c.total() << "\n  done: " << c.done << "\n  failed: " << c.failed
+              << "\n  pending: " << c.pending << "\n";
+    const auto fails = db.LastFailures(10);
+    if (!fails.empty()) {
+      std::cout << "last failures:\n";
+      for (const auto& f : fails)
+        std::cout << "  " << f.key << " at step " << f.step << ": " << f.error << "\n";
+    }
+    return kExitOk;
+  } catch (const data::StorageError& e) {
+    std::cerr << "error: storage: " << e.what() << "\n";
+    return kExitError;
+  }
+}
+
+int PrintPlan(const std::string& spec_path, int rows, std::int64_t max_trials) {
+  try {
+    const Spec spec = ParseSpecFile(spec_path);
+    const auto trials = Expand(spec, max_trials);
+    int points = trials.empty() ? 0 : trials.back().point + 1;
+    std::cout << "study \"" << spec.study.name << "\": " << trials.size() << " trials (" << points
+              << " parameter points x " << spec.study.repetitions << " repetitions), "
+              << spec.study.duration << " s simulated each\n";
+    if (trials.empty()) return kExitOk;
+    std::cout << "key               rep  seed                 robot.kind";
+    for (const auto& p : trials.front().swept)
+      if (p != "robot.kind") std::cout << "  " << p;
+    std::cout << "\n";
+    for (int i = 0; i < rows && i < static_cast<int>(trials.size()); ++i) {
+      const auto& t = trials[static_cast<std::size_t>(i)];
+      char buf[64];
+      std::snprintf(buf, sizeof buf, "%s  %3d  %-19llu  ", t.key.c_str(), t.repetition,
+                    static_cast<unsigned long long>(t.seed));
+      std::cout << buf << std::get<std::string>(t.params.at("robot.kind"));
+      for (const auto& p : t.swept) {
+        if (p == "robot.kind") continue;
+        auto it = t.params.find(p);
+        std::cout << "  " << (it == t.params.end() ? "-" : ValueText(it->second));
+      }
+      std::cout << "\n";
+    }
+    if (static_cast<int>(trials.size()) > rows)
+      std::cout << "... " << trials.size() - static_cast<std::size_t>(rows) << " more\n";
+    return kExitOk;
+  } catch (const SpecError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitBadInput;
+  }
+}
+
+int RunQuery(const std::string& dir, const std::string& sql, const std::string& format) {
+  if (!CheckRunDir(dir)) return kExitBadInput;
+  if (format != "table" && format != "csv" && format != "json") {
+    std::cerr << "error: --format must be table, csv or json, not \"" << format << "\"\n";
+    return kExitBadInput;
+  }
+  try {
+    auto db = data::ResultsDb::OpenReader((fs::path(dir) / "results.sqlite").string());
+    const auto t = db.Query(sql);
+    auto csv = [](const std::string& s) {
+      if (s.find_first_of(",\"\n") == std::string::npos) return s;
+      std::string o = "\"";
+      for (char c : s) o += c == '"' ? std::string("\"\"") : std::string(1, c);
+      return o + "\"";
+    };
+    if (format == "csv") {
+      for (std::size_t i = 0; i < t.columns.size(); ++i) std::cout << (i ? "," : "") << csv(t.columns[i]);
+      std::cout << "\n";
+      for (const auto& r : t.rows) {
+        for (std::size_t i = 0; i < r.size(); ++i) std::cout << (i ? "," : "") << (r[i] ? csv(*r[i]) : "");
+        std::cout << "\n";
+      }
+    } else if (format == "json") {
+      std::cout << "[";
+      for (std::size_t k = 0; k < t.rows.size(); ++k) {
+        std::cout << (k ? ",\n " : "") << "{";
+        for (std::size_t i = 0; i < t.columns.size(); ++i) {
+          std::cout << (i ? ", " : "") << ValueText(Value{t.columns[i]}) << ": ";
+          const auto& c = t.rows[k][i];
+          if (!c) {
+            std::cout << "null";
+          } else {
+            char* end = nullptr;
+            std::strtod(c->c_str(), &end);
+            const bool num = !c->empty() && end && *end == '\0';
+            std::cout << (num ? *c : ValueText(Value{*c}));
+          }
+        }
+        std::cout << "}";
+      }
+      std::cout << "]\n";
+    } else {
+      std::vector<std::size_t> w(t.columns.size());
+      for (std::size_t i = 0; i < w.size(); ++i) w[i] = t.columns[i].size();
+      for (const auto& r : t.rows)
+        for (std::size_t i = 0; i < r.size(); ++i) w[i] = std::max(w[i], r[i] ? r[i]->size() : 4);
+      auto line = [&](const std::vector<std::string>& cells) {
+        for (std::size_t i = 0; i < cells.size(); ++i) {
+          std::cout << (i ? "  " : "") << cells[i];
+          if (i + 1 < cells.size()) std::cout << std::string(w[i] - cells[i].size(), ' ');
+        }
+        std::cout << "\n";
+      };
+      line(t.columns);
+      for (const auto& r : t.rows) {
+        std::vector<std::string> cells;
+        for (const auto& c : r) cells.push_back(c ? *c : "NULL");
+        line(cells);
+      }
+    }
+    return kExitOk;
+  } catch (const data::StorageError& e) {
+    std::cerr << "error: query: " << e.what() << "\n";
+    return kExitBadInput;
+  }
+}
+
+}  // namespace homeo::engine

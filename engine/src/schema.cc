@@ -1,0 +1,278 @@
+#include "homeo/engine/schema.h"
+
+#include <cstdio>
+#include <sstream>
+
+namespace homeo::engine {
+namespace {
+
+// ---- Field visitors: the single place where spec keys map onto struct members. ----------------
+
+template <class V>
+void VisitToy1d(V& v, robots::Toy1dParams& p) {
+  v.Real("alpha", p.alpha, -10, 10, "", "hardware constant α of x_{t+1} = α·y_t + ζ_t");
+  v.Real("noise", p.noise, 0, 1, "", "amplitude of the uniform noise ζ ∈ (−noise, noise)");
+  v.Real("x0", p.x0, -10, 10, "", "initial sensor value x_0");
+}
+
+template <class V>
+void VisitPendulum(V& v, robots::PendulumParams& p) {
+  v.Real("mass", p.mass, 1e-3, 1e3, "kg", "mass m at the end of the arm");
+  v.Real("length", p.length, 1e-2, 1e2, "m", "arm length l, pivot to mass");
+  v.Real("friction", p.friction, 0, 100, "N·m·s/rad", "viscous pivot friction μ");
+  v.Real("gravity", p.gravity, 0, 100, "m/s²", "gravitational acceleration g");
+  v.Real("max_torque", p.max_torque, 0, 1e3, "N·m", "motor torque at y = ±1 (torque = max_torque·y)");
+  v.Real("theta0", p.theta0, -3.141592653589793, 3.141592653589793, "rad",
+         "initial angle θ_0; 0 is upright, ±π hanging");
+  v.Real("omega0", p.omega0, -100, 100, "rad/s", "initial angular velocity ω_0");
+  v.Real("omega_scale", p.omega_scale, 1e-3, 1e3, "rad/s",
+         "sensor x_3 = ω / omega_scale; also the ω range of the state_coverage grid");
+  v.Real("sensor_noise", p.sensor_noise, 0, 1, "",
+         "amplitude of uniform noise added to every sensor");
+  v.Real("max_speed", p.max_speed, 1, 1e5, "rad/s", "an angular speed above this fails the trial");
+}
+
+template <class V>
+void VisitHomeokineticController(V& v, learners::HomeokineticParams& p) {
+  v.Real("eps_c", p.eps_c, 0, 100, "", "controller learning rate ε_C (0 freezes C and h)");
+  v.Bool("learn_bias", p.learn_bias, "learn the controller bias h");
+  v.Real("c_init", p.c_init, -10, 10, "", "initial controller matrix C_0 = c_init·I (m×n)");
+  v.Real("h_init", p.h_init, -10, 10, "", "initial controller bias h_0 = h_init·1");
+  v.Real("pinv_lambda", p.pinv_lambda, 0, 1, "",
+         "λ added to L·Lᵀ in the pseudo-inverse L⁺ = Lᵀ(L·Lᵀ + λI)⁻¹");
+  v.Real("clip", p.clip_c, 0, 100, "", "each element of ΔC and Δh is clipped to ±clip per step (0: off)");
+  v.Bool("log_error", p.log_error, "logarithmic error: scale the controller update by 0.1/(ηᵀη + 0.001)");
+}
+
+template <class V>
+void VisitLinearModel(V& v, learners::HomeokineticParams& p) {
+  v.Real("eps_a", p.eps_a, 0, 100, "", "model learning rate ε_A (0 freezes A, b and S)");
+  v.Real("a_init", p.a_init, -10, 10, "", "initial model matrix A_0 = a_init·I (n×m)");
+  v.Real("b_init", p.b_init, -10, 10, "", "initial model bias b_0 = b_init·1");
+  v.Bool("extended", p.extended, "extended model x̂ = A·y + b + S·x");
+  v.Real("s_init", p.s_init, -10, 10, "", "initial S_0 = s_init·I (n×n), extended model only");
+  v.Real("clip", p.clip_a, 0, 100, "", "each element of ΔA, Δb, ΔS is clipped to ±clip per step (0: off)");
+}
+
+/// Collects FieldDefs with the struct's default values.
+struct Collector {
+  std::string prefix, kind;
+  std::vector<FieldDef>* out;
+  void Real(const char* name, double& ref, double lo, double hi, const char* unit, const char* doc) {
+    out->push_back({prefix + name, FieldType::kReal, Value{ref}, lo, hi, true, {}, kind, unit, doc});
+  }
+  void Int(const char* name, int& ref, double lo, double hi, const char* unit, const char* doc) {
+    out->push_back({prefix + name, FieldType::kInt, Value{std::int64_t{ref}}, lo, hi, true, {}, kind,
+                    unit, doc});
+  }
+  void Bool(const char* name, bool& ref, const char* doc) {
+    out->push_back({prefix + name, FieldType::kBool, Value{ref}, 0, 0, false, {}, kind, "", doc});
+  }
+};
+
+/// Writes resolved values into the struct.
+struct Binder {
+  std::string prefix;
+  const ParamSet* params;
+  const Value* Find(const char* name) const {
+    auto it = params->find(prefix + name);
+    return it == params->end() ? nullptr : &it->second;
+  }
+  void Real(const char* name, double& ref, double, double, const char*, const char*) {
+    if (const Value* v = Find(name)) {
+      if (auto d = std::get_if<double>(v)) ref = *d;
+      if (auto i = std::get_if<std::int64_t>(v)) ref = static_cast<double>(*i);
+    }
+  }
+  void Int(const char* name, int& ref, double, double, const char*, const char*) {
+    if (const Value* v = Find(name))
+      if (auto i = std::get_if<std::int64_t>(v)) ref = static_cast<int>(*i);
+  }
+  void Bool(const char* name, bool& ref, const char*) {
+    if (const Value* v = Find(name))
+      if (auto b = std::get_if<bool>(v)) ref = *b;
+  }
+};
+
+template <class P, class F>
+void Collect(std::vector<FieldDef>& out, const std::string& prefix, const std::string& kind, F visit) {
+  P p;
+  Collector c{prefix, kind, &out};
+  visit(c, p);
+}
+
+Schema BuildSchema() {
+  Schema s;
+  auto study = [&](const char* name, FieldType t, Value def, double lo, double hi, bool range,
+                   const char* unit, const char* doc) {
+    s.study.push_back({std::string("study.") + name, t, std::move(def), lo, hi, range, {}, "", unit, doc});
+  };
+  const StudySettings d;
+  study("name", FieldType::kString, Value{std::string()}, 0, 0, false, "",
+        "study name (required); letters, digits, '_', '-', '.'; the default run directory is runs/<name>");
+  study("description", FieldType::kString, Value{std::string()}, 0, 0, false, "", "free text");
+  study("seed", FieldType::kInt, Value{d.seed}, 0, 9.2e18, true, "",
+        "study seed; each trial's seed derives from (seed, trial key)");
+  study("repetitions", FieldType::kInt, Value{d.repetitions}, 1, 100000, true, "",
+        "trials per parameter point (repetition index is part of the trial key)");
+  study("duration", FieldType::kReal, Value{d.duration}, 0.01, 1e7, true, "s",
+        "simulated seconds per trial (one control step = 0.01 s)");
+  study("warmup", FieldType::kReal, Value{d.warmup}, 0, 1e7, true, "s",
+        "simulated seconds excluded from metrics; must be < duration");
+  study("record_every", FieldType::kInt, Value{d.record_every}, 1, 1e9, true, "steps",
+        "control steps between recorded trajectory rows");
+  study("snapshot_every", FieldType::kInt, Value{d.snapshot_every}, 1, 1e9, true, "steps",
+        "control steps between snapshots of the controller and model parameters");
+
+  SectionDef robot{"robot", {"toy1d", "pendulum"}, "toy1d", {}, "the world: robot and environment"};
+  Collect<robots::Toy1dParams>(robot.fields, "robot.", "toy1d",
+                               [](auto& v, auto& p) { VisitToy1d(v, p); });
+  Collect<robots::PendulumParams>(robot.fields, "robot.", "pendulum",
+                                  [](auto& v, auto& p) { VisitPendulum(v, p); });
+  SectionDef controller{"controller", {"homeokinetic"}, "homeokinetic", {}, "the controller"};
+  Collect<learners::HomeokineticParams>(controller.fields, "controller.", "homeokinetic",
+                                        [](auto& v, auto& p) { VisitHomeokineticController(v, p); });
+  SectionDef model{"model", {"linear"}, "linear", {}, "the controller's internal forward model"};
+  Collect<learners::HomeokineticParams>(model.fields, "model.", "linear",
+                                        [](auto& v, auto& p) { VisitLinearModel(v, p); });
+  s.sections = {std::move(robot), std::move(controller), std::move(model)};
+  return s;
+}
+
+std::string TypeName(const FieldDef& f) {
+  switch (f.type) {
+    case FieldType::kBool: return "bool";
+    case FieldType::kInt: return "integer";
+    case FieldType::kReal: return "real";
+    case FieldType::kString: return "string";
+    case FieldType::kChoice: return "string";
+  }
+  return "?";
+}
+
+std::string RangeText(const FieldDef& f) {
+  if (!f.has_range) return "";
+  auto num = [&](double v) {
+    if (f.type == FieldType::kInt) return std::to_string(static_cast<long long>(v));
+    return ValueText(Value{v});
+  };
+  return "[" + num(f.min) + ", " + num(f.max) + "]";
+}
+
+}  // namespace
+
+const SectionDef* Schema::Section(const std::string& name) const {
+  for (const auto& s : sections)
+    if (s.name == name) return &s;
+  return nullptr;
+}
+
+const FieldDef* Schema::Field(const std::string& path, const std::string& kind) const {
+  const auto dot = path.find('.');
+  const SectionDef* s = Section(path.substr(0, dot));
+  if (!s) return nullptr;
+  for (const auto& f : s->fields)
+    if (f.path == path && (f.kind.empty() || f.kind == kind)) return &f;
+  return nullptr;
+}
+
+const Schema& GetSchema() {
+  static const Schema schema = BuildSchema();
+  return schema;
+}
+
+std::string SpecReferenceMarkdown() {
+  const Schema& s = GetSchema();
+  std::ostringstream o;
+  o << "# Study spec reference\n\n"
+       "<!-- Generated by `homeo spec-doc` from the same field definitions the parser uses;\n"
+       "     a test fails when this file and the parser disagree. Do not edit by hand. -->\n\n"
+       "A study spec is a TOML file with the sections below. Every key is optional unless marked\n"
+       "required; unknown keys are errors. Numbers must be finite; integers are accepted where a\n"
+       "real is expected. Parameter paths (`robot.*`, `controller.*`, `model.*`) can be swept\n"
+       "(see [Sweeps](#sweeps)); `study.*` cannot.\n\n";
+  auto row = [&](const FieldDef& f) {
+    o << "| `" << f.path << "` | " << TypeName(f) << " | ";
+    const std::string dv = ValueText(f.default_value);
+    o << (f.path == "study.name" ? "required" : (dv == "\"\"" ? "" : "`" + dv + "`")) << " | "
+      << RangeText(f) << " | " << f.unit << " | " << f.doc << " |\n";
+  };
+  o << "## [study]\n\n| key | type | default | range | unit | meaning |\n|---|---|---|---|---|---|\n";
+  for (const auto& f : s.study) row(f);
+  for (const auto& sec : s.sections) {
+    o << "\n## [" << sec.name << "]\n\n" << sec.doc << ". `" << sec.name << ".kind` is one of ";
+    for (std::size_t i = 0; i < sec.kinds.size(); ++i)
+      o << (i ? ", " : "") << "`\"" << sec.kinds[i] << "\"`";
+    o << " (default `\"" << sec.default_kind << "\"`); each kind has its own keys, and a key of\n"
+      << "another kind is an error.\n";
+    for (const auto& kind : sec.kinds) {
+      o << "\n### " << sec.name << ".kind = \"" << kind << "\"\n\n"
+        << "| key | type | default | range | unit | meaning |\n|---|---|---|---|---|---|\n";
+      for (const auto& f : sec.fields)
+        if (f.kind == kind) row(f);
+    }
+  }
+  o << R"(
+## Sweeps
+
+```toml
+[sweep.grid]                 # Cartesian product of every list
+"controller.eps_c" = [0.01, 0.1]
+"model.eps_a"      = [0.01, 0.1]
+
+[sweep.zip]                  # lists of equal length that advance together
+"robot.alpha" = [0.5, 1.0]
+"robot.noise" = [0.01, 0.02]
+
+[[sweep.variants]]           # sub-sweeps, each with its own fixed values, grid and zip
+name = "toy"
+set  = { "robot.kind" = "toy1d" }
+grid = { "controller.eps_c" = [0.5, 1.0] }
+```
+
+| key | type | meaning |
+|---|---|---|
+| `sweep.grid` | table: path → non-empty list | Cartesian product over the listed values |
+| `sweep.zip` | table: path → list, all of one length | the lists advance together |
+| `sweep.variants` | array of tables | each variant: `name` (string), `set` (path → value), `grid`, `zip` |
+
+The parameter points are: for each variant in order (or once, with no variants), the fixed
+values of the base sections overridden by the variant's `set`, times the product of the
+top-level and the variant's `grid` axes (in the order written, the last axis fastest), times
+the rows of the `zip` lists. Each point is run `study.repetitions` times. Values in a list must
+be distinct. Two points that resolve to the same parameters are run once.
+
+A trial's **key** is a hash of its canonical resolved parameters (every key of its kinds, with
+defaults filled in), the `study` settings seed, duration, warmup, record_every and
+snapshot_every, its repetition index and the model version; its **seed** derives from the
+study seed and the key. Editing a study never changes the numbers of a trial whose key stays.
+)";
+  return o.str();
+}
+
+learners::HomeokineticParams BindHomeokinetic(const ParamSet& p, int n, int m) {
+  learners::HomeokineticParams hp;
+  hp.n = n;
+  hp.m = m;
+  Binder c{"controller.", &p};
+  VisitHomeokineticController(c, hp);
+  Binder mo{"model.", &p};
+  VisitLinearModel(mo, hp);
+  return hp;
+}
+
+robots::Toy1dParams BindToy1d(const ParamSet& p) {
+  robots::Toy1dParams tp;
+  Binder b{"robot.", &p};
+  VisitToy1d(b, tp);
+  return tp;
+}
+
+robots::PendulumParams BindPendulum(const ParamSet& p) {
+  robots::PendulumParams pp;
+  Binder b{"robot.", &p};
+  VisitPendulum(b, pp);
+  return pp;
+}
+
+}  // namespace homeo::engine

@@ -1,0 +1,538 @@
+#include "homeo/engine/spec.h"
+
+#include <toml++/toml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "homeo/core/rng.h"
+#include "homeo/engine/schema.h"
+
+namespace homeo::engine {
+
+std::string SourceLoc::Str() const {
+  return file + ":" + std::to_string(line) + ":" + std::to_string(column);
+}
+
+namespace {
+
+constexpr const char* kModelVersion = HOMEO_MODEL_VERSION;
+
+[[noreturn]] void Fail(const SourceLoc& loc, const std::string& path, const std::string& msg) {
+  throw SpecError(loc.Str() + ": " + (path.empty() ? "" : path + ": ") + msg);
+}
+
+SourceLoc Loc(const std::string& file, const toml::source_region& r) {
+  return {file, static_cast<int>(r.begin.line), static_cast<int>(r.begin.column)};
+}
+
+std::size_t Levenshtein(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j)
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
+/// " (did you mean "x"?)" for the closest candidate, or "".
+std::string Suggest(const std::string& word, const std::vector<std::string>& candidates) {
+  std::string best;
+  std::size_t best_d = std::string::npos;
+  for (const auto& c : candidates) {
+    const std::size_t d = Levenshtein(word, c);
+    if (d < best_d) best_d = d, best = c;
+  }
+  if (best.empty() || best_d > std::max<std::size_t>(2, word.size() / 3)) return "";
+  return " (did you mean \"" + best + "\"?)";
+}
+
+std::string Found(const toml::node& n) {
+  switch (n.type()) {
+    case toml::node_type::boolean: return std::string("boolean ") + (n.as_boolean()->get() ? "true" : "false");
+    case toml::node_type::integer: return "integer " + std::to_string(n.as_integer()->get());
+    case toml::node_type::floating_point: return "float " + ValueText(Value{n.as_floating_point()->get()});
+    case toml::node_type::string: return "string \"" + n.as_string()->get() + "\"";
+    case toml::node_type::table: return "a table";
+    case toml::node_type::array: return "an array";
+    default: return "a date/time";
+  }
+}
+
+/// Converts a scalar TOML node into a Value (finite numbers only).
+Value ToValue(const toml::node& n, const SourceLoc& loc, const std::string& path) {
+  if (auto b = n.as_boolean()) return Value{b->get()};
+  if (auto i = n.as_integer()) return Value{i->get()};
+  if (auto d = n.as_floating_point()) {
+    if (!std::isfinite(d->get())) Fail(loc, path, "expected a finite number, found " + Found(n));
+    return Value{d->get()};
+  }
+  if (auto s = n.as_string()) return Value{s->get()};
+  Fail(loc, path, "expected a boolean, number or string, found " + Found(n));
+}
+
+std::string ValueFound(const Value& v) {
+  if (std::holds_alternative<bool>(v)) return "boolean " + ValueText(v);
+  if (std::holds_alternative<std::int64_t>(v)) return "integer " + ValueText(v);
+  if (std::holds_alternative<double>(v)) return "float " + ValueText(v);
+  return "string " + ValueText(v);
+}
+
+/// Checks a value against a field definition; returns the value converted to the field's type.
+Value CheckValue(const FieldDef& f, const Value& v, const SourceLoc& loc) {
+  auto range_fail = [&](double x) {
+    (void)x;
+    std::string lo = f.type == FieldType::kInt ? std::to_string(static_cast<long long>(f.min)) : ValueText(Value{f.min});
+    std::string hi = f.type == FieldType::kInt ? std::to_string(static_cast<long long>(f.max)) : ValueText(Value{f.max});
+    Fail(loc, f.path, "expected a value in [" + lo + ", " + hi + "], found " + ValueFound(v));
+  };
+  switch (f.type) {
+    case FieldType::kBool:
+      if (!std::holds_alternative<bool>(v)) Fail(loc, f.path, "expected a boolean, found " + ValueFound(v));
+      return v;
+    case FieldType::kInt: {
+      if (!std::holds_alternative<std::int64_t>(v)) Fail(loc, f.path, "expected an integer, found " + ValueFound(v));
+      const double x = static_cast<double>(std::get<std::int64_t>(v));
+      if (f.has_range && (x < f.min || x > f.max)) range_fail(x);
+      return v;
+    }
+    case FieldType::kReal: {
+      double x;
+      if (auto d = std::get_if<double>(&v)) x = *d;
+      else if (auto i = std::get_if<std::int64_t>(&v)) x = static_cast<double>(*i);
+      else Fail(loc, f.path, "expected a number, found " + ValueFound(v));
+      if (f.has_range && (x < f.min || x > f.max)) range_fail(x);
+      return Value{x};
+    }
+    case FieldType::kString:
+    case FieldType::kChoice:
+      if (!std::holds_alternative<std::string>(v)) Fail(loc, f.path, "expected a string, found " + ValueFound(v));
+      return v;
+  }
+  return v;
+}
+
+bool IsParamSection(const std::string& s) { return s == "robot" || s == "controller" || s == "model"; }
+
+/// Flattens a parameter section table into dotted assignments.
+void Flatten(const toml::table& t, const std::string& prefix, const std::string& file,
+             std::vector<Assignment>& out) {
+  for (auto&& [k, v] : t) {
+    const std::string path = prefix + std::string(k.str());
+    const SourceLoc loc = Loc(file, k.source());
+    if (auto sub = v.as_table()) {
+      Flatten(*sub, path + ".", file, out);
+      continue;
+    }
+    if (v.is_array()) Fail(loc, path, "expected a single value, found an array (sweep it under [sweep.grid])");
+    out.push_back({path, ToValue(v, Loc(file, v.source()), path), loc});
+  }
+}
+
+/// Every known parameter path (of every kind), for suggestions.
+std::vector<std::string> AllPaths() {
+  std::vector<std::string> out;
+  for (const auto& s : GetSchema().sections) {
+    out.push_back(s.name + ".kind");
+    for (const auto& f : s.fields) out.push_back(f.path);
+  }
+  return out;
+}
+
+/// Checks that a path names some parameter (of some kind); sweeps over nothing are errors.
+void CheckPathExists(const std::string& path, const SourceLoc& loc) {
+  const auto dot = path.find('.');
+  const std::string sec = path.substr(0, dot);
+  if (sec == "study") Fail(loc, path, "study settings cannot be set or swept here; set them in [study]");
+  if (!IsParamSection(sec) || dot == std::string::npos)
+    Fail(loc, path, "expected a parameter path starting with robot., controller. or model., found \"" +
+                        path + "\"" + Suggest(path, AllPaths()));
+  const auto all = AllPaths();
+  if (std::find(all.begin(), all.end(), path) == all.end())
+    Fail(loc, path, "unknown parameter" + Suggest(path, all));
+}
+
+std::vector<SweepAxis> ParseAxes(const toml::node& node, const std::string& where,
+                                 const std::string& file) {
+  std::vector<SweepAxis> axes;
+  auto t = node.as_table();
+  if (!t) Fail(Loc(file, node.source()), where, "expected a table of parameter path = [values], found " + Found(node));
+  for (auto&& [k, v] : *t) {
+    SweepAxis ax;
+    ax.path = std::string(k.str());
+    ax.loc = Loc(file, k.source());
+    if (v.is_table()) {
+      // Allow [sweep.grid.controller] eps_c = [...]: nested tables join into dotted paths.
+      Fail(ax.loc, where + "." + ax.path, "expected a list of values; write the full path as a quoted key, e.g. \"controller.eps_c\" = [...]");
+    }
+    CheckPathExists(ax.path, ax.loc);
+    auto arr = v.as_array();
+    if (!arr) Fail(Loc(file, v.source()), ax.path, "expected a list of values, found " + Found(v));
+    if (arr->empty()) Fail(Loc(file, v.source()), ax.path, "expected a non-empty list of values, found an empty list");
+    std::set<std::string> seen;
+    for (auto&& e : *arr) {
+      const SourceLoc eloc = Loc(file, e.source());
+      Value val = ToValue(e, eloc, ax.path);
+      const std::string canon = ValueText(val);
+      if (!seen.insert(canon).second) Fail(eloc, ax.path, "duplicated sweep value " + canon);
+      ax.values.push_back({ax.path, std::move(val), eloc});
+    }
+    axes.push_back(std::move(ax));
+  }
+  return axes;
+}
+
+void CheckZip(const std::vector<SweepAxis>& zip, const std::string& where) {
+  for (const auto& ax : zip)
+    if (ax.values.size() != zip.front().values.size())
+      Fail(ax.loc, ax.path, "expected " + std::to_string(zip.front().values.size()) + " values like \"" +
+                                zip.front().path + "\" in " + where + ", found " + std::to_string(ax.values.size()));
+}
+
+void CheckNoRepeat(const std::vector<const std::vector<SweepAxis>*>& groups) {
+  std::set<std::string> seen;
+  for (const auto* g : groups)
+    for (const auto& ax : *g)
+      if (!seen.insert(ax.path).second) Fail(ax.loc, ax.path, "swept twice (in grid and zip, or twice in one sweep)");
+}
+
+Variant ParseVariant(const toml::table& t, const std::string& file, std::size_t index) {
+  Variant v;
+  v.loc = Loc(file, t.source());
+  v.name = "variant " + std::to_string(index + 1);
+  const std::string where = "sweep.variants[" + std::to_string(index) + "]";
+  for (auto&& [k, node] : t) {
+    const std::string key(k.str());
+    const SourceLoc loc = Loc(file, k.source());
+    if (key == "name") {
+      if (!node.is_string()) Fail(loc, where + ".name", "expected a string, found " + Found(node));
+      v.name = node.as_string()->get();
+    } else if (key == "set") {
+      auto st = node.as_table();
+      if (!st) Fail(loc, where + ".set", "expected a table of parameter path = value, found " + Found(node));
+      for (auto&& [pk, pv] : *st) {
+        const std::string path(pk.str());
+        const SourceLoc ploc = Loc(file, pk.source());
+        CheckPathExists(path, ploc);
+        if (pv.is_array() || pv.is_table()) Fail(ploc, path, "expected a single value, found " + Found(pv));
+        v.set.push_back({path, ToValue(pv, Loc(file, pv.source()), path), ploc});
+      }
+    } else if (key == "grid") {
+      v.grid = ParseAxes(node, where + ".grid", file);
+    } else if (key == "zip") {
+      v.zip = ParseAxes(node, where + ".zip", file);
+      CheckZip(v.zip, where + ".zip");
+    } else {
+      Fail(loc, where + "." + key, "unknown key" + Suggest(key, {"name", "set", "grid", "zip"}));
+    }
+  }
+  return v;
+}
+
+void ParseStudy(const toml::table& t, const std::string& file, StudySettings& s, bool& has_name) {
+  const auto& defs = GetSchema().study;
+  std::vector<std::string> names;
+  for (const auto& f : defs) names.push_back(f.path.substr(6));
+  for (auto&& [k, node] : t) {
+    const std::string key(k.str());
+    const std::string path = "study." + key;
+    const SourceLoc loc = Loc(file, k.source());
+    const FieldDef* def = nullptr;
+    for (const auto& f : defs)
+      if (f.path == path) def = &f;
+    if (!def) Fail(loc, path, "unknown key" + Suggest(key, names));
+    if (node.is_table() || node.is_array()) Fail(Loc(file, node.source()), path, "expected a single value, found " + Found(node));
+    const SourceLoc vloc = Loc(file, node.source());
+    const Value v = CheckValue(*def, ToValue(node, vloc, path), vloc);
+    if (key == "name") {
+      s.name = std::get<std::string>(v);
+      has_name = true;
+      const bool ok = !s.name.empty() && s.name.size() <= 100 && s.name[0] != '.' &&
+                      std::all_of(s.name.begin(), s.name.end(), [](unsigned char c) {
+                        return std::isalnum(c) || c == '_' || c == '-' || c == '.';
+                      });
+      if (!ok)
+        Fail(vloc, path, "expected a name of letters, digits, '_', '-' and '.' (not starting with '.'), found string \"" + s.name + "\"");
+    } else if (key == "description") s.description = std::get<std::string>(v);
+    else if (key == "seed") s.seed = std::get<std::int64_t>(v);
+    else if (key == "repetitions") s.repetitions = std::get<std::int64_t>(v);
+    else if (key == "duration") s.duration = std::get<double>(v);
+    else if (key == "warmup") s.warmup = std::get<double>(v);
+    else if (key == "record_every") s.record_every = std::get<std::int64_t>(v);
+    else if (key == "snapshot_every") s.snapshot_every = std::get<std::int64_t>(v);
+  }
+  if (s.warmup >= s.duration) {
+    SourceLoc loc = Loc(file, t.source());
+    if (auto w = t.get("warmup")) loc = Loc(file, w->source());
+    Fail(loc, "study.warmup", "expected a warm-up shorter than study.duration = " + ValueText(Value{s.duration}) +
+                                  ", found " + ValueText(Value{s.warmup}));
+  }
+}
+
+std::uint64_t Hash64(const std::string& s) {
+  std::uint64_t h = 0xcbf29ce484222325ULL;  // FNV-1a, then a splitmix finaliser
+  for (unsigned char c : s) {
+    h ^= c;
+    h *= 0x100000001b3ULL;
+  }
+  std::uint64_t st = h;
+  return SplitMix64(st);
+}
+
+}  // namespace
+
+std::string ValueText(const Value& v) {
+  if (auto b = std::get_if<bool>(&v)) return *b ? "true" : "false";
+  if (auto i = std::get_if<std::int64_t>(&v)) return std::to_string(*i);
+  if (auto d = std::get_if<double>(&v)) {
+    char buf[40];
+    // Shortest text that reads back to the same double.
+    for (int prec = 1; prec <= 17; ++prec) {
+      std::snprintf(buf, sizeof buf, "%.*g", prec, *d);
+      if (std::strtod(buf, nullptr) == *d) break;
+    }
+    std::string s = buf;
+    if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+    return s;
+  }
+  const std::string& s = std::get<std::string>(v);
+  std::string out = "\"";
+  for (unsigned char c : s) {
+    if (c == '"' || c == '\\') out += '\\', out += static_cast<char>(c);
+    else if (c < 0x20) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", c);
+      out += buf;
+    } else out += static_cast<char>(c);
+  }
+  return out + "\"";
+}
+
+std::string ParamsJson(const ParamSet& p) {
+  std::string out = "{";
+  bool first = true;
+  for (const auto& [k, v] : p) {
+    out += (first ? "" : ", ") + ValueText(Value{k}) + ": " + ValueText(v);
+    first = false;
+  }
+  return out + "}";
+}
+
+std::string HashHex(const std::string& s) {
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(Hash64(s)));
+  return buf;
+}
+
+Spec ParseSpecText(const std::string& text, const std::string& file) {
+  Spec spec;
+  spec.file = file;
+  spec.text = text;
+  spec.hash = HashHex(text);
+  toml::table root;
+  try {
+    root = toml::parse(text, file);
+  } catch (const toml::parse_error& e) {
+    const SourceLoc loc{file, static_cast<int>(e.source().begin.line), static_cast<int>(e.source().begin.column)};
+    throw SpecError(loc.Str() + ": TOML syntax error: " + std::string(e.description()));
+  }
+  bool has_name = false, has_study = false;
+  for (auto&& [k, node] : root) {
+    const std::string key(k.str());
+    const SourceLoc loc = Loc(file, k.source());
+    if (key == "study") {
+      auto t = node.as_table();
+      if (!t) Fail(loc, "study", "expected a table, found " + Found(node));
+      has_study = true;
+      ParseStudy(*t, file, spec.study, has_name);
+    } else if (IsParamSection(key)) {
+      auto t = node.as_table();
+      if (!t) Fail(loc, key, "expected a table, found " + Found(node));
+      std::vector<Assignment> as;
+      Flatten(*t, key + ".", file, as);
+      for (const auto& a : as) CheckPathExists(a.path, a.loc);
+      spec.base.insert(spec.base.end(), as.begin(), as.end());
+    } else if (key == "sweep") {
+      auto t = node.as_table();
+      if (!t) Fail(loc, "sweep", "expected a table, found " + Found(node));
+      for (auto&& [sk, sn] : *t) {
+        const std::string skey(sk.str());
+        const SourceLoc sloc = Loc(file, sk.source());
+        if (skey == "grid") spec.grid = ParseAxes(sn, "sweep.grid", file);
+        else if (skey == "zip") {
+          spec.zip = ParseAxes(sn, "sweep.zip", file);
+          CheckZip(spec.zip, "sweep.zip");
+        } else if (skey == "variants") {
+          auto arr = sn.as_array();
+          if (!arr || !arr->is_array_of_tables())
+            Fail(sloc, "sweep.variants", "expected an array of tables ([[sweep.variants]]), found " + Found(sn));
+          if (arr->empty()) Fail(sloc, "sweep.variants", "expected at least one variant, found an empty list");
+          for (std::size_t i = 0; i < arr->size(); ++i)
+            spec.variants.push_back(ParseVariant(*arr->get(i)->as_table(), file, i));
+        } else {
+          Fail(sloc, "sweep." + skey, "unknown key" + Suggest(skey, {"grid", "zip", "variants"}));
+        }
+      }
+    } else {
+      Fail(loc, key, "unknown section" + Suggest(key, {"study", "robot", "controller", "model", "sweep"}));
+    }
+  }
+  if (!has_name) Fail({file, 1, 1}, "study.name", has_study ? "required key is missing" : "required section [study] with a name is missing");
+  CheckNoRepeat({&spec.grid, &spec.zip});
+  for (const auto& v : spec.variants) CheckNoRepeat({&spec.grid, &spec.zip, &v.grid, &v.zip});
+  return spec;
+}
+
+Spec ParseSpecFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw SpecError(path + ":1:1: cannot read the spec file (" + std::string(std::strerror(errno)) + ")");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ParseSpecText(ss.str(), path);
+}
+
+std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials) {
+  const Schema& schema = GetSchema();
+  std::vector<Variant> variants = spec.variants;
+  if (variants.empty()) variants.push_back(Variant{"", {}, {}, {}, {}});
+
+  // Count first so a huge grid is refused before anything is built.
+  std::int64_t points = 0;
+  for (const auto& v : variants) {
+    std::int64_t n = 1;
+    for (const auto* axes : {&spec.grid, &v.grid})
+      for (const auto& ax : *axes) n = std::min<std::int64_t>(n * static_cast<std::int64_t>(ax.values.size()), INT64_MAX / 1024);
+    if (!spec.zip.empty()) n *= static_cast<std::int64_t>(spec.zip.front().values.size());
+    if (!v.zip.empty()) n *= static_cast<std::int64_t>(v.zip.front().values.size());
+    points += n;
+  }
+  const std::int64_t total = points * spec.study.repetitions;
+  if (total > max_trials)
+    throw SpecError(spec.file + ":1:1: sweep: expected at most " + std::to_string(max_trials) +
+                    " trials (raise it with --max-trials), found " + std::to_string(total));
+
+  // Paths that vary across the study, for display.
+  std::set<std::string> swept_set;
+  for (const auto* axes : {&spec.grid, &spec.zip})
+    for (const auto& ax : *axes) swept_set.insert(ax.path);
+  for (const auto& v : variants) {
+    for (const auto* axes : {&v.grid, &v.zip})
+      for (const auto& ax : *axes) swept_set.insert(ax.path);
+    if (spec.variants.size() > 1)
+      for (const auto& a : v.set) swept_set.insert(a.path);
+  }
+  const std::vector<std::string> swept(swept_set.begin(), swept_set.end());
+
+  std::string study_canon = "study.seed=" + std::to_string(spec.study.seed) +
+                            "\nstudy.duration=" + ValueText(Value{spec.study.duration}) +
+                            "\nstudy.warmup=" + ValueText(Value{spec.study.warmup}) +
+                            "\nstudy.record_every=" + std::to_string(spec.study.record_every) +
+                            "\nstudy.snapshot_every=" + std::to_string(spec.study.snapshot_every) +
+                            "\nversion=" + kModelVersion + "\n";
+
+  std::vector<Trial> trials;
+  std::set<std::string> seen_points;
+  int point_index = 0;
+  for (const auto& v : variants) {
+    std::vector<const SweepAxis*> grid;
+    for (const auto& ax : spec.grid) grid.push_back(&ax);
+    for (const auto& ax : v.grid) grid.push_back(&ax);
+    const std::size_t zip_top = spec.zip.empty() ? 1 : spec.zip.front().values.size();
+    const std::size_t zip_var = v.zip.empty() ? 1 : v.zip.front().values.size();
+    std::vector<std::size_t> idx(grid.size(), 0);
+    for (;;) {
+      for (std::size_t zt = 0; zt < zip_top; ++zt) {
+        for (std::size_t zv = 0; zv < zip_var; ++zv) {
+          // Merge: base < variant.set < sweep values (later wins).
+          std::map<std::string, const Assignment*> merged;
+          for (const auto& a : spec.base) merged[a.path] = &a;
+          for (const auto& a : v.set) merged[a.path] = &a;
+          for (std::size_t g = 0; g < grid.size(); ++g) merged[grid[g]->path] = &grid[g]->values[idx[g]];
+          for (const auto& ax : spec.zip) merged[ax.path] = &ax.values[zt];
+          for (const auto& ax : v.zip) merged[ax.path] = &ax.values[zv];
+
+          ParamSet params;
+          std::map<std::string, std::string> kinds;
+          for (const auto& sec : schema.sections) {
+            std::string kind = sec.default_kind;
+            auto it = merged.find(sec.name + ".kind");
+            if (it != merged.end()) {
+              const Assignment& a = *it->second;
+              auto s = std::get_if<std::string>(&a.value);
+              if (!s) Fail(a.loc, a.path, "expected a string, found " + ValueFound(a.value));
+              if (std::find(sec.kinds.begin(), sec.kinds.end(), *s) == sec.kinds.end()) {
+                std::string list;
+                for (const auto& k : sec.kinds) list += (list.empty() ? "" : ", ") + std::string("\"") + k + "\"";
+                Fail(a.loc, a.path, "expected one of " + list + ", found string \"" + *s + "\"" + Suggest(*s, sec.kinds));
+              }
+              kind = *s;
+            }
+            kinds[sec.name] = kind;
+            params[sec.name + ".kind"] = Value{kind};
+            for (const auto& f : sec.fields)
+              if (f.kind == kind) params[f.path] = f.default_value;
+          }
+          // Every assignment written for this point must apply to its kinds, with the right type.
+          auto check = [&](const Assignment& a) {
+            const std::string sec = a.path.substr(0, a.path.find('.'));
+            if (a.path == sec + ".kind") return;
+            const FieldDef* f = schema.Field(a.path, kinds[sec]);
+            if (!f) {
+              const SectionDef* sd = schema.Section(sec);
+              for (const auto& other : sd->fields)
+                if (other.path == a.path)
+                  Fail(a.loc, a.path, "expected a key of " + sec + ".kind = \"" + kinds[sec] +
+                                          "\", found a key of " + sec + ".kind = \"" + other.kind + "\"");
+              Fail(a.loc, a.path, "unknown parameter" + Suggest(a.path, AllPaths()));
+            }
+            CheckValue(*f, a.value, a.loc);
+          };
+          for (const auto& a : spec.base) check(a);
+          for (const auto& a : v.set) check(a);
+          for (const auto& [path, a] : merged) {
+            check(*a);
+            const std::string sec = path.substr(0, path.find('.'));
+            if (path == sec + ".kind") continue;
+            params[path] = CheckValue(*schema.Field(path, kinds[sec]), a->value, a->loc);
+          }
+          std::string canon;
+          for (const auto& [k, val] : params) canon += k + "=" + ValueText(val) + "\n";
+          if (seen_points.insert(canon).second) {
+            for (std::int64_t r = 0; r < spec.study.repetitions; ++r) {
+              Trial t;
+              t.key = HashHex(study_canon + canon + "repetition=" + std::to_string(r) + "\n");
+              t.seed = MixSeed(static_cast<std::uint64_t>(spec.study.seed), Hash64(t.key)) & 0x7FFFFFFFFFFFFFFFULL;
+              t.point = point_index;
+              t.repetition = static_cast<int>(r);
+              t.params = params;
+              t.swept = swept;
+              trials.push_back(std::move(t));
+            }
+            ++point_index;
+          }
+        }
+      }
+      // Odometer over the grid axes, last axis fastest.
+      std::size_t g = grid.size();
+      while (g > 0) {
+        --g;
+        if (++idx[g] < grid[g]->values.size()) break;
+        idx[g] = 0;
+        if (g == 0) { g = SIZE_MAX; break; }
+      }
+      if (grid.empty() || g == SIZE_MAX) break;
+    }
+  }
+  return trials;
+}
+
+}  // namespace homeo::engine

@@ -1,0 +1,228 @@
+#include "homeo/engine/trial.h"
+
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <optional>
+
+#include "homeo/analysis/metrics.h"
+#include "homeo/core/rng.h"
+#include "homeo/engine/schema.h"
+#include "homeo/learners/homeokinetic.h"
+#include "homeo/robots/pendulum.h"
+#include "homeo/robots/toy1d.h"
+
+#ifndef HOMEO_VERSION
+#define HOMEO_VERSION "0.0.0"
+#endif
+
+namespace homeo::engine {
+namespace {
+
+const std::string& Str(const ParamSet& p, const std::string& path) {
+  return std::get<std::string>(p.at(path));
+}
+
+std::unique_ptr<robots::World> MakeWorld(const ParamSet& p, Rng& rng) {
+  const std::string& kind = Str(p, "robot.kind");
+  if (kind == "toy1d") return std::make_unique<robots::Toy1dWorld>(BindToy1d(p), rng);
+  if (kind == "pendulum") return std::make_unique<robots::PendulumWorld>(BindPendulum(p), rng);
+  throw SpecError("robot.kind \"" + kind + "\" has no world");  // unreachable after validation
+}
+
+std::unique_ptr<learners::Controller> MakeController(const ParamSet& p, int n, int m) {
+  const std::string& kind = Str(p, "controller.kind");
+  if (kind == "homeokinetic" && Str(p, "model.kind") == "linear")
+    return std::make_unique<learners::HomeokineticController>(BindHomeokinetic(p, n, m));
+  throw SpecError("controller.kind \"" + kind + "\" has no implementation");
+}
+
+/// World-specific metrics, fed after warm-up.
+class WorldMetrics {
+ public:
+  virtual ~WorldMetrics() = default;
+  virtual void Add(const Eigen::VectorXd& x, const Eigen::VectorXd& state) = 0;
+  virtual void Values(std::vector<std::pair<std::string, double>>& out) const = 0;
+};
+
+class Toy1dMetrics final : public WorldMetrics {
+ public:
+  void Add(const Eigen::VectorXd& x, const Eigen::VectorXd&) override { sign_.Add(x[0]); }
+  void Values(std::vector<std::pair<std::string, double>>& out) const override {
+    out.emplace_back("sign_changes", static_cast<double>(sign_.Value()));
+  }
+
+ private:
+  analysis::SignChanges sign_;
+};
+
+class PendulumMetrics final : public WorldMetrics {
+ public:
+  explicit PendulumMetrics(double omega_range)
+      : grid_(-std::numbers::pi, std::numbers::pi, 20, -omega_range, omega_range, 20) {}
+  void Add(const Eigen::VectorXd&, const Eigen::VectorXd& s) override {
+    grid_.Add(s[0], s[1]);
+    turns_.Add(s[0]);
+  }
+  void Values(std::vector<std::pair<std::string, double>>& out) const override {
+    out.emplace_back("full_turns", static_cast<double>(turns_.Value()));
+    out.emplace_back("state_coverage", grid_.Fraction());
+  }
+
+ private:
+  analysis::GridCoverage grid_;
+  analysis::FullTurns turns_;
+};
+
+std::unique_ptr<WorldMetrics> MakeMetrics(const ParamSet& p) {
+  const std::string& kind = Str(p, "robot.kind");
+  if (kind == "toy1d") return std::make_unique<Toy1dMetrics>();
+  return std::make_unique<PendulumMetrics>(BindPendulum(p).omega_scale);
+}
+
+bool AllFinite(const Eigen::VectorXd& v) { return v.allFinite(); }
+
+}  // namespace
+
+std::vector<std::string> MetricNames(const std::string& robot_kind) {
+  if (robot_kind == "toy1d") return {"pred_error", "sign_changes"};
+  if (robot_kind == "pendulum") return {"pred_error", "full_turns", "state_coverage"};
+  return {"pred_error"};
+}
+
+std::string TrajectoryPath(const std::string& key) { return "trajectories/" + key + ".h5"; }
+
+TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* sink) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const StudySettings& st = *opt.study;
+  TrialRun run;
+  run.record.key = trial.key;
+  Rng rng(trial.seed);
+  auto world = MakeWorld(trial.params, rng);
+  const int n = world->SensorCount(), m = world->MotorCount();
+  auto ctrl = MakeController(trial.params, n, m);
+  auto metrics = MakeMetrics(trial.params);
+  const auto state_names = world->StateNames();
+  const auto state_units = world->StateUnits();
+  const int ns = static_cast<int>(state_names.size());
+
+  const std::int64_t steps = std::llround(st.duration / robots::kControlPeriod);
+  const std::int64_t warmup = std::llround(st.warmup / robots::kControlPeriod);
+
+  // Trajectory layout: time series first, then snapshot time and parameter snapshots.
+  const bool rec = opt.record && sink != nullptr;
+  std::vector<data::SeriesSpec> series;
+  series.push_back({"t", 0, 1, "s", {}});
+  series.push_back({"x", 0, n, "", world->SensorNames()});
+  series.push_back({"y", 0, m, "", world->MotorNames()});
+  series.push_back({"xhat", 0, n, "", world->SensorNames()});
+  for (int i = 0; i < ns; ++i) series.push_back({"world/" + state_names[i], 0, 1, state_units[i], {}});
+  const std::size_t snap_t_index = series.size();
+  series.push_back({"snapshot_t", 0, 1, "s", {}});
+  const auto params = ctrl->Parameters();
+  for (const auto& nm : params)
+    series.push_back({nm.name, static_cast<int>(nm.value->rows()), static_cast<int>(nm.value->cols()), "", {}});
+
+  data::TrajectoryChunk chunk;
+  chunk.data.resize(series.size());
+  auto reserve = [&] {
+    for (std::size_t i = 0; i < series.size(); ++i) {
+      const std::size_t row = static_cast<std::size_t>(series[i].rows > 0 ? series[i].rows * series[i].columns : series[i].columns);
+      chunk.data[i].reserve(row * (i < snap_t_index ? opt.chunk_rows : opt.chunk_rows / 16 + 1));
+    }
+  };
+  std::size_t rows_in_chunk = 0;
+  if (rec) {
+    data::TrajectoryAttributes attrs{trial.key, trial.seed, "", ParamsJson(trial.params), HOMEO_VERSION,
+                                     HOMEO_MODEL_VERSION};
+    attrs.study = st.name;
+    sink->Open(trial.key, series, attrs);
+    reserve();
+  }
+
+  Eigen::VectorXd x(n), y(m), xhat_prev(n), state(ns);
+  xhat_prev.setConstant(std::numeric_limits<double>::quiet_NaN());
+  y.setZero();
+  analysis::Mean pred;
+  std::optional<std::string> failure;
+  std::int64_t step = 0;
+  for (; step < steps; ++step) {
+    if (opt.abort && (step & 255) == 0 && opt.abort->load(std::memory_order_relaxed)) {
+      run.interrupted = true;
+      break;
+    }
+    world->Sense(x);
+    if (!AllFinite(x)) {
+      failure = "sensor values are not finite";
+      break;
+    }
+    ctrl->Step(x, y);
+    if (!AllFinite(y) || !ctrl->Finite()) {
+      failure = "controller state is not finite";
+      break;
+    }
+    if (ns > 0) world->State(state);
+    if (step >= warmup) {
+      pred.Add(ctrl->PredictionError());
+      metrics->Add(x, state);
+    }
+    if (rec) {
+      if (step % st.record_every == 0) {
+        const double t = static_cast<double>(step) * robots::kControlPeriod;
+        chunk.data[0].push_back(t);
+        chunk.data[1].insert(chunk.data[1].end(), x.data(), x.data() + n);
+        chunk.data[2].insert(chunk.data[2].end(), y.data(), y.data() + m);
+        chunk.data[3].insert(chunk.data[3].end(), xhat_prev.data(), xhat_prev.data() + n);
+        for (int i = 0; i < ns; ++i) chunk.data[4 + i].push_back(state[i]);
+        ++rows_in_chunk;
+      }
+      if (step % st.snapshot_every == 0) {
+        chunk.data[snap_t_index].push_back(static_cast<double>(step) * robots::kControlPeriod);
+        for (std::size_t i = 0; i < params.size(); ++i) {
+          const Eigen::MatrixXd& mat = *params[i].value;
+          auto& d = chunk.data[snap_t_index + 1 + i];
+          for (Eigen::Index r = 0; r < mat.rows(); ++r)
+            for (Eigen::Index c = 0; c < mat.cols(); ++c) d.push_back(mat(r, c));  // row-major
+        }
+      }
+      if (rows_in_chunk >= opt.chunk_rows) {
+        sink->Chunk(trial.key, std::move(chunk));
+        chunk = data::TrajectoryChunk{};
+        chunk.data.resize(series.size());
+        reserve();
+        rows_in_chunk = 0;
+      }
+    }
+    xhat_prev = ctrl->Prediction();
+    world->Act(y);
+    if (auto fault = world->Check()) {
+      failure = fault->reason;
+      ++step;  // the step that produced the fault
+      break;
+    }
+  }
+  run.steps = step;
+  auto& r = run.record;
+  r.steps = step;
+  if (run.interrupted) {
+    if (rec) sink->Abandon(trial.key);
+    return run;
+  }
+  r.failed = failure.has_value();
+  if (failure) {
+    r.error = *failure;
+    r.error_step = step;
+  }
+  r.metrics.emplace_back("pred_error", pred.Value());
+  metrics->Values(r.metrics);
+  if (r.failed)
+    for (auto& [name, value] : r.metrics) value = std::numeric_limits<double>::quiet_NaN();
+  r.wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (rec) {
+    r.trajectory = TrajectoryPath(trial.key);
+    sink->Finish(trial.key, std::move(chunk), data::TrialRecord(r));
+  }
+  return run;
+}
+
+}  // namespace homeo::engine

@@ -1,0 +1,90 @@
+#pragma once
+// Standard homeokinetic controller (thesis Sec 3.2.3) with the linear motor-space model
+// x̂_{t+1} = A y_t + b (+ S x_t when extended), update rules as corrected in ERRATA.md.
+
+#include <Eigen/Dense>
+
+#include "homeo/learners/controller.h"
+
+namespace homeo::learners {
+
+/// Parameters of the homeokinetic controller and its linear model. Defaults follow ERRATA.md
+/// (LpzRobots' regularisation); every field is a spec key (controller.* / model.*).
+struct HomeokineticParams {
+  int n = 1;                 ///< sensors
+  int m = 1;                 ///< motors
+  // controller.*
+  double eps_c = 0.1;        ///< controller learning rate ε_C (0 freezes C and h)
+  bool learn_bias = true;    ///< learn h
+  double c_init = 1.0;       ///< C₀ = c_init · I (m×n, ones on the main diagonal)
+  double h_init = 0.0;       ///< h₀ = h_init · 1
+  double pinv_lambda = 1e-6; ///< λ added to L Lᵀ before inversion (L⁺ = Lᵀ(LLᵀ+λI)⁻¹)
+  double clip_c = 0.05;      ///< |ΔC_ij|, |Δh_i| clipped to this per step (0 = no clipping)
+  bool log_error = false;    ///< scale controller update by 0.1/(ηᵀη + 0.001)
+  // model.*
+  double eps_a = 0.1;        ///< model learning rate ε_A (0 freezes A, b, S)
+  double a_init = 1.0;       ///< A₀ = a_init · I (n×m)
+  double b_init = 0.0;       ///< b₀ = b_init · 1
+  bool extended = false;     ///< use x̂ = A y + b + S x
+  double s_init = 0.05;      ///< S₀ = s_init · I (n×n), only when extended
+  double clip_a = 0.1;       ///< |ΔA_ij|, |Δb_i|, |ΔS_ij| clipped to this per step (0 = none)
+};
+
+/// Intermediate quantities of the last controller update, exposed for tests and recording.
+struct HomeokineticSignals {
+  Eigen::MatrixXd L;     ///< n×n Jacobian A G' C (+ S)
+  Eigen::VectorXd xi;    ///< n, prediction error ξ_t
+  Eigen::VectorXd eta;   ///< n, η = L⁺ ξ
+  Eigen::VectorXd chi;   ///< n, χ = (Lᵀ)⁺ η
+  Eigen::VectorXd mu;    ///< m, μ = G' Aᵀ χ
+  Eigen::VectorXd zeta;  ///< m, ζ = C η
+  double tle = 0.0;      ///< time-loop error E = ηᵀη
+};
+
+/// Homeokinetic controller y = tanh(C x + h) with linear model; one object per trial.
+class HomeokineticController final : public Controller {
+ public:
+  explicit HomeokineticController(const HomeokineticParams& p);
+
+  void Step(const Eigen::VectorXd& x, Eigen::VectorXd& y) override;
+  const Eigen::VectorXd& Prediction() const override { return xhat_next_; }
+  double PredictionError() const override { return pred_error_; }
+  std::vector<NamedMatrix> Parameters() const override;
+  bool Finite() const override;
+
+  // State access (read-only) for tests and analysis.
+  const Eigen::MatrixXd& C() const { return C_; }
+  const Eigen::MatrixXd& h() const { return h_; }  ///< m×1
+  const Eigen::MatrixXd& A() const { return A_; }
+  const Eigen::MatrixXd& b() const { return b_; }  ///< n×1
+  const Eigen::MatrixXd& S() const { return S_; }
+  const HomeokineticSignals& signals() const { return sig_; }
+
+  /// Unclipped, unscaled controller gradient step for the given quantities:
+  /// dC = ε_C (μ ηᵀ − 2 (μ ⊙ ζ ⊙ y) xᵀ), dh = −2 ε_C (μ ⊙ ζ ⊙ y), with L built from (C, h, A, S)
+  /// at x. Pure function, used by Step and by the finite-difference tests.
+  static void ControllerGradient(const Eigen::MatrixXd& C, const Eigen::VectorXd& h,
+                                 const Eigen::MatrixXd& A, const Eigen::MatrixXd* S,
+                                 const Eigen::VectorXd& x, const Eigen::VectorXd& xi,
+                                 double eps_c, double lambda, Eigen::MatrixXd& dC,
+                                 Eigen::VectorXd& dh, HomeokineticSignals* sig = nullptr);
+
+ private:
+  HomeokineticParams p_;
+  Eigen::MatrixXd C_, h_, A_, b_, S_;
+  Eigen::VectorXd x_prev_, y_prev_, xhat_next_;
+  bool have_prev_ = false;
+  double pred_error_;
+  HomeokineticSignals sig_;
+  // preallocated workspaces
+  Eigen::MatrixXd dC_;
+  Eigen::VectorXd dh_;
+  Eigen::VectorXd ym_;     ///< m, y at the update point, then reused for μ ⊙ ζ ⊙ y
+  Eigen::VectorXd gp_;     ///< m, diagonal of G' = 1 − y²
+  Eigen::MatrixXd ag_;     ///< n×m, A G'
+  Eigen::MatrixXd gram_;   ///< n×n, L Lᵀ + λI
+  Eigen::VectorXd tmp_n_;  ///< n, scratch for the two solves
+  Eigen::LDLT<Eigen::MatrixXd> ldlt_;  ///< factorisation of gram_
+};
+
+}  // namespace homeo::learners

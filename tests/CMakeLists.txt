@@ -1,0 +1,32 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One gtest executable per tests/ subfolder, from every *_test.cc in it.
+function(homeo_test_dir dir)
+  file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*_test.cc)
+  if(NOT srcs)
+    return()
+  endif()
+  set(exe homeo_${dir}_tests)
+  add_executable(${exe} ${srcs})
+  target_link_libraries(${exe} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${exe} PRIVATE
+    HOMEO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    HOMEO_BINARY="$<TARGET_FILE:homeo>")
+  gtest_discover_tests(${exe} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+homeo_test_dir(learners homeo::learners homeo::core)
+homeo_test_dir(robots homeo::robots homeo::core)
+homeo_test_dir(analysis homeo::analysis)
+homeo_test_dir(data homeo::data)
+homeo_test_dir(engine homeo::engine)
+
+find_package(benchmark QUIET)
+if(benchmark_FOUND)
+  file(GLOB bench_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cc)
+  if(bench_srcs)
+    add_executable(homeo_microbench ${bench_srcs})
+    target_link_libraries(homeo_microbench PRIVATE homeo::learners homeo::robots benchmark::benchmark benchmark::benchmark_main)
+  endif()
+endif()
