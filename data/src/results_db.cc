@@ -247,7 +247,7 @@ void ResultsDb::RegisterPlan(const std::string& study, std::int64_t study_seed,
     }
     std::string view =
         "CREATE VIEW results AS SELECT t.key AS key, t.status AS status, t.repetition AS "
-        "repetition, t.seed AS seed, t.wall_time AS wall_time, t.steps AS steps, t.error AS error";
+        "repetition, t.seed AS seed, t.wall_time AS wall_time, t.steps AS steps, t.error AS error, t.error_step AS error_step";
     for (const auto& p : paths)
       view += ",\n  (SELECT value FROM parameters WHERE trial_key = t.key AND path = " +
               QuoteLiteral(p) + ") AS " + QuoteIdent(p);

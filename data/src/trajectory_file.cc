@@ -44,13 +44,18 @@ void Check(herr_t rc, const char* what) {
   if (rc < 0) throw StorageError(std::string("HDF5: ") + what + " failed");
 }
 
-/// Silences HDF5's default error stack printing; errors become StorageError instead.
+/// Silences HDF5's default error stack printing (per thread: Debian's HDF5 is built
+/// thread-safe, with one error stack per thread); errors become StorageError instead.
+/// Also skips HDF5's own at-exit shutdown: every file is closed by its owner before exit, and
+/// that shutdown was seen to loop ("infinite loop closing library") after multi-threaded runs.
 void QuietHdf5() {
-  static bool done = [] {
+  static const bool once = [] { return H5dont_atexit() >= 0; }();
+  (void)once;
+  thread_local bool quiet = false;
+  if (!quiet) {
     H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-    return true;
-  }();
-  (void)done;
+    quiet = true;
+  }
 }
 
 void WriteStringAttribute(hid_t obj, const char* name, const std::string& value) {

@@ -52,7 +52,9 @@ std::string Suggest(const std::string& word, const std::vector<std::string>& can
     const std::size_t d = Levenshtein(word, c);
     if (d < best_d) best_d = d, best = c;
   }
-  if (best.empty() || best_d > std::max<std::size_t>(2, word.size() / 3)) return "";
+  const std::size_t dot = word.rfind('.');
+  const std::size_t last = dot == std::string::npos ? word.size() : word.size() - dot - 1;
+  if (best.empty() || best_d > std::max<std::size_t>(2, last / 3)) return "";
   return " (did you mean \"" + best + "\"?)";
 }
 
@@ -296,9 +298,12 @@ std::string ValueText(const Value& v) {
   if (auto d = std::get_if<double>(&v)) {
     char buf[40];
     // Shortest text that reads back to the same double.
+    // Plain notation for magnitudes in [1e-4, 1e15), exponent notation outside.
+    const double a = std::abs(*d);
+    const bool plain = a == 0.0 || (a >= 1e-4 && a < 1e15);
     for (int prec = 1; prec <= 17; ++prec) {
       std::snprintf(buf, sizeof buf, "%.*g", prec, *d);
-      if (std::strtod(buf, nullptr) == *d) break;
+      if (std::strtod(buf, nullptr) == *d && (!plain || !std::strchr(buf, 'e'))) break;
     }
     std::string s = buf;
     if (s.find_first_of(".eEn") == std::string::npos) s += ".0";

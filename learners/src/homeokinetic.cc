@@ -71,7 +71,7 @@ void GradientInto(const MatrixXd& C, const Eigen::Ref<const VectorXd>& h, const 
   dh = eps_c * w.ym;
 }
 
-void CheckParams(const HomeokineticParams& p) {
+const HomeokineticParams& Validated(const HomeokineticParams& p) {
   if (p.n < 1 || p.m < 1) {
     throw std::invalid_argument("HomeokineticController: n and m must be >= 1 (got n=" +
                                 std::to_string(p.n) + ", m=" + std::to_string(p.m) + ")");
@@ -79,13 +79,15 @@ void CheckParams(const HomeokineticParams& p) {
   if (!(p.pinv_lambda >= 0.0)) {
     throw std::invalid_argument("HomeokineticController: pinv_lambda must be >= 0");
   }
+  return p;
 }
 
 }  // namespace
 
 HomeokineticController::HomeokineticController(const HomeokineticParams& p)
-    : p_(p), pred_error_(std::numeric_limits<double>::quiet_NaN()) {
-  CheckParams(p_);
+    : p_(Validated(p)),
+      pred_error_(std::numeric_limits<double>::quiet_NaN()),
+      ldlt_(p_.n) {  // constructed in place: a copied, never-computed LDLT reads an unset m_info
   const Eigen::Index n = p_.n;
   const Eigen::Index m = p_.m;
   // C₀ = c_init · I, h₀ = h_init · 1, A₀ = a_init · I, b₀ = b_init · 1, S₀ = s_init · I (ERRATA)
@@ -113,7 +115,6 @@ HomeokineticController::HomeokineticController(const HomeokineticParams& p)
   ag_ = MatrixXd::Zero(n, m);
   gram_ = MatrixXd::Identity(n, n);
   tmp_n_ = VectorXd::Zero(n);
-  ldlt_ = Eigen::LDLT<MatrixXd>(n);
   ldlt_.compute(gram_);  // sizes the factorisation's internal buffers once
 }
 

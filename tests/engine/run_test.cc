@@ -1,0 +1,313 @@
+// End-to-end: the homeo binary on small studies; results read back with the SQLite and HDF5 C
+// APIs directly (no homeo code on the reading side).
+
+#include <gtest/gtest.h>
+#include <hdf5.h>
+#include <sqlite3.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <cmath>
+#include <cstring>
+#include <map>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int code;
+  std::string output;
+};
+
+Result Homeo(const std::string& args) {
+  const std::string cmd = std::string(HOMEO_BINARY) + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  char buf[4096];
+  while (std::size_t n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
+  const int status = pclose(p);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+fs::path TempDir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("homeo_test_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+void Write(const fs::path& p, const std::string& text) {
+  std::ofstream(p) << text;
+}
+
+using Rows = std::vector<std::vector<std::string>>;
+
+Rows Sql(const fs::path& db_path, const std::string& sql) {
+  sqlite3* db = nullptr;
+  EXPECT_EQ(sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  sqlite3_stmt* st = nullptr;
+  EXPECT_EQ(sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr), SQLITE_OK) << sqlite3_errmsg(db);
+  Rows rows;
+  while (sqlite3_step(st) == SQLITE_ROW) {
+    std::vector<std::string> r;
+    for (int i = 0; i < sqlite3_column_count(st); ++i) {
+      const auto* t = sqlite3_column_text(st, i);
+      r.push_back(t ? reinterpret_cast<const char*>(t) : "NULL");
+    }
+    rows.push_back(r);
+  }
+  sqlite3_finalize(st);
+  sqlite3_close(db);
+  return rows;
+}
+
+/// Every dataset of an HDF5 file, as raw doubles, by path (read with the HDF5 C API).
+std::map<std::string, std::vector<double>> AllDatasets(const fs::path& file) {
+  std::map<std::string, std::vector<double>> out;
+  hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  EXPECT_GE(f, 0) << file;
+  auto visit = [](hid_t obj, const char* name, const H5O_info_t* info, void* data) -> herr_t {
+    if (info->type != H5O_TYPE_DATASET) return 0;
+    hid_t ds = H5Dopen2(obj, name, H5P_DEFAULT);
+    hid_t sp = H5Dget_space(ds);
+    const hssize_t n = H5Sget_simple_extent_npoints(sp);
+    std::vector<double> v(static_cast<std::size_t>(n));
+    if (n > 0) H5Dread(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
+    H5Sclose(sp);
+    H5Dclose(ds);
+    (*static_cast<std::map<std::string, std::vector<double>>*>(data))[name] = std::move(v);
+    return 0;
+  };
+  H5Ovisit(f, H5_INDEX_NAME, H5_ITER_NATIVE, visit, &out);
+  H5Fclose(f);
+  return out;
+}
+
+std::string StringAttr(const fs::path& file, const char* name) {
+  hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  hid_t a = H5Aopen(f, name, H5P_DEFAULT);
+  hid_t t = H5Aget_type(a);
+  std::string s(H5Tget_size(t), '\0');
+  H5Aread(a, t, s.data());
+  H5Tclose(t);
+  H5Aclose(a);
+  H5Fclose(f);
+  return s.c_str();
+}
+
+const char* kSmall = R"([study]
+name = "small"
+seed = 3
+repetitions = 2
+duration = 20.0
+warmup = 2.0
+snapshot_every = 50
+[sweep.grid]
+"controller.eps_c" = [0.05, 0.1]
+[[sweep.variants]]
+set = { "robot.kind" = "toy1d" }
+[[sweep.variants]]
+set = { "robot.kind" = "pendulum", "controller.c_init" = 0.1 }
+)";
+
+}  // namespace
+
+TEST(EndToEnd, SameStudyOnOneAndTwoThreadsIsBitIdentical) {
+  const fs::path d = TempDir("threads");
+  Write(d / "s.toml", kSmall);
+  const auto r1 = Homeo("run " + (d / "s.toml").string() + " --threads 1 --out " + (d / "one").string());
+  ASSERT_EQ(r1.code, 0) << r1.output;
+  const auto r2 = Homeo("run " + (d / "s.toml").string() + " --threads 2 --out " + (d / "two").string());
+  ASSERT_EQ(r2.code, 0) << r2.output;
+  const std::string q =
+      "SELECT t.key, t.status, m.name, quote(m.value) FROM trials t JOIN metrics m ON m.trial_key = t.key "
+      "ORDER BY t.key, m.name";
+  const Rows a = Sql(d / "one" / "results.sqlite", q), b = Sql(d / "two" / "results.sqlite", q);
+  ASSERT_EQ(a.size(), 8u * 3u - 4u);  // toy1d: 2 metrics, pendulum: 3 metrics
+  EXPECT_EQ(a, b);
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(d / "one" / "trajectories")) {
+    const auto other = d / "two" / "trajectories" / e.path().filename();
+    ASSERT_TRUE(fs::exists(other)) << other;
+    const auto da = AllDatasets(e.path()), db = AllDatasets(other);
+    EXPECT_GE(da.size(), 9u);
+    ASSERT_EQ(da.size(), db.size());
+    for (const auto& [name, values] : da) {
+      ASSERT_EQ(values.size(), db.at(name).size()) << name;
+      EXPECT_EQ(0, std::memcmp(values.data(), db.at(name).data(), values.size() * sizeof(double)))
+          << e.path() << " " << name;
+    }
+    ++files;
+  }
+  EXPECT_EQ(files, 8);
+}
+
+TEST(EndToEnd, QuickStartRunsAndIsReadableWithoutHomeo) {
+  const fs::path d = TempDir("quickstart");
+  const auto r = Homeo("run " + std::string(HOMEO_SOURCE_DIR) + "/studies/quickstart.toml --out " + (d / "qs").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("results: " + (d / "qs" / "results.sqlite").string()), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("example query:"), std::string::npos);
+  // The results view: one row per trial, one column per parameter path and metric.
+  const Rows rows = Sql(d / "qs" / "results.sqlite",
+                        "SELECT key, status, \"robot.kind\", \"controller.eps_c\", \"model.eps_a\", pred_error, "
+                        "sign_changes, full_turns, state_coverage FROM results");
+  ASSERT_EQ(rows.size(), 36u);
+  int toy = 0, pendulum = 0;
+  for (const auto& row : rows) {
+    EXPECT_EQ(row[1], "done");
+    EXPECT_NE(row[5], "NULL");
+    if (row[2] == "toy1d") {
+      ++toy;
+      EXPECT_NE(row[6], "NULL");
+      EXPECT_EQ(row[7], "NULL");
+    } else {
+      ++pendulum;
+      EXPECT_EQ(row[6], "NULL");
+      EXPECT_NE(row[8], "NULL");
+    }
+  }
+  EXPECT_EQ(toy, 18);
+  EXPECT_EQ(pendulum, 18);
+  // One trajectory through the HDF5 C API.
+  const std::string key = rows.front()[0];
+  const fs::path h5 = d / "qs" / "trajectories" / (key + ".h5");
+  ASSERT_TRUE(fs::exists(h5));
+  EXPECT_EQ(StringAttr(h5, "key"), key);
+  EXPECT_NE(StringAttr(h5, "parameters").find("\"controller.eps_c\": 0.01"), std::string::npos);
+  const auto ds = AllDatasets(h5);
+  ASSERT_EQ(ds.at("t").size(), 18000u);
+  EXPECT_EQ(ds.at("t")[1], 0.01);
+  EXPECT_EQ(ds.at("x").size(), 18000u);
+  EXPECT_EQ(ds.at("controller/C").size(), 180u);
+  EXPECT_TRUE(ds.count("model/A") && ds.count("model/b") && ds.count("controller/h") && ds.count("xhat"));
+  EXPECT_TRUE(std::isnan(ds.at("xhat")[0]));  // no prediction before the first step
+  // No temporary files left.
+  for (const auto& e : fs::recursive_directory_iterator(d / "qs"))
+    EXPECT_NE(e.path().extension(), ".tmp") << e.path();
+
+  // Running again does nothing and changes nothing.
+  const Rows before = Sql(d / "qs" / "results.sqlite", "SELECT key, quote(pred_error) FROM results");
+  const auto again = Homeo("run " + std::string(HOMEO_SOURCE_DIR) + "/studies/quickstart.toml --out " + (d / "qs").string());
+  ASSERT_EQ(again.code, 0) << again.output;
+  EXPECT_NE(again.output.find("36 already finished, 0 to run"), std::string::npos) << again.output;
+  EXPECT_EQ(before, Sql(d / "qs" / "results.sqlite", "SELECT key, quote(pred_error) FROM results"));
+}
+
+TEST(EndToEnd, ResumeRunsOnlyWhatIsMissing) {
+  const fs::path d = TempDir("resume");
+  Write(d / "s.toml", kSmall);
+  ASSERT_EQ(Homeo("run " + (d / "s.toml").string() + " -q --out " + (d / "r").string()).code, 0);
+  const Rows before = Sql(d / "r" / "results.sqlite", "SELECT key, quote(pred_error) FROM results");
+  // Lose one trajectory file and leave a stray temporary file: both are repaired.
+  const fs::path lost = d / "r" / "trajectories" / (before[3][0] + ".h5");
+  fs::remove(lost);
+  Write(d / "r" / "trajectories" / "junk.h5.tmp", "x");
+  const auto r = Homeo("run " + (d / "s.toml").string() + " --out " + (d / "r").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("7 already finished, 1 to run"), std::string::npos) << r.output;
+  EXPECT_TRUE(fs::exists(lost));
+  EXPECT_FALSE(fs::exists(d / "r" / "trajectories" / "junk.h5.tmp"));
+  EXPECT_EQ(before, Sql(d / "r" / "results.sqlite", "SELECT key, quote(pred_error) FROM results"));
+}
+
+TEST(EndToEnd, FailedTrialsAreRecordedAndGiveExitThree) {
+  const fs::path d = TempDir("failed");
+  Write(d / "s.toml", R"([study]
+name = "f"
+duration = 30.0
+[robot]
+kind = "pendulum"
+theta0 = 0.5
+max_speed = 2.0
+[sweep.grid]
+"controller.eps_c" = [0.0, 0.1]
+)");
+  const auto r = Homeo("run " + (d / "s.toml").string() + " --out " + (d / "f").string());
+  EXPECT_EQ(r.code, 3) << r.output;
+  const Rows rows = Sql(d / "f" / "results.sqlite", "SELECT status, error, error_step, pred_error FROM results");
+  ASSERT_EQ(rows.size(), 2u);
+  for (const auto& row : rows) {
+    EXPECT_EQ(row[0], "failed");
+    EXPECT_EQ(row[1], "pendulum angular speed exceeds max_speed");
+    EXPECT_GT(std::stoi(row[2]), 0);
+    EXPECT_EQ(row[3], "NULL");
+  }
+  const auto st = Homeo("status " + (d / "f").string());
+  EXPECT_EQ(st.code, 0);
+  EXPECT_NE(st.output.find("failed: 2"), std::string::npos) << st.output;
+  EXPECT_NE(st.output.find("pendulum angular speed exceeds max_speed"), std::string::npos) << st.output;
+}
+
+TEST(EndToEnd, BadInputExitsTwoAndCreatesNothing) {
+  const fs::path d = TempDir("bad");
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"[study]\nname = \"b\"\n[robot]\nkind = \"toy1d\"\nalpah = 1.0\n",
+       "b.toml:5:1: robot.alpah: unknown parameter (did you mean \"robot.alpha\"?)"},
+      {"[study]\nname = \"b\"\n[model]\neps_a = -1.0\n",
+       "b.toml:4:1: model.eps_a: expected a value in [0.0, 100.0], found float -1.0"},
+      {"[study]\nname = \"b\"\nduration = 5.0\nwarmup = 6.0\n",
+       "b.toml:4:10: study.warmup: expected a warm-up shorter than study.duration = 5.0, found 6.0"},
+      {"[study]\nname = \"b\"\n[sweep.grid]\n\"controller.eps_c\" = []\n",
+       "b.toml:4:22: controller.eps_c: expected a non-empty list of values, found an empty list"},
+      {"[study]\nname = \"b\"\n[sweep.grid]\n\"controller.nope\" = [1.0]\n",
+       "b.toml:4:1: controller.nope: unknown parameter"},
+      {"[study]\nname = \"b\"\n[robot]\nkind = \"toy1d\"\nalpha = 20.0\n",
+       "b.toml:5:1: robot.alpha: expected a value in [-10.0, 10.0], found float 20.0"},
+      {"[study]\nname = \"b\"\n[robot]\nkind = \"toy1d\"\nalpha = \"x\"\n",
+       "b.toml:5:1: robot.alpha: expected a number, found string \"x\""},
+  };
+  for (const auto& [text, message] : cases) {
+    const fs::path wd = d / "wd";
+    fs::remove_all(wd);
+    fs::create_directories(wd);
+    Write(wd / "b.toml", text);
+    const auto r = Homeo("run b.toml --out out");
+    // Run from inside wd so the message names the file as given.
+    const std::string cmd = "cd " + wd.string() + " && " + HOMEO_BINARY + " run b.toml 2>&1";
+    FILE* p = popen(cmd.c_str(), "r");
+    std::string out;
+    char buf[1024];
+    while (std::size_t n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
+    const int status = pclose(p);
+    EXPECT_EQ(WEXITSTATUS(status), 2) << out;
+    EXPECT_EQ(out, "error: " + message + "\n");
+    EXPECT_FALSE(fs::exists(wd / "runs")) << "something was created for: " << message;
+    (void)r;
+  }
+}
+
+TEST(EndToEnd, BadCommandLines) {
+  EXPECT_EQ(Homeo("frobnicate").code, 2);
+  const auto u = Homeo("run --bogus x.toml");
+  EXPECT_EQ(u.code, 2);
+  EXPECT_NE(u.output.find("unrecognised option '--bogus'"), std::string::npos) << u.output;
+  const auto s = Homeo("status /nonexistent/dir");
+  EXPECT_EQ(s.code, 2);
+  EXPECT_EQ(s.output, "error: /nonexistent/dir is not a directory\n");
+  const fs::path d = TempDir("notrun");
+  const auto n = Homeo("status " + d.string());
+  EXPECT_EQ(n.code, 2);
+  EXPECT_EQ(n.output, "error: " + d.string() + " is not a homeo run directory (no results.sqlite)\n");
+  EXPECT_EQ(Homeo("--help").code, 0);
+  EXPECT_EQ(Homeo("run --help").code, 0);
+}
+
+TEST(EndToEnd, QueryIsReadOnly) {
+  const fs::path d = TempDir("query");
+  Write(d / "s.toml", "[study]\nname = \"q\"\nduration = 1.0\n");
+  ASSERT_EQ(Homeo("run " + (d / "s.toml").string() + " -q --out " + (d / "q").string()).code, 0);
+  const auto w = Homeo("query " + (d / "q").string() + " \"DELETE FROM trials\"");
+  EXPECT_EQ(w.code, 2);
+  EXPECT_NE(w.output.find("readonly"), std::string::npos) << w.output;
+  EXPECT_EQ(Sql(d / "q" / "results.sqlite", "SELECT count(*) FROM trials")[0][0], "1");
+  const auto c = Homeo("query " + (d / "q").string() + " \"SELECT status, \\\"robot.kind\\\" FROM results\" --format csv");
+  EXPECT_EQ(c.code, 0);
+  EXPECT_EQ(c.output, "status,robot.kind\ndone,toy1d\n");
+}
