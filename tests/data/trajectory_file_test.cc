@@ -1,0 +1,107 @@
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include "homeo/data/results_db.h"
+#include "homeo/data/storage_error.h"
+#include "homeo/data/trajectory_file.h"
+
+using namespace homeo::data;
+namespace fs = std::filesystem;
+
+namespace {
+fs::path Tmp(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("homeo_data_" + name + std::to_string(getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+std::vector<SeriesSpec> Layout() {
+  return {{"t", 0, 1, "s", {}}, {"x", 0, 2, "", {"a", "b"}}, {"controller/C", 2, 3, "", {}}};
+}
+}  // namespace
+
+TEST(TrajectoryFile, WritesTmpThenRenamesOnCommit) {
+  const fs::path d = Tmp("commit");
+  const std::string path = (d / "k.h5").string();
+  {
+    TrajectoryFile f(path, Layout(), {"k", 42, "s", "{\"a\": 1}", "0.1", "m1"});
+    EXPECT_TRUE(fs::exists(path + ".tmp"));
+    EXPECT_FALSE(fs::exists(path));
+    for (int c = 0; c < 3; ++c) {
+      TrajectoryChunk ch;
+      ch.data = {{1.0 * c, 1.0 * c + 0.5}, {1, 2, 3, 4}, {1, 2, 3, 4, 5, 6}};
+      f.Append(ch);
+    }
+    f.Commit();
+  }
+  EXPECT_FALSE(fs::exists(path + ".tmp"));
+  ASSERT_TRUE(IsReadableTrajectory(path));
+  std::vector<std::uint64_t> dims;
+  const auto t = ReadDataset(path, "t", &dims);
+  EXPECT_EQ(dims, (std::vector<std::uint64_t>{6}));
+  EXPECT_EQ(t, (std::vector<double>{0, 0.5, 1, 1.5, 2, 2.5}));
+  ReadDataset(path, "x", &dims);
+  EXPECT_EQ(dims, (std::vector<std::uint64_t>{6, 2}));
+  const auto c = ReadDataset(path, "controller/C", &dims);
+  EXPECT_EQ(dims, (std::vector<std::uint64_t>{3, 2, 3}));
+  EXPECT_EQ(c[6], 1.0);
+  EXPECT_EQ(ReadRootAttribute(path, "key"), "k");
+  EXPECT_EQ(ReadRootAttribute(path, "parameters"), "{\"a\": 1}");
+}
+
+TEST(TrajectoryFile, AbandonedFileLeavesNothing) {
+  const fs::path d = Tmp("abandon");
+  const std::string path = (d / "k.h5").string();
+  {
+    TrajectoryFile f(path, Layout(), {"k", 1, "s", "{}", "0.1", "m1"});
+  }
+  EXPECT_TRUE(fs::is_empty(d));
+}
+
+TEST(TrajectoryFile, RejectsPartialRowsAndUnwritableDirectories) {
+  const fs::path d = Tmp("bad");
+  TrajectoryFile f((d / "k.h5").string(), Layout(), {"k", 1, "s", "{}", "0.1", "m1"});
+  TrajectoryChunk ch;
+  ch.data = {{1.0}, {1, 2, 3}, {}};
+  EXPECT_THROW(f.Append(ch), StorageError);
+  EXPECT_THROW(TrajectoryFile("/nonexistent/dir/k.h5", Layout(), {"k", 1, "s", "{}", "", ""}), StorageError);
+  EXPECT_FALSE(IsReadableTrajectory((d / "missing.h5").string()));
+}
+
+TEST(ResultsDb, PlanRecordAndView) {
+  const fs::path d = Tmp("db");
+  const std::string path = (d / "r.sqlite").string();
+  {
+    auto db = ResultsDb::OpenWriter(path);
+    std::vector<PlannedTrial> plan = {{"k1", 11, 0, 0, {{"a.x", 1.5}, {"a.kind", std::string("q")}}},
+                                      {"k2", 12, 0, 1, {{"a.x", 1.5}, {"a.kind", std::string("q")}}}};
+    db.RegisterPlan("s", 1, "h", "text", plan, {"m1", "m2"});
+    EXPECT_EQ(db.Counts().pending, 2);
+    db.Begin();
+    TrialRecord r;
+    r.key = "k1";
+    r.metrics = {{"m1", 0.25}, {"m2", std::nan("")}};
+    db.Record(r);
+    db.Commit();
+    EXPECT_EQ(db.Counts().done, 1);
+    TrialRecord bad;
+    bad.key = "nope";
+    db.Begin();
+    EXPECT_THROW(db.Record(bad), StorageError);
+    db.Commit();
+  }
+  auto rd = ResultsDb::OpenReader(path);
+  const auto t = rd.Query("SELECT key, status, \"a.x\", \"a.kind\", m1, m2 FROM results");
+  ASSERT_EQ(t.rows.size(), 2u);
+  EXPECT_EQ(*t.rows[0][1], "done");
+  EXPECT_EQ(*t.rows[0][2], "1.5");
+  EXPECT_EQ(*t.rows[0][3], "q");
+  EXPECT_EQ(*t.rows[0][4], "0.25");
+  EXPECT_FALSE(t.rows[0][5].has_value());  // NaN metric is NULL
+  EXPECT_EQ(*t.rows[1][1], "pending");
+  EXPECT_THROW(rd.Query("DELETE FROM trials"), StorageError);
+  EXPECT_THROW(ResultsDb::OpenReader((d / "none.sqlite").string()), StorageError);
+}
