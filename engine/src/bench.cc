@@ -3,7 +3,10 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include <unistd.h>
+
 #include <chrono>
+#include <filesystem>
 #include <cstdio>
 #include <iostream>
 #include <thread>
@@ -13,6 +16,9 @@
 #include "homeo/engine/trial.h"
 #include "homeo/learners/homeokinetic.h"
 #include "homeo/robots/physics.h"
+#include "writer.h"
+
+namespace fs = std::filesystem;
 
 namespace homeo::engine {
 namespace {
@@ -44,10 +50,18 @@ double ControllerRate(int n, int m, double seconds) {
 }
 
 /// Whole-trial control steps per second on `threads` threads, each running trials back to back.
-double TrialRate(const std::string& spec_text, int threads, double seconds) {
+/// With `record`, every step is recorded and written to HDF5 by the single writer (files go to a
+/// temporary directory that is removed afterwards); the time includes the writer's last flush.
+double TrialRate(const std::string& spec_text, int threads, double seconds, bool record) {
   const Spec spec = ParseSpecText(spec_text, "<bench>");
   const Trial trial = Expand(spec).front();
-  std::atomic<std::int64_t> steps{0};
+  std::atomic<std::int64_t> steps{0}, counter{0};
+  const fs::path dir = fs::temp_directory_path() / ("homeo-bench-" + std::to_string(::getpid()));
+  std::unique_ptr<Writer> writer;
+  if (record) {
+    fs::create_directories(dir / "trajectories");
+    writer = std::make_unique<Writer>(dir, nullptr);
+  }
   const auto t0 = Clock::now();
   tbb::task_arena arena(threads);
   arena.execute([&] {
@@ -55,17 +69,27 @@ double TrialRate(const std::string& spec_text, int threads, double seconds) {
       robots::PrepareThreadForPhysics();
       TrialOptions o;
       o.study = &spec.study;
-      o.record = false;
-      while (Elapsed(t0) < seconds) steps += RunTrial(trial, o, nullptr).steps;
+      o.record = record;
+      Trial t = trial;
+      while (Elapsed(t0) < seconds) {
+        t.key = trial.key + "-" + std::to_string(counter++);
+        steps += RunTrial(t, o, writer.get()).steps;
+      }
     }, tbb::static_partitioner());
   });
-  return static_cast<double>(steps.load()) / Elapsed(t0);
+  if (writer) {
+    writer->Stop();
+    if (writer->failed()) std::cerr << "warning: bench writer: " << writer->error() << "\n";
+  }
+  const double rate = static_cast<double>(steps.load()) / Elapsed(t0);
+  if (record) fs::remove_all(dir);
+  return rate;
 }
 
 const char* kPendulum = R"(
 [study]
 name = "bench"
-duration = 20.0
+duration = 100.0
 [robot]
 kind = "pendulum"
 )";
@@ -73,7 +97,7 @@ kind = "pendulum"
 const char* kToy = R"(
 [study]
 name = "bench"
-duration = 20.0
+duration = 100.0
 [robot]
 kind = "toy1d"
 )";
@@ -97,11 +121,15 @@ int RunBench(double seconds, const std::string& filter) {
   row("homeokinetic step 1x1", [&] { return ControllerRate(1, 1, seconds); }, 0);
   row("homeokinetic step 4x4", [&] { return ControllerRate(4, 4, seconds); }, 470000);
   row("homeokinetic step 12x12", [&] { return ControllerRate(12, 12, seconds); }, 75000);
-  row("trial toy1d, 1 thread", [&] { return TrialRate(kToy, 1, seconds); }, 0);
-  row("trial pendulum (ODE), 1 thread", [&] { return TrialRate(kPendulum, 1, seconds); }, 0);
-  row("trial pendulum (ODE), " + std::to_string(cores) + " threads",
-      [&] { return TrialRate(kPendulum, cores, seconds); }, 0);
-  std::printf("(trial rows: control steps/s, homeokinetic controller + linear model, no recording)\n");
+  const std::string all = std::to_string(cores) + " threads";
+  row("trial toy1d, 1 thread", [&] { return TrialRate(kToy, 1, seconds, false); }, 0);
+  row("trial toy1d + HDF5 every step, 1 thread", [&] { return TrialRate(kToy, 1, seconds, true); }, 0);
+  row("trial pendulum, 1 thread", [&] { return TrialRate(kPendulum, 1, seconds, false); }, 0);
+  row("trial pendulum + HDF5 every step, 1 thread", [&] { return TrialRate(kPendulum, 1, seconds, true); }, 0);
+  row("trial pendulum, " + all, [&] { return TrialRate(kPendulum, cores, seconds, false); }, 0);
+  row("trial pendulum + HDF5 every step, " + all, [&] { return TrialRate(kPendulum, cores, seconds, true); }, 0);
+  std::printf("(trial rows: control steps/s of whole trials, homeokinetic controller + linear model;\n"
+              " reference: LpzRobots' homeokinetic step alone, ROBOTS.md)\n");
   return 0;
 }
 

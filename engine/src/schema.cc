@@ -26,10 +26,13 @@ void VisitPendulum(V& v, robots::PendulumParams& p) {
          "initial angle θ_0; 0 is upright, ±π hanging");
   v.Real("omega0", p.omega0, -100, 100, "rad/s", "initial angular velocity ω_0");
   v.Real("omega_scale", p.omega_scale, 1e-3, 1e3, "rad/s",
-         "sensor x_3 = ω / omega_scale; also the ω range of the state_coverage grid");
+         "sensor x_3 = ω / omega_scale (2: ω on the scale of cos θ, sin θ in the swing-up)");
   v.Real("sensor_noise", p.sensor_noise, 0, 1, "",
-         "amplitude of uniform noise added to every sensor");
+         "amplitude of uniform noise added to every sensor (0.1 as in LpzRobots; the controller "
+         "escapes rest by amplifying it)");
   v.Real("max_speed", p.max_speed, 1, 1e5, "rad/s", "an angular speed above this fails the trial");
+  v.Real("coverage_omega", p.coverage_omega, 1e-3, 1e3, "rad/s",
+         "metric only: the state_coverage grid (20×20) spans θ ∈ [−π, π], ω ∈ [−coverage_omega, coverage_omega]");
 }
 
 template <class V>

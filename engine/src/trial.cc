@@ -77,7 +77,7 @@ class PendulumMetrics final : public WorldMetrics {
 std::unique_ptr<WorldMetrics> MakeMetrics(const ParamSet& p) {
   const std::string& kind = Str(p, "robot.kind");
   if (kind == "toy1d") return std::make_unique<Toy1dMetrics>();
-  return std::make_unique<PendulumMetrics>(BindPendulum(p).omega_scale);
+  return std::make_unique<PendulumMetrics>(BindPendulum(p).coverage_omega);
 }
 
 bool AllFinite(const Eigen::VectorXd& v) { return v.allFinite(); }

@@ -1,6 +1,8 @@
 #pragma once
 // ODE pendulum (thesis Sec 3.2.5.1, ROBOTS.md): point-like mass m on a massless arm of length l,
-// hinge at the origin about the y axis, θ = 0 upright, θ = ±π hanging. Torque motor.
+// hinge at the origin about the y axis, θ = 0 upright, θ = ±π hanging. Torque motor
+// (torque = max_torque·y with max_torque < m g l), as in LpzRobots' own pendulum example
+// (dω/dt = −sin φ − μω + maxForce·y, maxForce = 0.5 in units of m g l, sensor noise 0.1).
 
 #include <memory>
 
@@ -17,9 +19,20 @@ struct PendulumParams {
   double max_torque = 5.0;  ///< N·m, torque = max_torque · y
   double theta0 = 3.141592653589793;  ///< rad, initial angle (π = hanging at rest)
   double omega0 = 0.0;      ///< rad/s, initial angular velocity
-  double omega_scale = 10.0;  ///< rad/s; sensor ω / omega_scale
-  double sensor_noise = 0.01; ///< amplitude of uniform noise added to each sensor
+  /// rad/s; sensor x_3 = ω / omega_scale. 2 rad/s puts ω on the scale of cos θ, sin θ during the
+  /// swing-up (small swings of amplitude a give sin θ ≈ a, ω ≈ 3.1 a). Measured with the default
+  /// controller, ε_C = ε_A = 0.1, 30 min: 1.5–2.25 made full turns in every seed tried; 4–10 left
+  /// some seeds swinging without a full turn.
+  double omega_scale = 2.0;
+  /// Amplitude of the uniform noise added to each sensor. 0.1 is LpzRobots' default noise strength
+  /// (OdeConfig "noise" and its pendulum example), which the thesis used; the homeokinetic
+  /// controller escapes the resting position by amplifying this noise (thesis Sec 3.2.5.1). With
+  /// 0.01 the pendulum stays near rest for 30 min.
+  double sensor_noise = 0.1;
   double max_speed = 1000.0;  ///< rad/s; faster is a physical fault
+  /// rad/s; the state_coverage metric's grid spans ω ∈ [−coverage_omega, coverage_omega]
+  /// (metric only; independent of the sensor scaling so coverage compares across scalings).
+  double coverage_omega = 6.283185307179586;
 };
 
 class PendulumWorld final : public World {
