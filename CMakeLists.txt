@@ -25,6 +25,7 @@ find_package(Boost 1.74 REQUIRED COMPONENTS program_options)
 find_package(TBB REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)
 
 # Version string stamped into every trial key: change it when physics or learner semantics change.
 set(HOMEO_MODEL_VERSION "homeo-model-1")

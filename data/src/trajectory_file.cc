@@ -1,6 +1,7 @@
 #include "homeo/data/trajectory_file.h"
 
 #include <hdf5.h>
+#include <zlib.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -127,9 +128,11 @@ TrajectoryFile::TrajectoryFile(const std::string& final_path,
     dims[1] = maxdims[1] = static_cast<hsize_t>(snapshot ? s.rows : s.columns);
     dims[2] = maxdims[2] = static_cast<hsize_t>(s.columns);
     maxdims[0] = H5S_UNLIMITED;
-    // ~32 KiB chunks along time.
+    // Producer-chosen chunk rows for time series, else ~32 KiB chunks along time.
     const hsize_t row_bytes = out.row_size * sizeof(double);
-    chunk[0] = std::max<hsize_t>(1, std::min<hsize_t>(4096, 32768 / std::max<hsize_t>(1, row_bytes)));
+    chunk[0] = (!snapshot && s.chunk_rows > 0)
+                   ? static_cast<hsize_t>(s.chunk_rows)
+                   : std::max<hsize_t>(1, std::min<hsize_t>(4096, 32768 / std::max<hsize_t>(1, row_bytes)));
     chunk[1] = dims[1];
     chunk[2] = dims[2];
     Hid space(H5Screate_simple(rank, dims, maxdims), H5Sclose, "H5Screate_simple");
@@ -163,6 +166,19 @@ void TrajectoryFile::Append(const TrajectoryChunk& chunk) {
   for (std::size_t i = 0; i < chunk.data.size(); ++i) {
     auto& s = impl_->series[i];
     const auto& d = chunk.data[i];
+    if (i < chunk.encoded.size() && chunk.encoded[i].rows > 0) {
+      const EncodedBlock& e = chunk.encoded[i];
+      const auto cr = static_cast<std::uint64_t>(s.spec.chunk_rows);
+      if (s.spec.rows > 0 || cr == 0 || e.rows > cr || s.count % cr != 0)
+        throw StorageError("encoded block for " + s.spec.name + " is not one aligned chunk");
+      hsize_t new_dims[2] = {s.count + e.rows, static_cast<hsize_t>(s.spec.columns)};
+      Check(H5Dset_extent(s.dataset.get(), new_dims), "H5Dset_extent");
+      hsize_t offset[2] = {s.count, 0};
+      Check(H5Dwrite_chunk(s.dataset.get(), H5P_DEFAULT, 0, offset, e.bytes.size(), e.bytes.data()),
+            ("write chunk of " + s.spec.name).c_str());
+      s.count += e.rows;
+      continue;
+    }
     if (d.empty()) continue;
     if (d.size() % s.row_size != 0)
       throw StorageError("trajectory chunk for " + s.spec.name + " is not whole rows");
@@ -197,6 +213,71 @@ void TrajectoryFile::Commit() {
   std::filesystem::rename(impl_->tmp_path, final_path_, ec);
   if (ec) throw StorageError("renaming " + impl_->tmp_path + ": " + ec.message());
   impl_->committed = true;
+}
+
+namespace {
+/// One zlib deflate state per producer thread, reset between blocks (initialising one costs a
+/// ~256 KiB allocation and clearing it; per block that dominated the encoding time).
+struct ThreadDeflater {
+  z_stream zs{};
+  bool ok = false;
+  std::vector<unsigned char> shuffled;
+  ThreadDeflater() { ok = deflateInit2(&zs, 1, Z_DEFLATED, 15, 8, Z_DEFAULT_STRATEGY) == Z_OK; }
+  ~ThreadDeflater() {
+    if (ok) deflateEnd(&zs);
+  }
+};
+}  // namespace
+
+void EncodeFullChunks(TrajectoryChunk& chunk, const std::vector<SeriesSpec>& series) {
+  chunk.encoded.resize(series.size());
+  thread_local ThreadDeflater z;
+  if (!z.ok) return;  // the writer's filter pipeline compresses instead
+  std::vector<unsigned char>& shuffled = z.shuffled;
+  for (std::size_t i = 0; i < series.size() && i < chunk.data.size(); ++i) {
+    const SeriesSpec& s = series[i];
+    auto& d = chunk.data[i];
+    const std::size_t full = static_cast<std::size_t>(s.chunk_rows) * static_cast<std::size_t>(s.columns);
+    if (s.rows > 0 || s.chunk_rows <= 0 || d.empty() || d.size() > full ||
+        d.size() % static_cast<std::size_t>(s.columns) != 0)
+      continue;
+    const std::uint64_t rows = d.size() / static_cast<std::size_t>(s.columns);
+    d.resize(full, 0.0);  // a last, partial chunk is stored full-size; HDF5 ignores the excess
+    // HDF5 shuffle filter: byte k of every element, for k = 0..7 in turn (little-endian doubles).
+    const std::size_t n = d.size();
+    shuffled.resize(n * sizeof(double));
+    const auto* src = reinterpret_cast<const unsigned char*>(d.data());
+    for (std::size_t k = 0; k < sizeof(double); ++k)
+      for (std::size_t e = 0; e < n; ++e) shuffled[k * n + e] = src[e * sizeof(double) + k];
+    // One zlib stream in two parts: the six low-order byte planes (mantissa bits, which noisy
+    // doubles leave incompressible) as stored blocks, then the sign/exponent planes deflated.
+    // Any inflater reads it as one stream; it costs a fraction of deflating every plane.
+    z_stream& zs = z.zs;
+    deflateReset(&zs);
+    deflateParams(&zs, 0, Z_DEFAULT_STRATEGY);
+    EncodedBlock& out = chunk.encoded[i];
+    out.bytes.resize(shuffled.size() + shuffled.size() / 64 + 1024);
+    const std::size_t low = 6 * n;
+    zs.next_in = shuffled.data();
+    zs.avail_in = static_cast<uInt>(low);
+    zs.next_out = out.bytes.data();
+    zs.avail_out = static_cast<uInt>(out.bytes.size());
+    int rc = deflate(&zs, Z_NO_FLUSH);
+    if (rc == Z_OK) rc = deflateParams(&zs, 1, Z_RLE);
+    if (rc == Z_OK) {
+      zs.next_in = shuffled.data() + low;
+      zs.avail_in = static_cast<uInt>(shuffled.size() - low);
+      rc = deflate(&zs, Z_FINISH);
+    }
+    const std::size_t produced = out.bytes.size() - zs.avail_out;
+    if (rc != Z_STREAM_END) {  // leave this series to the writer's own filter pipeline
+      out = EncodedBlock{};
+      continue;
+    }
+    out.bytes.resize(produced);
+    out.rows = rows;
+    std::vector<double>().swap(d);
+  }
 }
 
 std::vector<double> ReadDataset(const std::string& path, const std::string& dataset,

@@ -112,11 +112,12 @@ TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* s
   // Trajectory layout: time series first, then snapshot time and parameter snapshots.
   const bool rec = opt.record && sink != nullptr;
   std::vector<data::SeriesSpec> series;
-  series.push_back({"t", 0, 1, "s", {}});
-  series.push_back({"x", 0, n, "", world->SensorNames()});
-  series.push_back({"y", 0, m, "", world->MotorNames()});
-  series.push_back({"xhat", 0, n, "", world->SensorNames()});
-  for (int i = 0; i < ns; ++i) series.push_back({"world/" + state_names[i], 0, 1, state_units[i], {}});
+  const int cr = static_cast<int>(opt.chunk_rows);
+  series.push_back({"t", 0, 1, "s", {}, cr});
+  series.push_back({"x", 0, n, "", world->SensorNames(), cr});
+  series.push_back({"y", 0, m, "", world->MotorNames(), cr});
+  series.push_back({"xhat", 0, n, "", world->SensorNames(), cr});
+  for (int i = 0; i < ns; ++i) series.push_back({"world/" + state_names[i], 0, 1, state_units[i], {}, cr});
   const std::size_t snap_t_index = series.size();
   series.push_back({"snapshot_t", 0, 1, "s", {}});
   const auto params = ctrl->Parameters();
@@ -186,6 +187,7 @@ TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* s
         }
       }
       if (rows_in_chunk >= opt.chunk_rows) {
+        data::EncodeFullChunks(chunk, series);  // compress here, in parallel, not in the writer
         sink->Chunk(trial.key, std::move(chunk));
         chunk = data::TrajectoryChunk{};
         chunk.data.resize(series.size());
@@ -220,6 +222,7 @@ TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* s
   r.wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (rec) {
     r.trajectory = TrajectoryPath(trial.key);
+    data::EncodeFullChunks(chunk, series);
     sink->Finish(trial.key, std::move(chunk), data::TrialRecord(r));
   }
   return run;

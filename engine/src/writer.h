@@ -88,7 +88,7 @@ class Writer final : public TrajectorySink {
   void Handle(WriterMsg& m) {
     switch (m.kind) {
       case WriterMsg::kOpen:
-        files_[m.key] = std::make_unique<data::TrajectoryFile>((dir_ / TrajectoryPath(m.key)).string(), m.series, m.attrs, getenv("HOMEO_DEFLATE") ? atoi(getenv("HOMEO_DEFLATE")) : 4);
+        files_[m.key] = std::make_unique<data::TrajectoryFile>((dir_ / TrajectoryPath(m.key)).string(), m.series, m.attrs);
         break;
       case WriterMsg::kChunk:
         files_.at(m.key)->Append(m.chunk);

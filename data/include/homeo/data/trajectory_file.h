@@ -17,6 +17,9 @@ struct SeriesSpec {
   int columns = 1;
   std::string unit;                       ///< attribute "unit"
   std::vector<std::string> column_names;  ///< attribute "columns" (comma separated), optional
+  /// Rows per HDF5 chunk of a time series (0: chosen here). A producer that sends exactly this
+  /// many rows per TrajectoryChunk can encode them itself (EncodeFullChunks).
+  int chunk_rows = 0;
 };
 
 /// Root attributes of a trajectory file.
@@ -29,17 +32,31 @@ struct TrajectoryAttributes {
   std::string model_version;
 };
 
+/// One full HDF5 chunk of a time series, already shuffled and deflated by its producer.
+struct EncodedBlock {
+  std::vector<unsigned char> bytes;
+  std::uint64_t rows = 0;  ///< rows it holds (≤ chunk_rows); 0: no encoded block for this series
+};
+
 /// A block of rows for every series of a file, row-major, appended together.
 struct TrajectoryChunk {
   std::vector<std::vector<double>> data;  ///< data[i] for series i: whole rows / snapshots
+  std::vector<EncodedBlock> encoded;      ///< encoded[i].rows > 0: series i comes encoded instead
 };
+
+/// Encodes, in the calling (producer) thread, every time series of `chunk` that holds at most
+/// its `chunk_rows` rows (fewer only in a trial's last chunk, padded to full size): HDF5's byte shuffle, then one zlib stream whose six low-order byte
+/// planes are stored and whose two sign/exponent planes are deflated (level 1, run-length
+/// strategy). Any HDF5 reader decodes it with the dataset's standard shuffle + deflate filters.
+/// The writer stores the bytes as they are, so compression runs on the workers in parallel.
+void EncodeFullChunks(TrajectoryChunk& chunk, const std::vector<SeriesSpec>& series);
 
 /// Writer of one trajectory file. Not thread-safe: used by the single writer thread.
 class TrajectoryFile {
  public:
   /// Creates `<final_path>.tmp` with the given datasets and attributes.
   TrajectoryFile(const std::string& final_path, const std::vector<SeriesSpec>& series,
-                 const TrajectoryAttributes& attrs, int deflate_level = 4);
+                 const TrajectoryAttributes& attrs, int deflate_level = 1);
   ~TrajectoryFile();  ///< Abandons an uncommitted file (closed and removed).
   TrajectoryFile(const TrajectoryFile&) = delete;
   TrajectoryFile& operator=(const TrajectoryFile&) = delete;
