@@ -87,10 +87,13 @@ int main(int argc, char** argv) {
           ("threads,j", po::value(&o.threads)->default_value(0), "worker threads (0: all cores)")
           ("max-trials", po::value(&o.max_trials)->default_value(100000), "refuse larger sweeps")
           ("retry-failed", po::bool_switch(&o.retry_failed), "run failed trials again")
+          ("grace", po::value(&o.grace_seconds)->default_value(10.0),
+           "after SIGINT/SIGTERM, seconds running trials may take to finish before they are left pending")
           ("quiet,q", po::bool_switch(&o.quiet), "no progress output");
       pos.add("spec", 1);
       if (!Parse(args, d, pos, vm, "homeo run SPEC [--threads N] [--out DIR]", code)) return code;
       if (o.threads < 0) return Usage("--threads must be >= 0");
+      if (!(o.grace_seconds >= 0)) return Usage("--grace must be >= 0");
       return RunStudy(o);
     }
     if (cmd == "plan") {

@@ -105,3 +105,48 @@ TEST(ResultsDb, PlanRecordAndView) {
   EXPECT_THROW(rd.Query("DELETE FROM trials"), StorageError);
   EXPECT_THROW(ResultsDb::OpenReader((d / "none.sqlite").string()), StorageError);
 }
+
+// Chunks encoded by the producer (shuffle + zlib, stored mantissa planes) and written with
+// H5Dwrite_chunk read back exactly through HDF5's own filters, including a padded last chunk.
+TEST(TrajectoryFile, ProducerEncodedChunksReadBackExactly) {
+  const fs::path d = Tmp("encoded");
+  const std::string path = (d / "e.h5").string();
+  const int rows = 64;
+  std::vector<SeriesSpec> layout = {{"t", 0, 1, "s", {}, rows}, {"x", 0, 3, "", {"a", "b", "c"}, rows},
+                                    {"controller/C", 1, 2, "", {}}};
+  std::vector<double> all_t, all_x;
+  {
+    TrajectoryFile f(path, layout, {"e", 1, "s", "{}", "", ""});
+    std::uint64_t state = 12345;
+    for (int block = 0; block < 4; ++block) {
+      const int n = block < 3 ? rows : 17;  // last block is partial
+      TrajectoryChunk ch;
+      ch.data.resize(3);
+      for (int r = 0; r < n; ++r) {
+        const double t = (block * rows + r) * 0.01;
+        ch.data[0].push_back(t);
+        for (int c = 0; c < 3; ++c) {
+          state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+          ch.data[1].push_back(static_cast<double>(state >> 11) * 0x1.0p-53 - 0.5);
+        }
+      }
+      ch.data[2] = {1.0 * block, 2.0 * block};
+      all_t.insert(all_t.end(), ch.data[0].begin(), ch.data[0].end());
+      all_x.insert(all_x.end(), ch.data[1].begin(), ch.data[1].end());
+      EncodeFullChunks(ch, layout);
+      ASSERT_EQ(ch.encoded.size(), 3u);
+      EXPECT_EQ(ch.encoded[0].rows, static_cast<std::uint64_t>(n));
+      EXPECT_EQ(ch.encoded[1].rows, static_cast<std::uint64_t>(n));
+      EXPECT_TRUE(ch.data[1].empty());
+      EXPECT_EQ(ch.encoded[2].rows, 0u);  // snapshots go through the writer's filters
+      f.Append(ch);
+    }
+    f.Commit();
+  }
+  std::vector<std::uint64_t> dims;
+  EXPECT_EQ(ReadDataset(path, "t", &dims), all_t);
+  EXPECT_EQ(dims, (std::vector<std::uint64_t>{3 * 64 + 17}));
+  EXPECT_EQ(ReadDataset(path, "x", &dims), all_x);
+  EXPECT_EQ(dims, (std::vector<std::uint64_t>{3 * 64 + 17, 3}));
+  EXPECT_EQ(ReadDataset(path, "controller/C", &dims).back(), 6.0);
+}

@@ -12,6 +12,11 @@
 #include <cmath>
 #include <cstring>
 #include <map>
+#include <sstream>
+#include <thread>
+#include <chrono>
+#include <csignal>
+#include <unistd.h>
 #include <random>
 #include <string>
 #include <vector>
@@ -310,4 +315,91 @@ TEST(EndToEnd, QueryIsReadOnly) {
   const auto c = Homeo("query " + (d / "q").string() + " \"SELECT status, \\\"robot.kind\\\" FROM results\" --format csv");
   EXPECT_EQ(c.code, 0);
   EXPECT_EQ(c.output, "status,robot.kind\ndone,toy1d\n");
+}
+
+namespace {
+/// Starts `homeo args...` in the background; returns its pid.
+pid_t Spawn(const std::vector<std::string>& args, const fs::path& log) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    FILE* f = fopen(log.c_str(), "w");
+    dup2(fileno(f), 1);
+    dup2(fileno(f), 2);
+    std::vector<char*> argv;
+    argv.push_back(const_cast<char*>(HOMEO_BINARY));
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv(HOMEO_BINARY, argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+int WaitExit(pid_t pid) {
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+std::string ReadAll(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+const char* kLong = R"([study]
+name = "long"
+repetitions = 6
+duration = 900.0
+record_every = 5
+[robot]
+kind = "pendulum"
+[sweep.grid]
+"controller.eps_c" = [0.05, 0.1]
+)";
+}  // namespace
+
+// SIGINT: no new trials, running ones abandoned after the grace time, exit 130; a second run
+// finishes the rest, and the result equals an uninterrupted run.
+TEST(EndToEnd, InterruptedRunExits130AndResumesToTheSameResults) {
+  const fs::path d = TempDir("interrupt");
+  Write(d / "s.toml", kLong);
+  const pid_t pid = Spawn({"run", (d / "s.toml").string(), "--out", (d / "r").string(), "--grace", "0"}, d / "log");
+  // Wait until at least one trial is done, then interrupt.
+  for (int i = 0; i < 600; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    if (fs::exists(d / "r" / "results.sqlite") &&
+        Sql(d / "r" / "results.sqlite", "SELECT count(*) FROM trials WHERE status = 'done'")[0][0] != "0")
+      break;
+  }
+  kill(pid, SIGINT);
+  EXPECT_EQ(WaitExit(pid), 130) << ReadAll(d / "log");
+  const Rows counts = Sql(d / "r" / "results.sqlite", "SELECT count(*) FROM trials WHERE status = 'done'");
+  EXPECT_LT(std::stoi(counts[0][0]), 12) << "the run was not interrupted";
+  for (const auto& e : fs::directory_iterator(d / "r" / "trajectories"))
+    EXPECT_NE(e.path().extension(), ".tmp") << e.path();
+  EXPECT_EQ(Homeo("run " + (d / "s.toml").string() + " -q --out " + (d / "r").string()).code, 0);
+  ASSERT_EQ(Homeo("run " + (d / "s.toml").string() + " -q --out " + (d / "ref").string()).code, 0);
+  const std::string q = "SELECT key, status, quote(pred_error), quote(state_coverage), quote(full_turns) FROM results";
+  EXPECT_EQ(Sql(d / "r" / "results.sqlite", q), Sql(d / "ref" / "results.sqlite", q));
+  EXPECT_EQ(Sql(d / "r" / "results.sqlite", q).size(), 12u);
+}
+
+TEST(EndToEnd, SecondRunOnABusyDirectoryRefusesNamingThePid) {
+  const fs::path d = TempDir("busy");
+  Write(d / "s.toml", kLong);
+  const pid_t pid = Spawn({"run", (d / "s.toml").string(), "--out", (d / "r").string(), "--grace", "0"}, d / "log");
+  for (int i = 0; i < 200 && !fs::exists(d / "r" / "results.sqlite"); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  const auto r = Homeo("run " + (d / "s.toml").string() + " --out " + (d / "r").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.output, "error: " + (d / "r").string() + " is in use by another homeo process (pid " +
+                          std::to_string(pid) + ")\n");
+  // Readers work while it runs.
+  const auto st = Homeo("status " + (d / "r").string());
+  EXPECT_EQ(st.code, 0) << st.output;
+  kill(pid, SIGINT);
+  EXPECT_EQ(WaitExit(pid), 130) << ReadAll(d / "log");
 }
