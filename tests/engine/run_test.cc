@@ -30,8 +30,9 @@ struct Result {
   std::string output;
 };
 
-Result Homeo(const std::string& args) {
-  const std::string cmd = std::string(HOMEO_BINARY) + " " + args + " 2>&1";
+/// Runs `homeo args` (in directory `cwd` if given) and returns its exit code and output.
+Result Homeo(const std::string& args, const fs::path& cwd = {}) {
+  const std::string cmd = (cwd.empty() ? "" : "cd " + cwd.string() + " && ") + HOMEO_BINARY + " " + args + " 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
   std::string out;
   char buf[4096];
@@ -273,18 +274,11 @@ TEST(EndToEnd, BadInputExitsTwoAndCreatesNothing) {
     fs::remove_all(wd);
     fs::create_directories(wd);
     Write(wd / "b.toml", text);
-    const auto r = Homeo("run b.toml --out out");
     // Run from inside wd so the message names the file as given.
-    const std::string cmd = "cd " + wd.string() + " && " + HOMEO_BINARY + " run b.toml 2>&1";
-    FILE* p = popen(cmd.c_str(), "r");
-    std::string out;
-    char buf[1024];
-    while (std::size_t n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
-    const int status = pclose(p);
-    EXPECT_EQ(WEXITSTATUS(status), 2) << out;
-    EXPECT_EQ(out, "error: " + message + "\n");
+    const auto r = Homeo("run b.toml", wd);
+    EXPECT_EQ(r.code, 2) << r.output;
+    EXPECT_EQ(r.output, "error: " + message + "\n");
     EXPECT_FALSE(fs::exists(wd / "runs")) << "something was created for: " << message;
-    (void)r;
   }
 }
 
