@@ -2,6 +2,7 @@
 
 #include <boost/program_options.hpp>
 
+#include <cctype>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -54,6 +55,13 @@ bool Parse(const std::vector<std::string>& args, po::options_description& desc,
       return false;
     }
     po::notify(vm);
+  } catch (const po::required_option& e) {
+    std::string name = e.get_option_name();
+    while (!name.empty() && name[0] == '-') name.erase(0, 1);
+    for (auto& c : name) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+    std::cerr << "error: missing argument " << name << "\nusage: " << usage << " (see --help)\n";
+    code = kExitBadInput;
+    return false;
   } catch (const po::error& e) {
     std::cerr << "error: " << e.what() << "\nusage: " << usage << " (see --help)\n";
     code = kExitBadInput;

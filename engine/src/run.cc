@@ -367,25 +367,34 @@ int PrintPlan(const std::string& spec_path, int rows, std::int64_t max_trials) {
               << " parameter points x " << spec.study.repetitions << " repetitions), "
               << spec.study.duration << " s simulated each\n";
     if (trials.empty()) return kExitOk;
-    std::cout << "key               rep  seed                 robot.kind";
+    // Columns: key, repetition, seed, robot.kind, then every swept path; widths fit the rows shown.
+    std::vector<std::string> header = {"key", "rep", "seed", "robot.kind"};
     for (const auto& p : trials.front().swept)
-      if (p != "robot.kind") std::cout << "  " << p;
-    std::cout << "\n";
+      if (p != "robot.kind") header.push_back(p);
+    std::vector<std::vector<std::string>> table;
     for (int i = 0; i < rows && i < static_cast<int>(trials.size()); ++i) {
       const auto& t = trials[static_cast<std::size_t>(i)];
-      char buf[64];
-      std::snprintf(buf, sizeof buf, "%s  %3d  %-19llu  ", t.key.c_str(), t.repetition,
-                    static_cast<unsigned long long>(t.seed));
-      std::cout << buf << std::get<std::string>(t.params.at("robot.kind"));
-      for (const auto& p : t.swept) {
-        if (p == "robot.kind") continue;
-        auto it = t.params.find(p);
-        std::cout << "  " << (it == t.params.end() ? "-" : ValueText(it->second));
+      std::vector<std::string> row = {t.key, std::to_string(t.repetition), std::to_string(t.seed),
+                                      std::get<std::string>(t.params.at("robot.kind"))};
+      for (std::size_t c = 4; c < header.size(); ++c) {
+        auto it = t.params.find(header[c]);
+        row.push_back(it == t.params.end() ? "-" : ValueText(it->second));
       }
-      std::cout << "\n";
+      table.push_back(std::move(row));
     }
+    std::vector<std::size_t> width(header.size());
+    for (std::size_t c = 0; c < header.size(); ++c) {
+      width[c] = header[c].size();
+      for (const auto& r : table) width[c] = std::max(width[c], r[c].size());
+    }
+    auto print = [&](const std::vector<std::string>& r) {
+      for (std::size_t c = 0; c < r.size(); ++c)
+        std::cout << r[c] << (c + 1 < r.size() ? std::string(width[c] - r[c].size() + 2, ' ') : "\n");
+    };
+    print(header);
+    for (const auto& r : table) print(r);
     if (static_cast<int>(trials.size()) > rows)
-      std::cout << "... " << trials.size() - static_cast<std::size_t>(rows) << " more\n";
+      std::cout << "... " << trials.size() - static_cast<std::size_t>(rows) << " more (--rows N shows more)\n";
     return kExitOk;
   } catch (const SpecError& e) {
     std::cerr << "error: " << e.what() << "\n";

@@ -397,3 +397,11 @@ TEST(EndToEnd, SecondRunOnABusyDirectoryRefusesNamingThePid) {
   kill(pid, SIGINT);
   EXPECT_EQ(WaitExit(pid), 130) << ReadAll(d / "log");
 }
+
+// Trial keys and seeds are the identity of results on disk: a change to them (or to expansion
+// order) must be deliberate. Regenerate with: homeo plan studies/quickstart.toml --rows 100.
+TEST(EndToEnd, QuickStartPlanMatchesGolden) {
+  const auto r = Homeo("plan studies/quickstart.toml --rows 100", HOMEO_SOURCE_DIR);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(r.output, ReadAll(fs::path(HOMEO_SOURCE_DIR) / "tests/engine/golden/quickstart.plan"));
+}
