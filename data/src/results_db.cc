@@ -268,11 +268,25 @@ void ResultsDb::RegisterPlan(const std::string& study, std::int64_t study_seed,
   }
 }
 
-std::vector<std::pair<std::string, std::string>> ResultsDb::DoneTrials() {
-  std::vector<std::pair<std::string, std::string>> out;
-  Stmt s(impl_->db, "SELECT key, trajectory FROM trials WHERE active = 1 AND status = 'done'");
-  while (s.Step()) out.emplace_back(s.Text(0), s.Text(1));
+std::vector<ResultsDb::DoneTrial> ResultsDb::DoneTrials() {
+  std::vector<DoneTrial> out;
+  Stmt s(impl_->db, "SELECT key, trajectory, steps FROM trials WHERE active = 1 AND status = 'done'");
+  while (s.Step()) out.push_back({s.Text(0), s.Text(1), s.Int(2)});
   return out;
+}
+
+std::vector<std::string> ResultsDb::ActiveKeys() {
+  std::vector<std::string> out;
+  Stmt s(impl_->db, "SELECT key FROM trials WHERE active = 1");
+  while (s.Step()) out.push_back(s.Text(0));
+  return out;
+}
+
+std::optional<std::string> ResultsDb::SpecHash(const std::string& study) {
+  Stmt s(impl_->db, "SELECT spec_hash FROM studies WHERE name = ?");
+  s.Bind(1, study);
+  if (s.Step()) return s.Text(0);
+  return std::nullopt;
 }
 
 void ResultsDb::MarkPending(const std::vector<std::string>& keys, const std::string& why) {

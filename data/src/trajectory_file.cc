@@ -316,12 +316,20 @@ std::string ReadRootAttribute(const std::string& path, const std::string& name) 
   return s;
 }
 
-bool IsReadableTrajectory(const std::string& path) {
+bool IsReadableTrajectory(const std::string& path, std::int64_t expected_rows) {
   QuietHdf5();
-  if (H5Fis_hdf5(path.c_str()) <= 0) return false;
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec) || H5Fis_hdf5(path.c_str()) <= 0) return false;
   hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   if (f < 0) return false;
-  const bool ok = H5Lexists(f, "t", H5P_DEFAULT) > 0;
+  bool ok = H5Lexists(f, "t", H5P_DEFAULT) > 0;
+  if (ok && expected_rows >= 0) {
+    hid_t ds = H5Dopen2(f, "t", H5P_DEFAULT);
+    hid_t sp = ds >= 0 ? H5Dget_space(ds) : -1;
+    ok = sp >= 0 && H5Sget_simple_extent_npoints(sp) == expected_rows;
+    if (sp >= 0) H5Sclose(sp);
+    if (ds >= 0) H5Dclose(ds);
+  }
   H5Fclose(f);
   return ok;
 }

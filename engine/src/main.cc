@@ -3,6 +3,7 @@
 #include <boost/program_options.hpp>
 
 #include <cctype>
+#include <filesystem>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -26,6 +27,7 @@ usage: homeo <command> [options]
 commands:
   plan SPEC              expand a study spec and print its trials (runs nothing)
   run SPEC               run every trial not yet done (resumes an earlier run)
+  resume DIR             continue the run in DIR with the spec stored there
   status DIR             counts by status and the last failures of a run directory
   query DIR "SQL"        run a read-only SQL query on DIR/results.sqlite
   bench                  throughput of the controller step and of whole trials
@@ -102,6 +104,24 @@ int main(int argc, char** argv) {
       if (!Parse(args, d, pos, vm, "homeo run SPEC [--threads N] [--out DIR]", code)) return code;
       if (o.threads < 0) return Usage("--threads must be >= 0");
       if (!(o.grace_seconds >= 0)) return Usage("--grace must be >= 0");
+      return RunStudy(o);
+    }
+    if (cmd == "resume") {
+      po::options_description d("resume options");
+      RunOptions o;
+      d.add_options()("dir", po::value(&o.out_dir)->required(), "run directory")
+          ("threads,j", po::value(&o.threads)->default_value(0), "worker threads (0: all cores)")
+          ("max-trials", po::value(&o.max_trials)->default_value(100000), "refuse larger sweeps")
+          ("retry-failed", po::bool_switch(&o.retry_failed), "run failed trials again")
+          ("grace", po::value(&o.grace_seconds)->default_value(10.0),
+           "after SIGINT/SIGTERM, seconds running trials may take to finish before they are left pending")
+          ("quiet,q", po::bool_switch(&o.quiet), "no progress output");
+      pos.add("dir", 1);
+      if (!Parse(args, d, pos, vm, "homeo resume DIR [--threads N]", code)) return code;
+      if (o.threads < 0) return Usage("--threads must be >= 0");
+      if (!(o.grace_seconds >= 0)) return Usage("--grace must be >= 0");
+      if (!CheckRunDirectory(o.out_dir)) return kExitBadInput;
+      o.spec_path = (std::filesystem::path(o.out_dir) / "study.toml").string();
       return RunStudy(o);
     }
     if (cmd == "plan") {

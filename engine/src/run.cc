@@ -169,16 +169,32 @@ int RunStudy(const RunOptions& opt) {
     std::vector<std::string> metric_names;
     for (const auto& k : kinds)
       for (const auto& m : MetricNames(k)) metric_names.push_back(m);
+    // What changed since the last plan registered in this directory.
+    const std::vector<std::string> before = db.ActiveKeys();
+    const auto before_hash = db.SpecHash(spec.study.name);
     db.RegisterPlan(spec.study.name, spec.study.seed, spec.hash, spec.text, ToPlanned(trials), metric_names);
+    if (!before.empty() && before_hash != spec.hash && !opt.quiet) {
+      std::set<std::string> now;
+      for (const auto& t : trials) now.insert(t.key);
+      std::int64_t unchanged = 0;
+      for (const auto& k : before) unchanged += now.count(k) ? 1 : 0;
+      std::cerr << "homeo: the spec changed since the last run in " << dir.string() << ": "
+                << static_cast<std::int64_t>(now.size()) - unchanged << " trials added, "
+                << static_cast<std::int64_t>(before.size()) - unchanged << " removed, " << unchanged
+                << " unchanged (finished ones are kept)\n";
+    }
 
     // 2. Resume: drop leftover temporary files; a done trial whose file is unreadable runs again.
     for (const auto& e : fs::directory_iterator(dir / "trajectories"))
       if (e.path().extension() == ".tmp") fs::remove(e.path());
     std::set<std::string> done;
     std::vector<std::string> broken;
-    for (const auto& [key, path] : db.DoneTrials()) {
-      if (!path.empty() && !data::IsReadableTrajectory((dir / path).string())) broken.push_back(key);
-      else done.insert(key);
+    for (const auto& d : db.DoneTrials()) {
+      const std::int64_t rows = (d.steps + spec.study.record_every - 1) / spec.study.record_every;
+      if (!d.trajectory.empty() && !data::IsReadableTrajectory((dir / d.trajectory).string(), rows))
+        broken.push_back(d.key);
+      else
+        done.insert(d.key);
     }
     if (!broken.empty()) {
       std::cerr << "note: " << broken.size() << " done trial(s) have a missing or unreadable trajectory file; running them again\n";
@@ -304,7 +320,7 @@ int RunStudy(const RunOptions& opt) {
       if (counts.failed > 0) std::cerr << "homeo: see failures with: homeo status " << dir.string() << "\n";
     }
     if (interrupted) {
-      if (!opt.quiet) std::cerr << "homeo: resume with: homeo run " << opt.spec_path << " --out " << dir.string() << "\n";
+      if (!opt.quiet) std::cerr << "homeo: resume with: homeo resume " << dir.string() << "\n";
       return kExitInterrupted;
     }
     if (!opt.quiet) {
@@ -323,8 +339,7 @@ int RunStudy(const RunOptions& opt) {
   }
 }
 
-namespace {
-bool CheckRunDir(const std::string& dir) {
+bool CheckRunDirectory(const std::string& dir) {
   if (!fs::is_directory(dir)) {
     std::cerr << "error: " << dir << " is not a directory\n";
     return false;
@@ -335,10 +350,9 @@ bool CheckRunDir(const std::string& dir) {
   }
   return true;
 }
-}  // namespace
 
 int PrintStatus(const std::string& dir) {
-  if (!CheckRunDir(dir)) return kExitBadInput;
+  if (!CheckRunDirectory(dir)) return kExitBadInput;
   try {
     auto db = data::ResultsDb::OpenReader((fs::path(dir) / "results.sqlite").string());
     const auto c = db.Counts();
@@ -403,7 +417,7 @@ int PrintPlan(const std::string& spec_path, int rows, std::int64_t max_trials) {
 }
 
 int RunQuery(const std::string& dir, const std::string& sql, const std::string& format) {
-  if (!CheckRunDir(dir)) return kExitBadInput;
+  if (!CheckRunDirectory(dir)) return kExitBadInput;
   if (format != "table" && format != "csv" && format != "json") {
     std::cerr << "error: --format must be table, csv or json, not \"" << format << "\"\n";
     return kExitBadInput;

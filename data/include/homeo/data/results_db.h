@@ -65,8 +65,17 @@ class ResultsDb {
                     const std::string& spec_text, const std::vector<PlannedTrial>& trials,
                     const std::vector<std::string>& metric_names);
 
-  /// Keys and trajectory paths of the active trials that are done.
-  std::vector<std::pair<std::string, std::string>> DoneTrials();
+  /// A done trial: key, trajectory path (relative to the run directory), control steps run.
+  struct DoneTrial {
+    std::string key, trajectory;
+    std::int64_t steps = 0;
+  };
+  /// The active trials that are done.
+  std::vector<DoneTrial> DoneTrials();
+  /// Keys of the trials active in the last registered plan.
+  std::vector<std::string> ActiveKeys();
+  /// Spec hash of the last registered plan of `study`, if any.
+  std::optional<std::string> SpecHash(const std::string& study);
   /// Sets trials back to pending (e.g. their trajectory file is missing).
   void MarkPending(const std::vector<std::string>& keys, const std::string& why);
 

@@ -80,8 +80,8 @@ std::vector<double> ReadDataset(const std::string& path, const std::string& data
                                 std::vector<std::uint64_t>* dims = nullptr);
 /// Reads a string attribute of the root group.
 std::string ReadRootAttribute(const std::string& path, const std::string& name);
-/// True if the file opens as HDF5 and has dataset "t".
-bool IsReadableTrajectory(const std::string& path);
+/// True if the file opens as HDF5 and has dataset "t" (with `expected_rows` rows, if ≥ 0).
+bool IsReadableTrajectory(const std::string& path, std::int64_t expected_rows = -1);
 /// The HDF5 library version, e.g. "1.10.8".
 std::string Hdf5Version();
 

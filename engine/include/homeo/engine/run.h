@@ -28,6 +28,9 @@ struct RunOptions {
 /// Runs (or continues) a study; returns the process exit code. Prints progress to stderr.
 int RunStudy(const RunOptions& opt);
 
+/// True if `dir` is a homeo run directory; otherwise prints why not (one line) and returns false.
+bool CheckRunDirectory(const std::string& dir);
+
 /// `homeo status DIR`.
 int PrintStatus(const std::string& dir);
 
