@@ -3,10 +3,12 @@
 #include <toml++/toml.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -136,7 +138,8 @@ void Flatten(const toml::table& t, const std::string& prefix, const std::string&
       continue;
     }
     if (v.is_array()) Fail(loc, path, "expected a single value, found an array (sweep it under [sweep.grid])");
-    out.push_back({path, ToValue(v, Loc(file, v.source()), path), loc});
+    const SourceLoc vloc = Loc(file, v.source());
+    out.push_back({path, ToValue(v, vloc, path), loc, vloc});
   }
 }
 
@@ -186,7 +189,7 @@ std::vector<SweepAxis> ParseAxes(const toml::node& node, const std::string& wher
       Value val = ToValue(e, eloc, ax.path);
       const std::string canon = ValueText(val);
       if (!seen.insert(canon).second) Fail(eloc, ax.path, "duplicated sweep value " + canon);
-      ax.values.push_back({ax.path, std::move(val), eloc});
+      ax.values.push_back({ax.path, std::move(val), eloc, eloc});
     }
     axes.push_back(std::move(ax));
   }
@@ -226,7 +229,8 @@ Variant ParseVariant(const toml::table& t, const std::string& file, std::size_t 
         const SourceLoc ploc = Loc(file, pk.source());
         CheckPathExists(path, ploc);
         if (pv.is_array() || pv.is_table()) Fail(ploc, path, "expected a single value, found " + Found(pv));
-        v.set.push_back({path, ToValue(pv, Loc(file, pv.source()), path), ploc});
+        const SourceLoc vloc = Loc(file, pv.source());
+        v.set.push_back({path, ToValue(pv, vloc, path), ploc, vloc});
       }
     } else if (key == "grid") {
       v.grid = ParseAxes(node, where + ".grid", file);
@@ -278,6 +282,31 @@ void ParseStudy(const toml::table& t, const std::string& file, StudySettings& s,
     Fail(loc, "study.warmup", "expected a warm-up shorter than study.duration = " + ValueText(Value{s.duration}) +
                                   ", found " + ValueText(Value{s.warmup}));
   }
+}
+
+/// Best-effort key path of a line that failed to parse: the last [table] header above it and the
+/// bare key at the start of the line ("study.seed"), or "" when neither can be told.
+std::string SyntaxErrorKeyPath(const std::string& text, int line) {
+  std::istringstream in(text);
+  std::string l, table;
+  for (int i = 1; std::getline(in, l); ++i) {
+    const auto first = l.find_first_not_of(" \t");
+    const std::string t = first == std::string::npos ? "" : l.substr(first);
+    if (i < line) {
+      if (t.rfind("[", 0) == 0) {  // [table] or [[array.of.tables]]
+        const std::size_t open = t.rfind("[[", 0) == 0 ? 2 : 1;
+        const auto close = t.find(']', open);
+        if (close != std::string::npos) table = t.substr(open, close - open);
+      }
+      continue;
+    }
+    std::size_t n = 0;
+    while (n < t.size() && (std::isalnum(static_cast<unsigned char>(t[n])) || t[n] == '_' || t[n] == '-')) ++n;
+    const std::string key = t.rfind("[", 0) == 0 ? "" : t.substr(0, n);
+    if (table.empty()) return key;
+    return key.empty() ? table : table + "." + key;
+  }
+  return table;
 }
 
 std::uint64_t Hash64(const std::string& s) {
@@ -348,7 +377,9 @@ Spec ParseSpecText(const std::string& text, const std::string& file) {
     root = toml::parse(text, file);
   } catch (const toml::parse_error& e) {
     const SourceLoc loc{file, static_cast<int>(e.source().begin.line), static_cast<int>(e.source().begin.column)};
-    throw SpecError(loc.Str() + ": TOML syntax error: " + std::string(e.description()));
+    const std::string path = SyntaxErrorKeyPath(text, loc.line);
+    throw SpecError(loc.Str() + ": " + (path.empty() ? "" : path + ": ") + "TOML syntax error: " +
+                    std::string(e.description()));
   }
   bool has_name = false, has_study = false;
   for (auto&& [k, node] : root) {
@@ -367,6 +398,7 @@ Spec ParseSpecText(const std::string& text, const std::string& file) {
       for (const auto& a : as) CheckPathExists(a.path, a.loc);
       spec.base.insert(spec.base.end(), as.begin(), as.end());
     } else if (key == "sweep") {
+      spec.sweep_loc = loc;
       auto t = node.as_table();
       if (!t) Fail(loc, "sweep", "expected a table, found " + Found(node));
       for (auto&& [sk, sn] : *t) {
@@ -398,6 +430,9 @@ Spec ParseSpecText(const std::string& text, const std::string& file) {
 }
 
 Spec ParseSpecFile(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw SpecError(path + ":1:1: cannot read the spec file (Is a directory)");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw SpecError(path + ":1:1: cannot read the spec file (" + std::string(std::strerror(errno)) + ")");
   std::ostringstream ss;
@@ -422,8 +457,9 @@ std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials) {
   }
   const std::int64_t total = points * spec.study.repetitions;
   if (total > max_trials)
-    throw SpecError(spec.file + ":1:1: sweep: expected at most " + std::to_string(max_trials) +
-                    " trials (raise it with --max-trials), found " + std::to_string(total));
+    Fail(spec.sweep_loc.line > 0 ? spec.sweep_loc : SourceLoc{spec.file, 1, 1}, "sweep",
+         "expected at most " + std::to_string(max_trials) + " trials (raise it with --max-trials), found " +
+             std::to_string(total));
 
   // Paths that vary across the study, for display.
   std::set<std::string> swept_set;
@@ -473,11 +509,11 @@ std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials) {
             if (it != merged.end()) {
               const Assignment& a = *it->second;
               auto s = std::get_if<std::string>(&a.value);
-              if (!s) Fail(a.loc, a.path, "expected a string, found " + ValueFound(a.value));
+              if (!s) Fail(a.value_loc, a.path, "expected a string, found " + ValueFound(a.value));
               if (std::find(sec.kinds.begin(), sec.kinds.end(), *s) == sec.kinds.end()) {
                 std::string list;
                 for (const auto& k : sec.kinds) list += (list.empty() ? "" : ", ") + std::string("\"") + k + "\"";
-                Fail(a.loc, a.path, "expected one of " + list + ", found string \"" + *s + "\"" + Suggest(*s, sec.kinds));
+                Fail(a.value_loc, a.path, "expected one of " + list + ", found string \"" + *s + "\"" + Suggest(*s, sec.kinds));
               }
               kind = *s;
             }
@@ -499,7 +535,7 @@ std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials) {
                                           "\", found a key of " + sec + ".kind = \"" + other.kind + "\"");
               Fail(a.loc, a.path, "unknown parameter" + Suggest(a.path, AllPaths()));
             }
-            CheckValue(*f, a.value, a.loc);
+            CheckValue(*f, a.value, a.value_loc);
           };
           for (const auto& a : spec.base) check(a);
           for (const auto& a : v.set) check(a);
@@ -507,7 +543,7 @@ std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials) {
             check(*a);
             const std::string sec = path.substr(0, path.find('.'));
             if (path == sec + ".kind") continue;
-            params[path] = CheckValue(*schema.Field(path, kinds[sec]), a->value, a->loc);
+            params[path] = CheckValue(*schema.Field(path, kinds[sec]), a->value, a->value_loc);
           }
           std::string canon;
           for (const auto& [k, val] : params) canon += k + "=" + ValueText(val) + "\n";

@@ -31,7 +31,8 @@ class SpecError : public std::runtime_error {
 struct Assignment {
   std::string path;
   Value value;
-  SourceLoc loc;
+  SourceLoc loc;        ///< where the key is written (unknown-key errors point here)
+  SourceLoc value_loc;  ///< where the value is written (type and range errors point here)
 };
 
 /// One swept parameter: its path and its list of values.
@@ -72,6 +73,7 @@ struct Spec {
   std::vector<SweepAxis> grid;
   std::vector<SweepAxis> zip;
   std::vector<Variant> variants;
+  SourceLoc sweep_loc;  ///< the [sweep] table (size errors point here)
 };
 
 /// A fully resolved parameter set: every applicable field with its value, sorted by path.
