@@ -163,7 +163,7 @@ TEST(EndToEnd, BadInputExitsTwoAndCreatesNothing) {
       {"[study]\nname = \"b\"\n[robot]\nkind = \"toy1d\"\nalpah = 1.0\n",
        "b.toml:5:1: robot.alpah: unknown parameter (did you mean \"robot.alpha\"?)"},
       {"[study]\nname = \"b\"\n[model]\neps_a = -1.0\n",
-       "b.toml:4:1: model.eps_a: expected a value in [0.0, 100.0], found float -1.0"},
+       "b.toml:4:9: model.eps_a: expected a value in [0.0, 100.0], found float -1.0"},
       {"[study]\nname = \"b\"\nduration = 5.0\nwarmup = 6.0\n",
        "b.toml:4:10: study.warmup: expected a warm-up shorter than study.duration = 5.0, found 6.0"},
       {"[study]\nname = \"b\"\n[sweep.grid]\n\"controller.eps_c\" = []\n",
@@ -171,9 +171,9 @@ TEST(EndToEnd, BadInputExitsTwoAndCreatesNothing) {
       {"[study]\nname = \"b\"\n[sweep.grid]\n\"controller.nope\" = [1.0]\n",
        "b.toml:4:1: controller.nope: unknown parameter"},
       {"[study]\nname = \"b\"\n[robot]\nkind = \"toy1d\"\nalpha = 20.0\n",
-       "b.toml:5:1: robot.alpha: expected a value in [-10.0, 10.0], found float 20.0"},
+       "b.toml:5:9: robot.alpha: expected a value in [-10.0, 10.0], found float 20.0"},
       {"[study]\nname = \"b\"\n[robot]\nkind = \"toy1d\"\nalpha = \"x\"\n",
-       "b.toml:5:1: robot.alpha: expected a number, found string \"x\""},
+       "b.toml:5:9: robot.alpha: expected a number, found string \"x\""},
   };
   for (const auto& [text, message] : cases) {
     const fs::path wd = d / "wd";

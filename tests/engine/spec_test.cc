@@ -134,7 +134,7 @@ set = { "robot.kind" = "pendulum", "robot.mass" = 2.0 }
 TEST(Expand, RefusesTooManyTrials) {
   EXPECT_EQ(ErrorOf(std::string(kBase).replace(std::string(kBase).find("repetitions = 2"), 15,
                                                "repetitions = 100000")),
-            "s.toml:1:1: sweep: expected at most 100000 trials (raise it with --max-trials), found "
+            "s.toml:8:2: sweep: expected at most 100000 trials (raise it with --max-trials), found "
             "600000");
 }
 
@@ -143,11 +143,11 @@ TEST(SpecErrors, MessagesNameLocationKeyExpectedAndFound) {
   EXPECT_EQ(ErrorOf("[study]\nname = \"x\"\n[robot]\nkind = \"toy1d\"\nalpah = 2.0\n"),
             "s.toml:5:1: robot.alpah: unknown parameter (did you mean \"robot.alpha\"?)");
   EXPECT_EQ(ErrorOf("[study]\nname = \"x\"\n[robot]\nkind = \"toy1d\"\nalpha = \"big\"\n"),
-            "s.toml:5:1: robot.alpha: expected a number, found string \"big\"");
+            "s.toml:5:9: robot.alpha: expected a number, found string \"big\"");
   EXPECT_EQ(ErrorOf("[study]\nname = \"x\"\n[robot]\nkind = \"toy1d\"\nalpha = 11.0\n"),
-            "s.toml:5:1: robot.alpha: expected a value in [-10.0, 10.0], found float 11.0");
+            "s.toml:5:9: robot.alpha: expected a value in [-10.0, 10.0], found float 11.0");
   EXPECT_EQ(ErrorOf("[study]\nname = \"x\"\n[controller]\neps_c = -0.1\n"),
-            "s.toml:4:1: controller.eps_c: expected a value in [0.0, 100.0], found float -0.1");
+            "s.toml:4:9: controller.eps_c: expected a value in [0.0, 100.0], found float -0.1");
   EXPECT_EQ(ErrorOf("[study]\nname = \"x\"\nduration = 10.0\nwarmup = 10.0\n"),
             "s.toml:4:10: study.warmup: expected a warm-up shorter than study.duration = 10.0, found 10.0");
   EXPECT_EQ(ErrorOf("[study]\nname = \"x\"\n[sweep.grid]\n\"model.eps_a\" = []\n"),
@@ -160,7 +160,7 @@ TEST(SpecErrors, MessagesNameLocationKeyExpectedAndFound) {
             "s.toml:6:1: robot.alpha: expected a key of robot.kind = \"pendulum\", found a key of "
             "robot.kind = \"toy1d\"");
   EXPECT_EQ(ErrorOf("[study]\nname = \"x\"\n[robot]\nkind = \"pendulumm\"\n"),
-            "s.toml:4:1: robot.kind: expected one of \"toy1d\", \"pendulum\", found string "
+            "s.toml:4:8: robot.kind: expected one of \"toy1d\", \"pendulum\", found string "
             "\"pendulumm\" (did you mean \"pendulum\"?)");
   EXPECT_EQ(ErrorOf("[study]\nname = \"x\"\nrepetitons = 2\n"),
             "s.toml:3:1: study.repetitons: unknown key (did you mean \"repetitions\"?)");
