@@ -222,7 +222,7 @@ namespace {
 const char* kLong = R"([study]
 name = "long"
 repetitions = 6
-duration = 900.0
+duration = 3000.0
 record_every = 5
 [robot]
 kind = "pendulum"
@@ -281,4 +281,66 @@ TEST(EndToEnd, QuickStartPlanMatchesGolden) {
   const auto r = Homeo("plan studies/quickstart.toml --rows 100", HOMEO_SOURCE_DIR);
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_EQ(r.output, ReadAll(fs::path(HOMEO_SOURCE_DIR) / "tests/engine/golden/quickstart.plan"));
+}
+
+TEST(EndToEnd, RetryFailedRunsOnlyTheFailedTrialsAgain) {
+  const fs::path d = TempDir("retry");
+  Write(d / "s.toml", R"([study]
+name = "retry"
+duration = 30.0
+[robot]
+kind = "pendulum"
+theta0 = 0.5
+[sweep.grid]
+"robot.max_speed" = [2.0, 1000.0]
+)");
+  const std::string run = "run " + (d / "s.toml").string() + " --out " + (d / "r").string();
+  EXPECT_EQ(Homeo(run).code, 3);
+  const auto again = Homeo(run);
+  EXPECT_EQ(again.code, 3);
+  EXPECT_NE(again.output.find("2 trials, 2 already finished, 0 to run"), std::string::npos) << again.output;
+  const auto retry = Homeo(run + " --retry-failed");
+  EXPECT_EQ(retry.code, 3);  // the failure is deterministic: it fails again
+  EXPECT_NE(retry.output.find("2 trials, 1 already finished, 1 to run"), std::string::npos) << retry.output;
+  EXPECT_EQ(Sql(d / "r" / "results.sqlite", "SELECT status, count(*) FROM trials GROUP BY 1"),
+            (Rows{{"done", "1"}, {"failed", "1"}}));
+}
+
+// A second signal leaves at once; the directory still resumes to the full result.
+TEST(EndToEnd, SecondSignalExitsAtOnceAndTheDirectoryResumes) {
+  const fs::path d = TempDir("twice");
+  Write(d / "s.toml", kLong);
+  const pid_t pid = Spawn({"run", (d / "s.toml").string(), "--out", (d / "r").string()}, d / "log");
+  for (int i = 0; i < 400 && !fs::exists(d / "r" / "results.sqlite"); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  kill(pid, SIGINT);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  const auto t0 = std::chrono::steady_clock::now();
+  kill(pid, SIGINT);
+  EXPECT_EQ(WaitExit(pid), 130) << ReadAll(d / "log");
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.0);
+  const auto r = Homeo("resume " + (d / "r").string() + " -q");
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(Sql(d / "r" / "results.sqlite", "SELECT count(*) FROM trials WHERE status = 'done'")[0][0], "12");
+  EXPECT_EQ(Sql(d / "r" / "results.sqlite", "PRAGMA integrity_check")[0][0], "ok");
+}
+
+TEST(EndToEnd, EditedSpecReusesUnchangedTrialsAndReportsTheChange) {
+  const fs::path d = TempDir("edited");
+  Write(d / "s.toml", kSmall);
+  ASSERT_EQ(Homeo("run " + (d / "s.toml").string() + " -q --out " + (d / "r").string()).code, 0);
+  const Rows before = Sql(d / "r" / "results.sqlite", "SELECT key, quote(pred_error) FROM results WHERE \"controller.eps_c\" = 0.1");
+  std::string edited = kSmall;
+  edited.replace(edited.find("[0.05, 0.1]"), 11, "[0.1, 0.2, 0.3]");
+  Write(d / "s.toml", edited);
+  const auto r = Homeo("run " + (d / "s.toml").string() + " --out " + (d / "r").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("the spec changed since the last run in " + (d / "r").string() +
+                          ": 8 trials added, 4 removed, 4 unchanged (finished ones are kept)"),
+            std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("12 trials, 4 already finished, 8 to run"), std::string::npos) << r.output;
+  EXPECT_EQ(before, Sql(d / "r" / "results.sqlite", "SELECT key, quote(pred_error) FROM results WHERE \"controller.eps_c\" = 0.1"));
+  EXPECT_EQ(Sql(d / "r" / "results.sqlite", "SELECT count(*) FROM results")[0][0], "12");
+  EXPECT_EQ(Sql(d / "r" / "results.sqlite", "SELECT count(*) FROM specs")[0][0], "2");  // both versions kept
 }
