@@ -4,6 +4,7 @@
 #include <zlib.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <utility>
 
@@ -31,6 +32,8 @@ class Hid {
     return *this;
   }
   hid_t get() const { return id_; }
+  /// Gives up ownership without closing.
+  hid_t Release() { return std::exchange(id_, -1); }
   void Reset() {
     if (id_ >= 0 && closer_) closer_(id_);
     id_ = -1;
@@ -47,11 +50,7 @@ void Check(herr_t rc, const char* what) {
 
 /// Silences HDF5's default error stack printing (per thread: Debian's HDF5 is built
 /// thread-safe, with one error stack per thread); errors become StorageError instead.
-/// Also skips HDF5's own at-exit shutdown: every file is closed by its owner before exit, and
-/// that shutdown was seen to loop ("infinite loop closing library") after multi-threaded runs.
 void QuietHdf5() {
-  static const bool once = [] { return H5dont_atexit() >= 0; }();
-  (void)once;
   thread_local bool quiet = false;
   if (!quiet) {
     H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
@@ -206,8 +205,7 @@ void TrajectoryFile::Commit() {
   if (impl_->committed) return;
   Check(H5Fflush(impl_->file.get(), H5F_SCOPE_GLOBAL), "H5Fflush");
   impl_->series.clear();
-  const herr_t rc = H5Fclose(impl_->file.get());
-  impl_->file = Hid();
+  const herr_t rc = H5Fclose(impl_->file.Release());
   if (rc < 0) throw StorageError("HDF5: closing " + impl_->tmp_path + " failed");
   std::error_code ec;
   std::filesystem::rename(impl_->tmp_path, final_path_, ec);
