@@ -2,9 +2,9 @@
 // The single writer of a run directory: owns every open HDF5 trajectory file and the SQLite
 // write connection; workers hand it trajectory chunks and finished trial records by queue.
 
-#include <tbb/concurrent_queue.h>
-
 #include <atomic>
+#include <condition_variable>
+#include <deque>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -18,6 +18,43 @@
 #include "homeo/engine/trial.h"
 
 namespace homeo::engine {
+
+/// A bounded blocking FIFO (mutex + condition variables). One message per chunk of thousands of
+/// steps goes through it, so simplicity beats lock-freedom; and unlike TBB's queue, whose page
+/// recycling goes through an uninstrumented allocator, ThreadSanitizer can check it.
+template <class T>
+class BoundedQueue {
+ public:
+  explicit BoundedQueue(std::size_t capacity) : capacity_(capacity) {}
+  void Push(T&& v) {
+    std::unique_lock<std::mutex> lock(mu_);
+    not_full_.wait(lock, [&] { return items_.size() < capacity_; });
+    items_.push_back(std::move(v));
+    not_empty_.notify_one();
+  }
+  void Pop(T& out) {
+    std::unique_lock<std::mutex> lock(mu_);
+    not_empty_.wait(lock, [&] { return !items_.empty(); });
+    TakeFront(out);
+  }
+  bool TryPop(T& out) {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (items_.empty()) return false;
+    TakeFront(out);
+    return true;
+  }
+
+ private:
+  void TakeFront(T& out) {
+    out = std::move(items_.front());
+    items_.pop_front();
+    not_full_.notify_one();
+  }
+  std::size_t capacity_;
+  std::mutex mu_;
+  std::condition_variable not_empty_, not_full_;
+  std::deque<T> items_;
+};
 
 /// Messages from workers to the single writer thread.
 struct WriterMsg {
@@ -34,7 +71,6 @@ class Writer final : public TrajectorySink {
  public:
   /// `db` may be null: trajectories only (benchmarks).
   Writer(std::filesystem::path dir, data::ResultsDb* db) : dir_(std::move(dir)), db_(db) {
-    queue_.set_capacity(256);
     thread_ = std::thread([this] { Loop(); });
   }
   ~Writer() override { Stop(); }
@@ -46,14 +82,14 @@ class Writer final : public TrajectorySink {
     m.key = key;
     m.series = series;
     m.attrs = attrs;
-    queue_.push(std::move(m));
+    queue_.Push(std::move(m));
   }
   void Chunk(const std::string& key, data::TrajectoryChunk&& chunk) override {
     WriterMsg m;
     m.kind = WriterMsg::kChunk;
     m.key = key;
     m.chunk = std::move(chunk);
-    queue_.push(std::move(m));
+    queue_.Push(std::move(m));
   }
   void Finish(const std::string& key, data::TrajectoryChunk&& last, data::TrialRecord&& rec) override {
     WriterMsg m;
@@ -61,17 +97,18 @@ class Writer final : public TrajectorySink {
     m.key = key;
     m.chunk = std::move(last);
     m.record = std::move(rec);
-    queue_.push(std::move(m));
+    queue_.Push(std::move(m));
   }
   void Abandon(const std::string& key) override {
     WriterMsg m;
     m.kind = WriterMsg::kAbandon;
     m.key = key;
-    queue_.push(std::move(m));
+    queue_.Push(std::move(m));
   }
   void Stop() {
     if (thread_.joinable()) {
-      queue_.push(WriterMsg{});
+      WriterMsg stop;
+      queue_.Push(std::move(stop));
       thread_.join();
     }
   }
@@ -130,7 +167,7 @@ class Writer final : public TrajectorySink {
     bool stop = false;
     while (!stop) {
       WriterMsg m;
-      queue_.pop(m);
+      queue_.Pop(m);
       int handled = 0;
       for (;;) {
         if (m.kind == WriterMsg::kStop) stop = true;
@@ -143,7 +180,7 @@ class Writer final : public TrajectorySink {
             failed_ = true;
           }
         }
-        if (stop || ++handled >= 512 || !queue_.try_pop(m)) break;
+        if (stop || ++handled >= 512 || !queue_.TryPop(m)) break;
       }
       if (!failed_) {
         try {
@@ -160,7 +197,7 @@ class Writer final : public TrajectorySink {
 
   std::filesystem::path dir_;
   data::ResultsDb* db_;
-  tbb::concurrent_bounded_queue<WriterMsg> queue_;
+  BoundedQueue<WriterMsg> queue_{256};
   std::thread thread_;
   std::map<std::string, std::unique_ptr<data::TrajectoryFile>> files_;
   bool in_txn_ = false;

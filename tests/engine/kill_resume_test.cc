@@ -64,9 +64,8 @@ TEST(KillResume, RandomSigkillsLoseAndDuplicateNothing) {
     waitpid(pid, &status, 0);
     ASSERT_TRUE(WIFSIGNALED(status)) << "exited on its own: " << ReadAll(d / "log");
     ++kills;
-    if (fs::exists(fs::path(run) / "results.sqlite"))
-      done_after_kill.push_back(Sql(fs::path(run) / "results.sqlite",
-                                    "SELECT count(*) FROM trials WHERE status = 'done'")[0][0]);
+    done_after_kill.push_back(std::to_string(
+        Count(fs::path(run) / "results.sqlite", "SELECT count(*) FROM trials WHERE status = 'done'")));
   }
   std::string progress;
   for (const auto& n : done_after_kill) progress += n + " ";

@@ -240,9 +240,7 @@ TEST(EndToEnd, InterruptedRunExits130AndResumesToTheSameResults) {
   // Wait until at least one trial is done, then interrupt.
   for (int i = 0; i < 600; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    if (fs::exists(d / "r" / "results.sqlite") &&
-        Sql(d / "r" / "results.sqlite", "SELECT count(*) FROM trials WHERE status = 'done'")[0][0] != "0")
-      break;
+    if (Count(d / "r" / "results.sqlite", "SELECT count(*) FROM trials WHERE status = 'done'") > 0) break;
   }
   kill(pid, SIGINT);
   EXPECT_EQ(WaitExit(pid), 130) << ReadAll(d / "log");
@@ -261,7 +259,7 @@ TEST(EndToEnd, SecondRunOnABusyDirectoryRefusesNamingThePid) {
   const fs::path d = TempDir("busy");
   Write(d / "s.toml", kLong);
   const pid_t pid = Spawn({"run", (d / "s.toml").string(), "--out", (d / "r").string(), "--grace", "0"}, d / "log");
-  for (int i = 0; i < 200 && !fs::exists(d / "r" / "results.sqlite"); ++i)
+  for (int i = 0; i < 200 && Count(d / "r" / "results.sqlite", "SELECT count(*) FROM trials") < 0; ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   const auto r = Homeo("run " + (d / "s.toml").string() + " --out " + (d / "r").string());
@@ -306,23 +304,35 @@ theta0 = 0.5
             (Rows{{"done", "1"}, {"failed", "1"}}));
 }
 
-// A second signal leaves at once; the directory still resumes to the full result.
+// A second signal leaves at once, although the first granted the running trials a minute to
+// finish (each needs several seconds); the directory still resumes to the full result.
 TEST(EndToEnd, SecondSignalExitsAtOnceAndTheDirectoryResumes) {
   const fs::path d = TempDir("twice");
-  Write(d / "s.toml", kLong);
-  const pid_t pid = Spawn({"run", (d / "s.toml").string(), "--out", (d / "r").string()}, d / "log");
-  for (int i = 0; i < 400 && !fs::exists(d / "r" / "results.sqlite"); ++i)
+  Write(d / "s.toml", R"([study]
+name = "twice"
+duration = 36000.0
+record_every = 100
+snapshot_every = 10000
+[robot]
+kind = "pendulum"
+[sweep.grid]
+"controller.eps_c" = [0.05, 0.1]
+)");
+  const pid_t pid = Spawn({"run", (d / "s.toml").string(), "--out", (d / "r").string(), "--grace", "60"}, d / "log");
+  for (int i = 0; i < 400 && Count(d / "r" / "results.sqlite", "SELECT count(*) FROM trials") < 0; ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   kill(pid, SIGINT);
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
   const auto t0 = std::chrono::steady_clock::now();
   kill(pid, SIGINT);
   EXPECT_EQ(WaitExit(pid), 130) << ReadAll(d / "log");
-  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.0);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 20.0);
+  EXPECT_EQ(Count(d / "r" / "results.sqlite", "SELECT count(*) FROM trials WHERE status = 'done'"), 0)
+      << "the trials finished before the second signal: the test proves nothing";
   const auto r = Homeo("resume " + (d / "r").string() + " -q");
   EXPECT_EQ(r.code, 0) << r.output;
-  EXPECT_EQ(Sql(d / "r" / "results.sqlite", "SELECT count(*) FROM trials WHERE status = 'done'")[0][0], "12");
+  EXPECT_EQ(Count(d / "r" / "results.sqlite", "SELECT count(*) FROM trials WHERE status = 'done'"), 2);
   EXPECT_EQ(Sql(d / "r" / "results.sqlite", "PRAGMA integrity_check")[0][0], "ok");
 }
 

@@ -70,6 +70,21 @@ inline Rows Sql(const fs::path& db_path, const std::string& sql) {
   return rows;
 }
 
+/// A single-number query; -1 when it cannot run yet (e.g. the schema is not created).
+inline long Count(const fs::path& db_path, const std::string& sql) {
+  sqlite3* db = nullptr;
+  long out = -1;
+  if (sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) == SQLITE_OK) {
+    sqlite3_busy_timeout(db, 2000);
+    sqlite3_stmt* st = nullptr;
+    if (sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr) == SQLITE_OK && sqlite3_step(st) == SQLITE_ROW)
+      out = sqlite3_column_int64(st, 0);
+    sqlite3_finalize(st);
+  }
+  sqlite3_close(db);
+  return out;
+}
+
 /// Every dataset of an HDF5 file, as raw doubles, by path (read with the HDF5 C API).
 inline std::map<std::string, std::vector<double>> AllDatasets(const fs::path& file) {
   std::map<std::string, std::vector<double>> out;

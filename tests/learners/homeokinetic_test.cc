@@ -23,7 +23,8 @@
 // calloc and realloc interpose libc's and forward to __libc_*; counting is off except inside
 // the measured region, so the rest of the test binary is unaffected. Eigen allocates through
 // std::malloc / std::realloc, and libstdc++'s operator new through malloc.
-#if defined(__GLIBC__) && !defined(__SANITIZE_ADDRESS__) && !defined(HOMEO_NO_MALLOC_HOOK)
+#if defined(__GLIBC__) && !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__) && \
+    !defined(HOMEO_NO_MALLOC_HOOK)
 #define HOMEO_HAVE_MALLOC_HOOK 1
 namespace {
 std::atomic<bool> g_count_allocs{false};
