@@ -3,7 +3,9 @@
 #include <hdf5.h>
 #include <zlib.h>
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <cstdlib>
 #include <filesystem>
 #include <utility>
@@ -13,13 +15,26 @@
 namespace homeo::data {
 namespace {
 
+/// The system error behind a failed HDF5 call, when it is one of the storage errors a user can
+/// act on (disk full, file too large, quota, read-only, I/O error, permission), else "".
+std::string SystemReason() {
+  const int e = errno;
+  switch (e) {
+    case ENOSPC: case EFBIG: case EDQUOT: case EROFS: case EIO: case EACCES:
+      return std::string(" (") + std::strerror(e) + ")";
+    default:
+      return "";
+  }
+}
+
+
 /// RAII owner of an HDF5 identifier with its matching close function.
 class Hid {
  public:
   using Closer = herr_t (*)(hid_t);
   Hid() = default;
   Hid(hid_t id, Closer closer, const char* what) : id_(id), closer_(closer) {
-    if (id_ < 0) throw StorageError(std::string("HDF5: ") + what + " failed");
+    if (id_ < 0) throw StorageError(std::string("HDF5: ") + what + " failed" + SystemReason());
   }
   ~Hid() { Reset(); }
   Hid(Hid&& o) noexcept : id_(std::exchange(o.id_, -1)), closer_(o.closer_) {}
@@ -45,7 +60,7 @@ class Hid {
 };
 
 void Check(herr_t rc, const char* what) {
-  if (rc < 0) throw StorageError(std::string("HDF5: ") + what + " failed");
+  if (rc < 0) throw StorageError(std::string("HDF5: ") + what + " failed" + SystemReason());
 }
 
 /// Silences HDF5's default error stack printing (per thread: Debian's HDF5 is built
@@ -101,6 +116,7 @@ TrajectoryFile::TrajectoryFile(const std::string& final_path,
                                const std::vector<SeriesSpec>& series,
                                const TrajectoryAttributes& attrs, int deflate_level)
     : impl_(std::make_unique<Impl>()), final_path_(final_path) {
+  errno = 0;
   QuietHdf5();
   impl_->tmp_path = final_path + ".tmp";
   // No object timestamps: identical trials give identical files.
@@ -160,6 +176,7 @@ TrajectoryFile::~TrajectoryFile() {
 }
 
 void TrajectoryFile::Append(const TrajectoryChunk& chunk) {
+  errno = 0;
   if (chunk.data.size() != impl_->series.size())
     throw StorageError("trajectory chunk has the wrong number of series");
   for (std::size_t i = 0; i < chunk.data.size(); ++i) {
@@ -203,10 +220,11 @@ void TrajectoryFile::Append(const TrajectoryChunk& chunk) {
 
 void TrajectoryFile::Commit() {
   if (impl_->committed) return;
+  errno = 0;
   Check(H5Fflush(impl_->file.get(), H5F_SCOPE_GLOBAL), "H5Fflush");
   impl_->series.clear();
   const herr_t rc = H5Fclose(impl_->file.Release());
-  if (rc < 0) throw StorageError("HDF5: closing " + impl_->tmp_path + " failed");
+  if (rc < 0) throw StorageError("HDF5: closing " + impl_->tmp_path + " failed" + SystemReason());
   std::error_code ec;
   std::filesystem::rename(impl_->tmp_path, final_path_, ec);
   if (ec) throw StorageError("renaming " + impl_->tmp_path + ": " + ec.message());

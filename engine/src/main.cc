@@ -3,6 +3,8 @@
 #include <boost/program_options.hpp>
 
 #include <cctype>
+#include <cstdlib>
+#include <csignal>
 #include <filesystem>
 #include <iostream>
 #include <string>
@@ -38,6 +40,18 @@ commands:
 exit codes: 0 all done; 1 storage or internal error; 2 bad input (spec or command line);
             3 finished but some trials failed; 130 interrupted.
 )";
+
+/// Leaves with `code`. After a storage error HDF5 may hold a file it can no longer flush, and its
+/// at-exit shutdown would retry (and was seen to crash); by then every store of ours is closed and
+/// every uncommitted trajectory file deleted, so we leave without running at-exit handlers.
+int Finish(int code) {
+  if (code == kExitError) {
+    std::cout.flush();
+    std::cerr.flush();
+    std::_Exit(code);
+  }
+  return code;
+}
 
 int Usage(const std::string& error) {
   std::cerr << "error: " << error << "\n(see 'homeo --help')\n";
@@ -75,6 +89,8 @@ bool Parse(const std::vector<std::string>& args, po::options_description& desc,
 }  // namespace
 
 int main(int argc, char** argv) {
+  // A write past a file-size limit fails with EFBIG (a clean storage error) instead of killing us.
+  std::signal(SIGXFSZ, SIG_IGN);
   if (argc < 2) {
     std::cerr << kUsage;
     return kExitBadInput;
@@ -104,7 +120,7 @@ int main(int argc, char** argv) {
       if (!Parse(args, d, pos, vm, "homeo run SPEC [--threads N] [--out DIR]", code)) return code;
       if (o.threads < 0) return Usage("--threads must be >= 0");
       if (!(o.grace_seconds >= 0)) return Usage("--grace must be >= 0");
-      return RunStudy(o);
+      return Finish(RunStudy(o));
     }
     if (cmd == "resume") {
       po::options_description d("resume options");
@@ -122,7 +138,7 @@ int main(int argc, char** argv) {
       if (!(o.grace_seconds >= 0)) return Usage("--grace must be >= 0");
       if (!CheckRunDirectory(o.out_dir)) return kExitBadInput;
       o.spec_path = (std::filesystem::path(o.out_dir) / "study.toml").string();
-      return RunStudy(o);
+      return Finish(RunStudy(o));
     }
     if (cmd == "plan") {
       po::options_description d("plan options");

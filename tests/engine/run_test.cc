@@ -117,14 +117,19 @@ TEST(EndToEnd, ResumeRunsOnlyWhatIsMissing) {
   Write(d / "s.toml", kSmall);
   ASSERT_EQ(Homeo("run " + (d / "s.toml").string() + " -q --out " + (d / "r").string()).code, 0);
   const Rows before = Sql(d / "r" / "results.sqlite", "SELECT key, quote(pred_error) FROM results");
-  // Lose one trajectory file and leave a stray temporary file: both are repaired.
+  // Lose one trajectory file, truncate another, leave a stray temporary file: all are repaired.
   const fs::path lost = d / "r" / "trajectories" / (before[3][0] + ".h5");
+  const fs::path cut = d / "r" / "trajectories" / (before[5][0] + ".h5");
   fs::remove(lost);
+  fs::resize_file(cut, fs::file_size(cut) / 2);
   Write(d / "r" / "trajectories" / "junk.h5.tmp", "x");
   const auto r = Homeo("run " + (d / "s.toml").string() + " --out " + (d / "r").string());
   ASSERT_EQ(r.code, 0) << r.output;
-  EXPECT_NE(r.output.find("7 already finished, 1 to run"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("note: 2 done trial(s) have a missing or unreadable trajectory file; running them again"),
+            std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("6 already finished, 2 to run"), std::string::npos) << r.output;
   EXPECT_TRUE(fs::exists(lost));
+  EXPECT_EQ(AllDatasets(cut).at("t").size(), 2000u);
   EXPECT_FALSE(fs::exists(d / "r" / "trajectories" / "junk.h5.tmp"));
   EXPECT_EQ(before, Sql(d / "r" / "results.sqlite", "SELECT key, quote(pred_error) FROM results"));
 }
