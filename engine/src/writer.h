@@ -175,9 +175,17 @@ class Writer final : public TrajectorySink {
           try {
             Handle(m);
           } catch (const std::exception& e) {
-            std::lock_guard<std::mutex> g(mu_);
-            error_ = e.what();
-            failed_ = true;
+            {
+              std::lock_guard<std::mutex> g(mu_);
+              error_ = e.what();
+              failed_ = true;
+            }
+            // Trials finished before the failure are whole: keep them if the database still
+            // can (a full disk may refuse this too; then they simply run again on resume).
+            try {
+              CommitBatch();
+            } catch (const std::exception&) {
+            }
           }
         }
         if (stop || ++handled >= 512 || !queue_.TryPop(m)) break;
