@@ -105,39 +105,31 @@ int main(int argc, char** argv) {
   po::variables_map vm;
   po::positional_options_description pos;
   try {
-    if (cmd == "run") {
-      po::options_description d("run options");
+    if (cmd == "run" || cmd == "resume") {
+      const bool resume = cmd == "resume";
+      po::options_description d(cmd + " options");
       RunOptions o;
-      d.add_options()("spec", po::value(&o.spec_path)->required(), "study spec (TOML)")
-          ("out,o", po::value(&o.out_dir), "run directory (default runs/<study name>)")
-          ("threads,j", po::value(&o.threads)->default_value(0), "worker threads (0: all cores)")
+      if (resume)
+        d.add_options()("dir", po::value(&o.out_dir)->required(), "run directory");
+      else
+        d.add_options()("spec", po::value(&o.spec_path)->required(), "study spec (TOML)")(
+            "out,o", po::value(&o.out_dir), "run directory (default runs/<study name>)");
+      d.add_options()("threads,j", po::value(&o.threads)->default_value(0), "worker threads (0: all cores)")
           ("max-trials", po::value(&o.max_trials)->default_value(100000), "refuse larger sweeps")
           ("retry-failed", po::bool_switch(&o.retry_failed), "run failed trials again")
           ("grace", po::value(&o.grace_seconds)->default_value(10.0),
            "after SIGINT/SIGTERM, seconds running trials may take to finish before they are left pending")
           ("quiet,q", po::bool_switch(&o.quiet), "no progress output");
-      pos.add("spec", 1);
-      if (!Parse(args, d, pos, vm, "homeo run SPEC [--threads N] [--out DIR]", code)) return code;
+      pos.add(resume ? "dir" : "spec", 1);
+      if (!Parse(args, d, pos, vm,
+                 resume ? "homeo resume DIR [--threads N]" : "homeo run SPEC [--threads N] [--out DIR]", code))
+        return code;
       if (o.threads < 0) return Usage("--threads must be >= 0");
       if (!(o.grace_seconds >= 0)) return Usage("--grace must be >= 0");
-      return Finish(RunStudy(o));
-    }
-    if (cmd == "resume") {
-      po::options_description d("resume options");
-      RunOptions o;
-      d.add_options()("dir", po::value(&o.out_dir)->required(), "run directory")
-          ("threads,j", po::value(&o.threads)->default_value(0), "worker threads (0: all cores)")
-          ("max-trials", po::value(&o.max_trials)->default_value(100000), "refuse larger sweeps")
-          ("retry-failed", po::bool_switch(&o.retry_failed), "run failed trials again")
-          ("grace", po::value(&o.grace_seconds)->default_value(10.0),
-           "after SIGINT/SIGTERM, seconds running trials may take to finish before they are left pending")
-          ("quiet,q", po::bool_switch(&o.quiet), "no progress output");
-      pos.add("dir", 1);
-      if (!Parse(args, d, pos, vm, "homeo resume DIR [--threads N]", code)) return code;
-      if (o.threads < 0) return Usage("--threads must be >= 0");
-      if (!(o.grace_seconds >= 0)) return Usage("--grace must be >= 0");
-      if (!CheckRunDirectory(o.out_dir)) return kExitBadInput;
-      o.spec_path = (std::filesystem::path(o.out_dir) / "study.toml").string();
+      if (resume) {
+        if (!CheckRunDirectory(o.out_dir)) return kExitBadInput;
+        o.spec_path = (std::filesystem::path(o.out_dir) / "study.toml").string();
+      }
       return Finish(RunStudy(o));
     }
     if (cmd == "plan") {
