@@ -63,6 +63,14 @@ void FullTurns::Add(double theta) {
   }
 }
 
+void PathLength::Add(double x, double y) {
+  if (!std::isfinite(x) || !std::isfinite(y)) return;
+  if (n_ > 0) length_ += std::hypot(x - x_, y - y_);
+  x_ = x;
+  y_ = y;
+  ++n_;
+}
+
 void SignChanges::Add(double v) {
   if (!(v > 0.0) && !(v < 0.0)) return;
   const int s = v > 0.0 ? 1 : -1;

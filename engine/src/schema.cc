@@ -36,6 +36,30 @@ void VisitPendulum(V& v, robots::PendulumParams& p) {
 }
 
 template <class V>
+void VisitRover(V& v, robots::RoverParams& p) {
+  v.Real("terrain.difficulty", p.difficulty, 0, 1, "",
+         "terrain difficulty α: bump height = α·bump_height (0: flat; 1: steepest, still traversable)");
+  v.Real("terrain.bump_height", p.bump_height, 0, 0.5, "m", "peak height of the bumps at α = 1");
+  v.Real("terrain.bump_spacing", p.bump_spacing, 0.5, 20, "m",
+         "distance between bump peaks; the flat channels between them run along x and y");
+  v.Real("terrain.arena_size", p.arena_size, 4, 400, "m",
+         "side of the walled square arena; the coverage grid's cells are twice the rover's diameter (20×20 by default)");
+  v.Real("length", p.length, 0.1, 2, "m", "body capsule length (cylinder part), along x");
+  v.Real("radius", p.radius, 0.05, 1, "m", "body capsule radius");
+  v.Real("body_mass", p.body_mass, 0.1, 100, "kg", "body mass");
+  v.Real("wheel_radius", p.wheel_radius, 0.02, 1, "m", "wheel radius");
+  v.Real("wheel_mass", p.wheel_mass, 0.01, 20, "kg", "mass of each wheel");
+  v.Real("max_wheel_rate", p.max_wheel_rate, 0.1, 100, "rad/s",
+         "wheel rate at motor command ±1; sensors are wheel rates / max_wheel_rate");
+  v.Real("max_torque", p.max_torque, 0, 100, "N·m", "torque limit of each wheel motor");
+  v.Real("sensor_noise", p.sensor_noise, 0, 1, "", "amplitude of uniform noise added to every sensor");
+  v.Real("x0", p.x0, -200, 200, "m", "start position x of the body centre");
+  v.Real("y0", p.y0, -200, 200, "m", "start position y of the body centre");
+  v.Real("yaw0", p.yaw0, -3.141592653589793, 3.141592653589793, "rad", "start heading (0: along +x)");
+  v.Real("max_speed", p.max_speed, 0.1, 1000, "m/s", "a faster body fails the trial");
+}
+
+template <class V>
 void VisitHomeokineticController(V& v, learners::HomeokineticParams& p) {
   v.Real("eps_c", p.eps_c, 0, 100, "", "controller learning rate ε_C (0 freezes C and h)");
   v.Bool("learn_bias", p.learn_bias, "learn the controller bias h");
@@ -127,11 +151,12 @@ Schema BuildSchema() {
   study("snapshot_every", FieldType::kInt, Value{d.snapshot_every}, 1, 1e9, true, "steps",
         "control steps between snapshots of the controller and model parameters");
 
-  SectionDef robot{"robot", {"toy1d", "pendulum"}, "toy1d", {}, "the world: robot and environment"};
+  SectionDef robot{"robot", {"toy1d", "pendulum", "rover"}, "toy1d", {}, "the world: robot and environment"};
   Collect<robots::Toy1dParams>(robot.fields, "robot.", "toy1d",
                                [](auto& v, auto& p) { VisitToy1d(v, p); });
   Collect<robots::PendulumParams>(robot.fields, "robot.", "pendulum",
                                   [](auto& v, auto& p) { VisitPendulum(v, p); });
+  Collect<robots::RoverParams>(robot.fields, "robot.", "rover", [](auto& v, auto& p) { VisitRover(v, p); });
   SectionDef controller{"controller", {"homeokinetic"}, "homeokinetic", {}, "the controller"};
   Collect<learners::HomeokineticParams>(controller.fields, "controller.", "homeokinetic",
                                         [](auto& v, auto& p) { VisitHomeokineticController(v, p); });
@@ -269,6 +294,13 @@ robots::Toy1dParams BindToy1d(const ParamSet& p) {
   Binder b{"robot.", &p};
   VisitToy1d(b, tp);
   return tp;
+}
+
+robots::RoverParams BindRover(const ParamSet& p) {
+  robots::RoverParams rp;
+  Binder b{"robot.", &p};
+  VisitRover(b, rp);
+  return rp;
 }
 
 robots::PendulumParams BindPendulum(const ParamSet& p) {

@@ -10,6 +10,7 @@
 #include "homeo/engine/schema.h"
 #include "homeo/learners/homeokinetic.h"
 #include "homeo/robots/pendulum.h"
+#include "homeo/robots/rover.h"
 #include "homeo/robots/toy1d.h"
 
 #ifndef HOMEO_VERSION
@@ -27,6 +28,7 @@ std::unique_ptr<robots::World> MakeWorld(const ParamSet& p, Rng& rng) {
   const std::string& kind = Str(p, "robot.kind");
   if (kind == "toy1d") return std::make_unique<robots::Toy1dWorld>(BindToy1d(p), rng);
   if (kind == "pendulum") return std::make_unique<robots::PendulumWorld>(BindPendulum(p), rng);
+  if (kind == "rover") return std::make_unique<robots::RoverWorld>(BindRover(p), rng);
   throw SpecError("robot.kind \"" + kind + "\" has no world");  // unreachable after validation
 }
 
@@ -74,9 +76,33 @@ class PendulumMetrics final : public WorldMetrics {
   analysis::FullTurns turns_;
 };
 
+/// Thesis Sec 4.5.1: coverage (percent of grid cells visited by the body centre; cell side twice
+/// the robot's diameter), path length in the plane, and mean planar speed.
+class RoverMetrics final : public WorldMetrics {
+ public:
+  explicit RoverMetrics(const robots::RoverParams& p)
+      : grid_(-p.arena_size / 2, p.arena_size / 2, robots::RoverWorld::CoverageCells(p), -p.arena_size / 2,
+              p.arena_size / 2, robots::RoverWorld::CoverageCells(p)) {}
+  void Add(const Eigen::VectorXd&, const Eigen::VectorXd& s) override {
+    grid_.Add(s[0], s[1]);
+    path_.Add(s[0], s[1]);
+  }
+  void Values(std::vector<std::pair<std::string, double>>& out) const override {
+    out.emplace_back("coverage", 100.0 * grid_.Fraction());
+    out.emplace_back("path_length", path_.Value());
+    const double t = static_cast<double>(std::max<std::int64_t>(path_.Samples() - 1, 1)) * robots::kControlPeriod;
+    out.emplace_back("mean_speed", path_.Value() / t);
+  }
+
+ private:
+  analysis::GridCoverage grid_;
+  analysis::PathLength path_;
+};
+
 std::unique_ptr<WorldMetrics> MakeMetrics(const ParamSet& p) {
   const std::string& kind = Str(p, "robot.kind");
   if (kind == "toy1d") return std::make_unique<Toy1dMetrics>();
+  if (kind == "rover") return std::make_unique<RoverMetrics>(BindRover(p));
   return std::make_unique<PendulumMetrics>(BindPendulum(p).coverage_omega);
 }
 
@@ -87,6 +113,7 @@ bool AllFinite(const Eigen::VectorXd& v) { return v.allFinite(); }
 std::vector<std::string> MetricNames(const std::string& robot_kind) {
   if (robot_kind == "toy1d") return {"pred_error", "sign_changes"};
   if (robot_kind == "pendulum") return {"pred_error", "full_turns", "state_coverage"};
+  if (robot_kind == "rover") return {"pred_error", "coverage", "path_length", "mean_speed"};
   return {"pred_error"};
 }
 
@@ -102,9 +129,9 @@ TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* s
   const int n = world->SensorCount(), m = world->MotorCount();
   auto ctrl = MakeController(trial.params, n, m);
   auto metrics = MakeMetrics(trial.params);
-  const auto state_names = world->StateNames();
-  const auto state_units = world->StateUnits();
-  const int ns = static_cast<int>(state_names.size());
+  const auto groups = world->StateGroups();
+  int ns = 0;
+  for (const auto& g : groups) ns += static_cast<int>(g.columns.size());
 
   const std::int64_t steps = std::llround(st.duration / robots::kControlPeriod);
   const std::int64_t warmup = std::llround(st.warmup / robots::kControlPeriod);
@@ -117,7 +144,10 @@ TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* s
   series.push_back({"x", 0, n, "", world->SensorNames(), cr});
   series.push_back({"y", 0, m, "", world->MotorNames(), cr});
   series.push_back({"xhat", 0, n, "", world->SensorNames(), cr});
-  for (int i = 0; i < ns; ++i) series.push_back({"world/" + state_names[i], 0, 1, state_units[i], {}, cr});
+  // A one-column group is a 1-D dataset (no column names), wider groups are 2-D.
+  for (const auto& g : groups)
+    series.push_back({g.dataset, 0, static_cast<int>(g.columns.size()), g.unit,
+                      g.columns.size() > 1 ? g.columns : std::vector<std::string>{}, cr});
   const std::size_t snap_t_index = series.size();
   series.push_back({"snapshot_t", 0, 1, "s", {}});
   const auto params = ctrl->Parameters();
@@ -174,7 +204,8 @@ TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* s
         chunk.data[1].insert(chunk.data[1].end(), x.data(), x.data() + n);
         chunk.data[2].insert(chunk.data[2].end(), y.data(), y.data() + m);
         chunk.data[3].insert(chunk.data[3].end(), xhat_prev.data(), xhat_prev.data() + n);
-        for (int i = 0; i < ns; ++i) chunk.data[4 + i].push_back(state[i]);
+        for (std::size_t g = 0, k = 0; g < groups.size(); ++g)
+          for (std::size_t c = 0; c < groups[g].columns.size(); ++c) chunk.data[4 + g].push_back(state[static_cast<Eigen::Index>(k++)]);
         ++rows_in_chunk;
       }
       if (step % st.snapshot_every == 0) {

@@ -55,6 +55,18 @@ class FullTurns {
   std::int64_t turns_ = 0;
 };
 
+/// Distance travelled in the plane (m): the sum of the planar steps between successive samples.
+class PathLength {
+ public:
+  void Add(double x, double y);
+  double Value() const { return length_; }
+  std::int64_t Samples() const { return n_; }
+
+ private:
+  double x_ = 0, y_ = 0, length_ = 0;
+  std::int64_t n_ = 0;
+};
+
 /// Number of sign changes of a signal (zeros keep the previous sign).
 class SignChanges {
  public:

@@ -8,6 +8,7 @@
 #include "homeo/engine/spec.h"
 #include "homeo/learners/homeokinetic.h"
 #include "homeo/robots/pendulum.h"
+#include "homeo/robots/rover.h"
 #include "homeo/robots/toy1d.h"
 
 namespace homeo::engine {
@@ -55,5 +56,6 @@ std::string SpecReferenceMarkdown();
 learners::HomeokineticParams BindHomeokinetic(const ParamSet& p, int n, int m);
 robots::Toy1dParams BindToy1d(const ParamSet& p);
 robots::PendulumParams BindPendulum(const ParamSet& p);
+robots::RoverParams BindRover(const ParamSet& p);
 
 }  // namespace homeo::engine

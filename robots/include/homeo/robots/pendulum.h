@@ -48,8 +48,9 @@ class PendulumWorld final : public World {
     return {"cos_theta", "sin_theta", "omega_scaled"};
   }
   std::vector<std::string> MotorNames() const override { return {"torque"}; }
-  std::vector<std::string> StateNames() const override { return {"theta", "omega"}; }
-  std::vector<std::string> StateUnits() const override { return {"rad", "rad/s"}; }
+  std::vector<StateGroup> StateGroups() const override {
+    return {{"world/theta", {"theta"}, "rad"}, {"world/omega", {"omega"}, "rad/s"}};
+  }
   void State(Eigen::VectorXd& s) const override;
   std::optional<WorldFault> Check() const override;
 

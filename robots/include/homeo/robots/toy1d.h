@@ -20,8 +20,7 @@ class Toy1dWorld final : public World {
   int MotorCount() const override { return 1; }
   void Sense(Eigen::VectorXd& x) override { x[0] = x_; }
   void Act(const Eigen::VectorXd& y) override;
-  std::vector<std::string> StateNames() const override { return {}; }
-  std::vector<std::string> StateUnits() const override { return {}; }
+  std::vector<StateGroup> StateGroups() const override { return {}; }
   void State(Eigen::VectorXd&) const override {}
   std::optional<WorldFault> Check() const override;
 

@@ -12,6 +12,13 @@ namespace homeo::robots {
 /// Simulated seconds per control step for every world (100 Hz control).
 inline constexpr double kControlPeriod = 0.01;
 
+/// A block of the world's own recorded state: one trajectory dataset with these columns.
+struct StateGroup {
+  std::string dataset;               ///< e.g. "world/theta" or "pose"
+  std::vector<std::string> columns;  ///< column names ("theta"; "x", "y", "z", "qw", ...)
+  std::string unit;
+};
+
 /// Why a world stopped being physically valid (NaN state, exploding body, ODE error).
 struct WorldFault {
   std::string reason;
@@ -32,10 +39,9 @@ class World {
   /// Names of the sensor and motor channels (HDF5 "columns" attributes).
   virtual std::vector<std::string> SensorNames() const;
   virtual std::vector<std::string> MotorNames() const;
-  /// Names and units of the world's own recorded state (e.g. pendulum "theta" rad, "omega" rad/s).
-  virtual std::vector<std::string> StateNames() const = 0;
-  virtual std::vector<std::string> StateUnits() const = 0;
-  /// Writes the world's own state (size StateNames().size()).
+  /// Layout of the world's own recorded state (pendulum θ and ω; a body's pose, ...).
+  virtual std::vector<StateGroup> StateGroups() const = 0;
+  /// Writes the world's own state: the columns of every group, in order.
   virtual void State(Eigen::VectorXd& s) const = 0;
   /// A fault if the world left its valid physical range; nullopt while all is well.
   virtual std::optional<WorldFault> Check() const = 0;

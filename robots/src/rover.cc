@@ -1,0 +1,223 @@
+#include "homeo/robots/rover.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <numbers>
+#include <vector>
+
+#include "ode_world.h"
+
+namespace homeo::robots {
+namespace {
+
+/// Contact material of a geom (ROBOTS.md): roughness r, hardness k, elasticity e, slip s.
+struct Material {
+  double roughness, hardness, elasticity, slip;
+};
+constexpr Material kPlastic{0.8, 40.0, 0.5, 0.01};
+constexpr Material kRubber40{3.0, 40.0, 0.95, 0.0};
+
+constexpr int kMaxContacts = 10;  // per geom pair
+constexpr double kHeightfieldStep = 0.25;  // m between terrain samples
+
+}  // namespace
+
+struct RoverWorld::Impl {
+  detail::OdeWorld world;
+  dSpaceID space = nullptr;
+  dJointGroupID contacts = nullptr;
+  dHeightfieldDataID terrain_data = nullptr;
+  std::vector<dGeomID> static_geoms;
+  dBodyID body = nullptr;
+  std::array<dBodyID, 4> wheels{};
+  std::array<dJointID, 4> hinges{};
+  std::vector<dGeomID> robot_geoms;
+  Material ground = kPlastic, rubber = kRubber40;
+
+  ~Impl() {
+    for (dJointID j : hinges)
+      if (j) dJointDestroy(j);
+    if (contacts) dJointGroupDestroy(contacts);
+    for (dGeomID g : robot_geoms) dGeomDestroy(g);
+    for (dGeomID g : static_geoms) dGeomDestroy(g);
+    if (terrain_data) dGeomHeightfieldDataDestroy(terrain_data);
+    for (dBodyID b : wheels)
+      if (b) dBodyDestroy(b);
+    if (body) dBodyDestroy(body);
+    if (space) dSpaceDestroy(space);
+  }
+
+  // Contact joints between touching geoms, with the pair's material (ROBOTS.md formulas).
+  static void NearCallback(void* data, dGeomID a, dGeomID b) {
+    auto* self = static_cast<Impl*>(data);
+    dBodyID ba = dGeomGetBody(a), bb = dGeomGetBody(b);
+    if (!ba && !bb) return;  // two static geoms
+    if (ba && bb && dAreConnected(ba, bb)) return;
+    dContact c[kMaxContacts];
+    const int n = dCollide(a, b, kMaxContacts, &c[0].geom, sizeof(dContact));
+    if (n == 0) return;
+    const auto* ma = static_cast<const Material*>(dGeomGetData(a));
+    const auto* mb = static_cast<const Material*>(dGeomGetData(b));
+    const double dt = kControlPeriod;
+    const double k1 = ma->hardness, k2 = mb->hardness;
+    const double kp = 100.0 * k1 * k2 / (k1 + k2);
+    const double kd = 50.0 * ((1 - ma->elasticity) * k2 + (1 - mb->elasticity) * k1) / (k1 + k2);
+    for (int i = 0; i < n; ++i) {
+      dSurfaceParameters& s = c[i].surface;
+      s.mode = dContactSoftERP | dContactSoftCFM | dContactApprox1 | dContactSlip1 | dContactSlip2;
+      s.mu = ma->roughness * mb->roughness;
+      s.soft_erp = dt * kp / (dt * kp + kd);
+      s.soft_cfm = 1.0 / (dt * kp + kd);
+      s.slip1 = s.slip2 = ma->slip + mb->slip;
+      dJointID j = dJointCreateContact(self->world.id(), self->contacts, &c[i]);
+      dJointAttach(j, ba, bb);
+    }
+  }
+};
+
+int RoverWorld::CoverageCells(const RoverParams& p) {
+  return std::max(1, static_cast<int>(std::lround(p.arena_size / (2.0 * Diameter(p)))));
+}
+
+double RoverWorld::TerrainHeight(double x, double y) const {
+  // Regular bumps: zero along the lines x, y = k·spacing (channels), peaks of α·bump_height
+  // halfway between them.
+  const double w = 2 * std::numbers::pi / p_.bump_spacing;
+  return p_.difficulty * p_.bump_height * 0.25 * (1 - std::cos(w * x)) * (1 - std::cos(w * y));
+}
+
+RoverWorld::RoverWorld(const RoverParams& p, Rng& rng) : p_(p), rng_(rng), impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  dWorldID w = m.world.id();
+  dWorldSetGravity(w, 0, 0, -9.81);
+  m.space = dHashSpaceCreate(nullptr);
+  m.contacts = dJointGroupCreate(0);
+
+  // Terrain: a heightfield (ODE's trimesh is not thread-safe in this build), z up.
+  const int samples = static_cast<int>(std::lround(p_.arena_size / kHeightfieldStep)) + 1;
+  std::vector<double> heights(static_cast<std::size_t>(samples) * samples);
+  double hmax = 0.0;
+  for (int j = 0; j < samples; ++j)
+    for (int i = 0; i < samples; ++i) {
+      const double x = -p_.arena_size / 2 + i * p_.arena_size / (samples - 1);
+      const double y = p_.arena_size / 2 - j * p_.arena_size / (samples - 1);  // local z = −world y
+      const double h = TerrainHeight(x, y);
+      heights[static_cast<std::size_t>(j) * samples + i] = h;
+      hmax = std::max(hmax, h);
+    }
+  m.terrain_data = dGeomHeightfieldDataCreate();
+  dGeomHeightfieldDataBuildDouble(m.terrain_data, heights.data(), 1, p_.arena_size, p_.arena_size, samples,
+                                  samples, 1.0, 0.0, 1.0, 0);
+  dGeomHeightfieldDataSetBounds(m.terrain_data, 0.0, hmax);
+  dGeomID hf = dCreateHeightfield(m.space, m.terrain_data, 1);
+  dMatrix3 r;
+  dRFromAxisAndAngle(r, 1, 0, 0, std::numbers::pi / 2);  // heightfield's local y becomes world z
+  dGeomSetRotation(hf, r);
+  dGeomSetData(hf, &m.ground);
+  m.static_geoms.push_back(hf);
+  // Walls.
+  const double half = p_.arena_size / 2, t = 0.5, hw = 1.0 + hmax;
+  const double walls[4][5] = {{half + t / 2, 0, t, p_.arena_size + 2 * t, hw},
+                              {-half - t / 2, 0, t, p_.arena_size + 2 * t, hw},
+                              {0, half + t / 2, p_.arena_size + 2 * t, t, hw},
+                              {0, -half - t / 2, p_.arena_size + 2 * t, t, hw}};
+  for (const auto& wl : walls) {
+    dGeomID g = dCreateBox(m.space, wl[2], wl[3], wl[4]);
+    dGeomSetPosition(g, wl[0], wl[1], wl[4] / 2);
+    dGeomSetData(g, &m.ground);
+    m.static_geoms.push_back(g);
+  }
+
+  // Body: capsule along x. Wheels: spheres on hinges about the body's y axis.
+  const double cy = std::cos(p_.yaw0), sy = std::sin(p_.yaw0);
+  auto world_of = [&](double bx, double by) { return std::array<double, 2>{p_.x0 + cy * bx - sy * by, p_.y0 + sy * bx + cy * by}; };
+  const double z0 = TerrainHeight(p_.x0, p_.y0) + p_.wheel_radius + 0.133 + 0.01;
+  m.body = dBodyCreate(w);
+  dMass mass;
+  dMassSetCapsuleTotal(&mass, p_.body_mass, 1, p_.radius, p_.length);
+  dBodySetMass(m.body, &mass);
+  dBodySetPosition(m.body, p_.x0, p_.y0, z0);
+  dRFromAxisAndAngle(r, 0, 0, 1, p_.yaw0);
+  dBodySetRotation(m.body, r);
+  dGeomID cap = dCreateCapsule(m.space, p_.radius, p_.length);
+  dGeomSetBody(cap, m.body);
+  dMatrix3 to_x;
+  dRFromAxisAndAngle(to_x, 0, 1, 0, std::numbers::pi / 2);  // capsule axis z -> body x
+  dGeomSetOffsetRotation(cap, to_x);
+  dGeomSetData(cap, &m.ground);  // the body is plastic
+  m.robot_geoms.push_back(cap);
+  const double offsets[4][2] = {{p_.length / 2, 0.30}, {p_.length / 2, -0.30}, {-p_.length / 2, 0.30}, {-p_.length / 2, -0.30}};
+  for (int i = 0; i < 4; ++i) {
+    const auto xy = world_of(offsets[i][0], offsets[i][1]);
+    const double zw = z0 - 0.133;
+    dBodyID wb = dBodyCreate(w);
+    dMass wm;
+    dMassSetSphereTotal(&wm, p_.wheel_mass, p_.wheel_radius);
+    dBodySetMass(wb, &wm);
+    dBodySetPosition(wb, xy[0], xy[1], zw);
+    dBodySetRotation(wb, r);
+    dGeomID g = dCreateSphere(m.space, p_.wheel_radius);
+    dGeomSetBody(g, wb);
+    dGeomSetData(g, &m.rubber);
+    m.robot_geoms.push_back(g);
+    dJointID h = dJointCreateHinge(w, nullptr);
+    dJointAttach(h, wb, m.body);  // rate = wheel relative to body about the axle
+    dJointSetHingeAnchor(h, xy[0], xy[1], zw);
+    dJointSetHingeAxis(h, -sy, cy, 0);
+    dJointSetHingeParam(h, dParamFMax, p_.max_torque);
+    dJointSetHingeParam(h, dParamVel, 0.0);
+    m.wheels[static_cast<std::size_t>(i)] = wb;
+    m.hinges[static_cast<std::size_t>(i)] = h;
+  }
+}
+
+RoverWorld::~RoverWorld() = default;
+
+std::vector<std::string> RoverWorld::SensorNames() const {
+  return {"rate_front_left", "rate_front_right", "rate_rear_left", "rate_rear_right"};
+}
+std::vector<std::string> RoverWorld::MotorNames() const {
+  return {"motor_front_left", "motor_front_right", "motor_rear_left", "motor_rear_right"};
+}
+std::vector<StateGroup> RoverWorld::StateGroups() const {
+  return {{"pose", {"x", "y", "z", "qw", "qx", "qy", "qz"}, "m; unit quaternion"},
+          {"world/velocity", {"vx", "vy"}, "m/s"}};
+}
+
+void RoverWorld::Sense(Eigen::VectorXd& x) {
+  for (int i = 0; i < 4; ++i)
+    x[i] = dJointGetHingeAngleRate(impl_->hinges[static_cast<std::size_t>(i)]) / p_.max_wheel_rate +
+           rng_.Uniform(-p_.sensor_noise, p_.sensor_noise);
+}
+
+void RoverWorld::Act(const Eigen::VectorXd& y) {
+  for (int i = 0; i < 4; ++i)
+    dJointSetHingeParam(impl_->hinges[static_cast<std::size_t>(i)], dParamVel,
+                        std::clamp(y[i], -1.0, 1.0) * p_.max_wheel_rate);
+  dSpaceCollide(impl_->space, impl_.get(), &Impl::NearCallback);
+  impl_->world.Step(kControlPeriod);
+  dJointGroupEmpty(impl_->contacts);
+}
+
+void RoverWorld::State(Eigen::VectorXd& s) const {
+  const dReal* pos = dBodyGetPosition(impl_->body);
+  const dReal* q = dBodyGetQuaternion(impl_->body);
+  const dReal* v = dBodyGetLinearVel(impl_->body);
+  s << pos[0], pos[1], pos[2], q[0], q[1], q[2], q[3], v[0], v[1];
+}
+
+std::optional<WorldFault> RoverWorld::Check() const {
+  const dReal* pos = dBodyGetPosition(impl_->body);
+  const dReal* v = dBodyGetLinearVel(impl_->body);
+  for (int i = 0; i < 3; ++i)
+    if (!std::isfinite(pos[i]) || !std::isfinite(v[i])) return WorldFault{"rover state is not finite"};
+  if (std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) > p_.max_speed)
+    return WorldFault{"rover speed exceeds max_speed"};
+  const double half = p_.arena_size / 2 + 1.0;
+  if (std::abs(pos[0]) > half || std::abs(pos[1]) > half) return WorldFault{"rover left the arena"};
+  if (pos[2] < TerrainHeight(pos[0], pos[1]) - 1.0) return WorldFault{"rover fell through the terrain"};
+  return std::nullopt;
+}
+
+}  // namespace homeo::robots
