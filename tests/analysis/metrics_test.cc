@@ -56,3 +56,55 @@ TEST(SignChanges, CountsChangesAndSkipsZeros) {
   for (double v : {1.0, 2.0, 0.0, -1.0, -2.0, 0.0, 3.0, 3.0, -0.1}) s.Add(v);
   EXPECT_EQ(s.Value(), 3);
 }
+
+// Coverage and path length on synthetic paths (thesis Sec 4.5.1 metrics): a 20×20 grid of 2 m
+// cells over a 40 m arena, fed at 100 Hz.
+namespace {
+struct Track {
+  GridCoverage grid{-20, 20, 20, -20, 20, 20};
+  PathLength path;
+  void Add(double x, double y) {
+    grid.Add(x, y);
+    path.Add(x, y);
+  }
+};
+}  // namespace
+
+TEST(RoverMetrics, StraightLine) {
+  Track t;
+  for (int i = 0; i <= 1000; ++i) t.Add(-9.0 + 18.0 * i / 1000.0, 0.5);  // x from -9 to 9 at y = 0.5
+  EXPECT_NEAR(t.path.Value(), 18.0, 1e-9);
+  EXPECT_EQ(t.grid.VisitedCells(), 10);  // cells [-10,-8) ... [8,10) in one row
+}
+
+TEST(RoverMetrics, Circle) {
+  Track t;
+  const double r = 5.0;
+  for (int i = 0; i <= 100000; ++i) {
+    const double a = 2 * kPi * i / 100000.0;
+    t.Add(r * std::cos(a) + 0.1, r * std::sin(a) + 0.1);  // off the grid lines
+  }
+  EXPECT_NEAR(t.path.Value(), 2 * kPi * r, 1e-3);
+  // Cells crossed by a circle of radius 5 centred just off a grid corner: 5 per quadrant (the
+  // arc runs through the 2-m cells at radius 4-6 from the corner; counted independently in Python
+  // as floor((x + 20) / 2), floor((y + 20) / 2) over the same points).
+  EXPECT_EQ(t.grid.VisitedCells(), 20);
+}
+
+TEST(RoverMetrics, PathAlongACellBoundaryCountsOneSideOnly) {
+  Track t;
+  for (int i = 0; i <= 1000; ++i) t.Add(-3.9 + 7.8 * i / 1000.0, 2.0);  // exactly on y = 2
+  EXPECT_NEAR(t.path.Value(), 7.8, 1e-9);
+  EXPECT_EQ(t.grid.VisitedCells(), 4);  // the boundary belongs to the upper row only
+}
+
+TEST(RoverMetrics, LeavingAndReenteringACellCountsItOnce) {
+  Track t;
+  for (int k = 0; k < 5; ++k) {
+    for (int i = 0; i <= 100; ++i) t.Add(1.0 + 2.0 * i / 100.0, 1.0);   // cell (0,0) -> (1,0)
+    for (int i = 0; i <= 100; ++i) t.Add(3.0 - 2.0 * i / 100.0, 1.0);   // and back
+  }
+  EXPECT_EQ(t.grid.VisitedCells(), 2);
+  EXPECT_NEAR(t.path.Value(), 20.0, 1e-9);
+  EXPECT_DOUBLE_EQ(t.grid.Fraction(), 2.0 / 400.0);
+}

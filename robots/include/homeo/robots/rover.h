@@ -24,7 +24,7 @@ struct RoverParams {
   double wheel_mass = 1.0;     ///< kg per wheel
   double max_wheel_rate = 15.0;  ///< rad/s at motor command ±1 (sensor = rate / max_wheel_rate)
   double max_torque = 3.0;     ///< N·m per wheel motor
-  double sensor_noise = 0.0;   ///< amplitude of uniform noise added to each sensor
+  double sensor_noise = 0.1;   ///< amplitude of uniform noise added to each sensor (LpzRobots default)
   // start pose
   double x0 = 0.0, y0 = 0.0;   ///< m, start position of the body centre
   double yaw0 = 0.0;           ///< rad, start heading (0: along +x)
