@@ -3,6 +3,8 @@
 #include <sqlite3.h>
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <set>
 #include <utility>
@@ -293,15 +295,31 @@ void ResultsDb::MarkPending(const std::vector<std::string>& keys, const std::str
   if (keys.empty()) return;
   Begin();
   Stmt s(impl_->db, "UPDATE trials SET status = 'pending', finished_at = NULL WHERE key = ?");
+  Stmt m(impl_->db, "DELETE FROM metrics WHERE trial_key = ?");
   for (const auto& k : keys) {
     s.Bind(1, k);
     s.Run();
+    m.Bind(1, k);
+    m.Run();
     Event("rerun", k + ": " + why);
   }
   Commit();
 }
 
 void ResultsDb::Record(const TrialRecord& r) {
+  // All of a trial's rows or none: a failure half-way must not leave it 'done' with metrics
+  // missing when the batch around it commits.
+  impl_->Exec("SAVEPOINT record;");
+  try {
+    RecordRows(r);
+  } catch (...) {
+    sqlite3_exec(impl_->db, "ROLLBACK TO record; RELEASE record;", nullptr, nullptr, nullptr);
+    throw;
+  }
+  impl_->Exec("RELEASE record;");
+}
+
+void ResultsDb::RecordRows(const TrialRecord& r) {
   sqlite3* db = impl_->db;
   Stmt up(db,
           "UPDATE trials SET status = ?, steps = ?, wall_time = ?, error = ?, error_step = ?, "
@@ -370,13 +388,31 @@ ResultsDb::Table ResultsDb::Query(const std::string& sql) {
   for (int i = 0; i < n; ++i) t.columns.emplace_back(sqlite3_column_name(s.get(), i));
   while (s.Step()) {
     std::vector<std::optional<std::string>> row;
+    std::vector<char> kinds;
     for (int i = 0; i < n; ++i) {
-      if (s.IsNull(i))
+      const int type = sqlite3_column_type(s.get(), i);
+      if (type == SQLITE_NULL) {
         row.emplace_back(std::nullopt);
-      else
+        kinds.push_back('n');
+      } else if (type == SQLITE_FLOAT) {
+        // Shortest text that reads back to the same double (SQLite's own text keeps 15 digits).
+        const double v = sqlite3_column_double(s.get(), i);
+        char buf[40];
+        for (int prec = 15; prec <= 17; ++prec) {
+          std::snprintf(buf, sizeof buf, "%.*g", prec, v);
+          if (std::strtod(buf, nullptr) == v) break;
+        }
+        std::string text = buf;
+        if (std::isfinite(v) && text.find_first_of(".eE") == std::string::npos) text += ".0";
+        row.emplace_back(std::move(text));
+        kinds.push_back(std::isfinite(v) ? 'r' : 't');
+      } else {
         row.emplace_back(s.Text(i));
+        kinds.push_back(type == SQLITE_INTEGER ? 'i' : 't');
+      }
     }
     t.rows.push_back(std::move(row));
+    t.kinds.push_back(std::move(kinds));
   }
   return t;
 }

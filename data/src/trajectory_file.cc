@@ -288,6 +288,7 @@ void EncodeFullChunks(TrajectoryChunk& chunk, const std::vector<SeriesSpec>& ser
     const std::size_t produced = out.bytes.size() - zs.avail_out;
     if (rc != Z_STREAM_END) {  // leave this series to the writer's own filter pipeline
       out = EncodedBlock{};
+      d.resize(static_cast<std::size_t>(rows) * static_cast<std::size_t>(s.columns));  // drop the padding
       continue;
     }
     out.bytes.resize(produced);

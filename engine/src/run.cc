@@ -20,6 +20,7 @@
 #include <iostream>
 #include <limits>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -43,13 +44,27 @@ extern "C" void OnSignal(int) {
   if (g_signals.fetch_add(1) >= 1) _exit(kExitInterrupted);  // second signal: leave at once
 }
 
-void InstallSignalHandlers() {
-  struct sigaction sa{};
-  sa.sa_handler = OnSignal;
-  sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
-}
+/// Installs the SIGINT/SIGTERM handlers of a run for its lifetime; restores the previous ones.
+class SignalScope {
+ public:
+  SignalScope() {
+    g_signals = 0;
+    struct sigaction sa{};
+    sa.sa_handler = OnSignal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, &old_int_);
+    sigaction(SIGTERM, &sa, &old_term_);
+  }
+  ~SignalScope() {
+    sigaction(SIGINT, &old_int_, nullptr);
+    sigaction(SIGTERM, &old_term_, nullptr);
+  }
+  SignalScope(const SignalScope&) = delete;
+  SignalScope& operator=(const SignalScope&) = delete;
+
+ private:
+  struct sigaction old_int_{}, old_term_{};
+};
 
 /// Exclusive lock on <dir>/.lock holding our PID; refuses if another process has it.
 class DirLock {
@@ -150,9 +165,16 @@ int RunStudy(const RunOptions& opt) {
     std::cerr << "error: " << dir.string() << " exists and is not a directory\n";
     return kExitBadInput;
   }
-  if (fs::exists(dir) && !fs::is_empty(dir) && !fs::exists(dir / "results.sqlite")) {
-    std::cerr << "error: " << dir.string() << " is not empty and is not a homeo run directory (no results.sqlite)\n";
-    return kExitBadInput;
+  // A directory with anything but homeo's own files and no results.sqlite is someone else's. (A
+  // first run killed before it created its database leaves only homeo files: that resumes.)
+  if (fs::is_directory(dir) && !fs::exists(dir / "results.sqlite")) {
+    static const std::set<std::string> ours = {"trajectories", ".lock", "study.toml", "study.toml.tmp",
+                                               "results.sqlite-journal", "results.sqlite-wal", "results.sqlite-shm"};
+    for (const auto& e : fs::directory_iterator(dir))
+      if (!ours.count(e.path().filename().string())) {
+        std::cerr << "error: " << dir.string() << " is not empty and is not a homeo run directory (no results.sqlite)\n";
+        return kExitBadInput;
+      }
   }
 
   try {
@@ -213,7 +235,8 @@ int RunStudy(const RunOptions& opt) {
     }
     const std::int64_t total = static_cast<std::int64_t>(trials.size());
     const std::int64_t already = total - static_cast<std::int64_t>(todo.size());
-    const int threads = opt.threads > 0 ? opt.threads : static_cast<int>(std::thread::hardware_concurrency());
+    const int threads =
+        opt.threads > 0 ? opt.threads : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
     if (!opt.quiet) {
       std::cerr << "homeo: study \"" << spec.study.name << "\": " << total << " trials, " << already
                 << " already finished, " << todo.size() << " to run on " << threads << " thread(s) -> "
@@ -221,8 +244,7 @@ int RunStudy(const RunOptions& opt) {
     }
 
     // 3. Run on the pool; the main thread shows progress and watches for signals.
-    g_signals = 0;
-    InstallSignalHandlers();
+    SignalScope signals;
     std::atomic<bool> stop_new{false}, abort_running{false};
     std::atomic<std::int64_t> sim_steps{0}, run_done{0}, run_failed{0};
     Writer writer(dir, &db);
@@ -235,34 +257,43 @@ int RunStudy(const RunOptions& opt) {
     // Worker threads are joined before we return (finalize): no TBB thread outlives the run.
     tbb::task_scheduler_handle tbb_handle{tbb::attach{}};
     std::thread pool([&] {
-      tbb::task_arena arena(threads);
-      arena.execute([&] {
-        tbb::parallel_for(
-            tbb::blocked_range<std::size_t>(0, todo.size(), 1),
-            [&](const tbb::blocked_range<std::size_t>& r) {
-              robots::PrepareThreadForPhysics();
-              for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                if (stop_new.load() || writer.failed()) return;
-                try {
-                  TrialRun tr = RunTrial(*todo[i], topt, &writer);
-                  sim_steps += tr.steps;
-                  if (!tr.interrupted) (tr.record.failed ? run_failed : run_done).fetch_add(1);
-                } catch (...) {
-                  std::lock_guard<std::mutex> g(err_mu);
-                  if (!worker_error) worker_error = std::current_exception();
-                  stop_new = true;
+      try {
+        tbb::task_arena arena(threads);
+        arena.execute([&] {
+          tbb::parallel_for(
+              tbb::blocked_range<std::size_t>(0, todo.size(), 1),
+              [&](const tbb::blocked_range<std::size_t>& r) {
+                robots::PrepareThreadForPhysics();
+                for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                  if (stop_new.load() || writer.failed()) return;
+                  try {
+                    TrialRun tr = RunTrial(*todo[i], topt, &writer);
+                    sim_steps += tr.steps;
+                    if (!tr.interrupted) (tr.record.failed ? run_failed : run_done).fetch_add(1);
+                  } catch (const std::exception& e) {
+                    // A failed trial is a value: record it, go on with the sweep.
+                    data::TrialRecord rec;
+                    rec.key = todo[i]->key;
+                    rec.failed = true;
+                    rec.error = std::string("internal error: ") + e.what();
+                    writer.Finish(rec.key, data::TrajectoryChunk{}, std::move(rec));
+                    run_failed.fetch_add(1);
+                  }
                 }
-              }
-            },
-            tbb::simple_partitioner());
-      });
+              },
+              tbb::simple_partitioner());
+        });
+      } catch (...) {
+        std::lock_guard<std::mutex> g(err_mu);
+        worker_error = std::current_exception();
+      }
       finished = true;
     });
 
     const bool tty = isatty(STDERR_FILENO) && !opt.quiet;
     const auto start = std::chrono::steady_clock::now();
     auto last_line = start;
-    std::chrono::steady_clock::time_point first_signal{};
+    std::optional<std::chrono::steady_clock::time_point> first_signal;
     auto progress = [&](bool final) {
       const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       const std::int64_t d = run_done + run_failed;
@@ -286,16 +317,19 @@ int RunStudy(const RunOptions& opt) {
     while (!finished.load()) {
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
       const auto now = std::chrono::steady_clock::now();
-      if (g_signals.load() > 0 && !stop_new.load()) {
+      if (g_signals.load() > 0 && !first_signal) {
         stop_new = true;
         first_signal = now;
         if (!opt.quiet)
           std::cerr << (tty ? "\n" : "") << "homeo: interrupted; finishing running trials (up to "
                     << opt.grace_seconds << " s), press Ctrl-C again to stop at once\n";
       }
-      if (stop_new.load() && g_signals.load() > 0 &&
-          std::chrono::duration<double>(now - first_signal).count() > opt.grace_seconds)
+      if (first_signal && std::chrono::duration<double>(now - *first_signal).count() > opt.grace_seconds)
         abort_running = true;
+      if (writer.failed()) {  // nothing more can be stored: stop the running trials too
+        stop_new = true;
+        abort_running = true;
+      }
       if (tty ? now - last_line > std::chrono::milliseconds(200) : now - last_line > std::chrono::seconds(5)) {
         progress(false);
         last_line = now;
@@ -312,8 +346,6 @@ int RunStudy(const RunOptions& opt) {
     }
     const bool interrupted = g_signals.load() > 0;
     const auto counts = db.Counts();
-    std::signal(SIGINT, SIG_DFL);
-    std::signal(SIGTERM, SIG_DFL);
     if (!opt.quiet) {
       std::cerr << "homeo: " << counts.done << " done, " << counts.failed << " failed, " << counts.pending
                 << " pending\n";
@@ -445,14 +477,11 @@ int RunQuery(const std::string& dir, const std::string& sql, const std::string& 
         for (std::size_t i = 0; i < t.columns.size(); ++i) {
           std::cout << (i ? ", " : "") << ValueText(Value{t.columns[i]}) << ": ";
           const auto& c = t.rows[k][i];
-          if (!c) {
+          const char kind = t.kinds[k][i];
+          if (!c)
             std::cout << "null";
-          } else {
-            char* end = nullptr;
-            std::strtod(c->c_str(), &end);
-            const bool num = !c->empty() && end && *end == '\0';
-            std::cout << (num ? *c : ValueText(Value{*c}));
-          }
+          else
+            std::cout << (kind == 'i' || kind == 'r' ? *c : ValueText(Value{*c}));
         }
         std::cout << "}";
       }

@@ -227,6 +227,9 @@ Variant ParseVariant(const toml::table& t, const std::string& file, std::size_t 
       for (auto&& [pk, pv] : *st) {
         const std::string path(pk.str());
         const SourceLoc ploc = Loc(file, pk.source());
+        if (pv.is_table())
+          Fail(ploc, where + ".set." + path,
+               "expected a parameter path = value; write the full path as a quoted key, e.g. \"robot.kind\" = \"toy1d\"");
         CheckPathExists(path, ploc);
         if (pv.is_array() || pv.is_table()) Fail(ploc, path, "expected a single value, found " + Found(pv));
         const SourceLoc vloc = Loc(file, pv.source());
@@ -276,7 +279,7 @@ void ParseStudy(const toml::table& t, const std::string& file, StudySettings& s,
     else if (key == "record_every") s.record_every = std::get<std::int64_t>(v);
     else if (key == "snapshot_every") s.snapshot_every = std::get<std::int64_t>(v);
   }
-  if (s.warmup >= s.duration) {
+  if (s.warmup >= s.duration || std::llround(s.warmup / 0.01) >= std::llround(s.duration / 0.01)) {
     SourceLoc loc = Loc(file, t.source());
     if (auto w = t.get("warmup")) loc = Loc(file, w->source());
     Fail(loc, "study.warmup", "expected a warm-up shorter than study.duration = " + ValueText(Value{s.duration}) +
@@ -410,9 +413,9 @@ Spec ParseSpecText(const std::string& text, const std::string& file) {
           CheckZip(spec.zip, "sweep.zip");
         } else if (skey == "variants") {
           auto arr = sn.as_array();
+          if (arr && arr->empty()) Fail(sloc, "sweep.variants", "expected at least one variant, found an empty list");
           if (!arr || !arr->is_array_of_tables())
             Fail(sloc, "sweep.variants", "expected an array of tables ([[sweep.variants]]), found " + Found(sn));
-          if (arr->empty()) Fail(sloc, "sweep.variants", "expected at least one variant, found an empty list");
           for (std::size_t i = 0; i < arr->size(); ++i)
             spec.variants.push_back(ParseVariant(*arr->get(i)->as_table(), file, i));
         } else {
@@ -445,21 +448,29 @@ std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials) {
   std::vector<Variant> variants = spec.variants;
   if (variants.empty()) variants.push_back(Variant{"", {}, {}, {}, {}});
 
-  // Count first so a huge grid is refused before anything is built.
+  // Count first so a huge grid is refused before anything is built (saturating: no overflow).
+  auto sat_mul = [](std::int64_t a, std::int64_t b) {
+    std::int64_t r;
+    return __builtin_mul_overflow(a, b, &r) ? INT64_MAX : r;
+  };
+  auto sat_add = [](std::int64_t a, std::int64_t b) {
+    std::int64_t r;
+    return __builtin_add_overflow(a, b, &r) ? INT64_MAX : r;
+  };
   std::int64_t points = 0;
   for (const auto& v : variants) {
     std::int64_t n = 1;
     for (const auto* axes : {&spec.grid, &v.grid})
-      for (const auto& ax : *axes) n = std::min<std::int64_t>(n * static_cast<std::int64_t>(ax.values.size()), INT64_MAX / 1024);
-    if (!spec.zip.empty()) n *= static_cast<std::int64_t>(spec.zip.front().values.size());
-    if (!v.zip.empty()) n *= static_cast<std::int64_t>(v.zip.front().values.size());
-    points += n;
+      for (const auto& ax : *axes) n = sat_mul(n, static_cast<std::int64_t>(ax.values.size()));
+    if (!spec.zip.empty()) n = sat_mul(n, static_cast<std::int64_t>(spec.zip.front().values.size()));
+    if (!v.zip.empty()) n = sat_mul(n, static_cast<std::int64_t>(v.zip.front().values.size()));
+    points = sat_add(points, n);
   }
-  const std::int64_t total = points * spec.study.repetitions;
+  const std::int64_t total = sat_mul(points, spec.study.repetitions);
   if (total > max_trials)
     Fail(spec.sweep_loc.line > 0 ? spec.sweep_loc : SourceLoc{spec.file, 1, 1}, "sweep",
          "expected at most " + std::to_string(max_trials) + " trials (raise it with --max-trials), found " +
-             std::to_string(total));
+             (total == INT64_MAX ? std::string("more than 9.2e18") : std::to_string(total)));
 
   // Paths that vary across the study, for display.
   std::set<std::string> swept_set;

@@ -162,7 +162,7 @@ TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* s
       chunk.data[i].reserve(row * (i < snap_t_index ? opt.chunk_rows : opt.chunk_rows / 16 + 1));
     }
   };
-  std::size_t rows_in_chunk = 0;
+  std::size_t rows_in_chunk = 0, snaps_in_chunk = 0;
   if (rec) {
     data::TrajectoryAttributes attrs{trial.key, trial.seed, "", ParamsJson(trial.params), HOMEO_VERSION,
                                      HOMEO_MODEL_VERSION};
@@ -176,7 +176,7 @@ TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* s
   y.setZero();
   analysis::Mean pred;
   std::optional<std::string> failure;
-  std::int64_t step = 0;
+  std::int64_t step = 0, fail_step = -1;  // fail_step: index of the control step that failed
   for (; step < steps; ++step) {
     if (opt.abort && (step & 255) == 0 && opt.abort->load(std::memory_order_relaxed)) {
       run.interrupted = true;
@@ -185,11 +185,13 @@ TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* s
     world->Sense(x);
     if (!AllFinite(x)) {
       failure = "sensor values are not finite";
+      fail_step = step;
       break;
     }
     ctrl->Step(x, y);
     if (!AllFinite(y) || !ctrl->Finite()) {
       failure = "controller state is not finite";
+      fail_step = step;
       break;
     }
     if (ns > 0) world->State(state);
@@ -209,6 +211,7 @@ TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* s
         ++rows_in_chunk;
       }
       if (step % st.snapshot_every == 0) {
+        ++snaps_in_chunk;
         chunk.data[snap_t_index].push_back(static_cast<double>(step) * robots::kControlPeriod);
         for (std::size_t i = 0; i < params.size(); ++i) {
           const Eigen::MatrixXd& mat = *params[i].value;
@@ -224,13 +227,23 @@ TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* s
         chunk.data.resize(series.size());
         reserve();
         rows_in_chunk = 0;
+        snaps_in_chunk = 0;
+      } else if (snaps_in_chunk >= opt.chunk_rows) {
+        // Snapshots far more frequent than rows (e.g. record_every ≫ snapshot_every): send them
+        // alone so memory stays bounded; the time series keep filling their aligned chunk.
+        data::TrajectoryChunk snaps;
+        snaps.data.resize(series.size());
+        for (std::size_t i = snap_t_index; i < series.size(); ++i) std::swap(snaps.data[i], chunk.data[i]);
+        sink->Chunk(trial.key, std::move(snaps));
+        snaps_in_chunk = 0;
       }
     }
     xhat_prev = ctrl->Prediction();
     world->Act(y);
     if (auto fault = world->Check()) {
       failure = fault->reason;
-      ++step;  // the step that produced the fault
+      fail_step = step;
+      ++step;  // this step was simulated
       break;
     }
   }
@@ -244,7 +257,7 @@ TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* s
   r.failed = failure.has_value();
   if (failure) {
     r.error = *failure;
-    r.error_step = step;
+    r.error_step = fail_step;
   }
   r.metrics.emplace_back("pred_error", pred.Value());
   metrics->Values(r.metrics);

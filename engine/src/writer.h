@@ -133,7 +133,7 @@ class Writer final : public TrajectorySink {
       case WriterMsg::kFinish: {
         auto it = files_.find(m.key);
         if (it != files_.end()) {
-          it->second->Append(m.chunk);
+          if (!m.chunk.data.empty()) it->second->Append(m.chunk);
           it->second->Commit();  // HDF5 renamed into place before the trial becomes done
           files_.erase(it);
         }

@@ -86,7 +86,7 @@ TEST(KillResume, RandomSigkillsLoseAndDuplicateNothing) {
   // Bit-identical to an uninterrupted run of the same spec.
   const std::string ref = (d / "ref").string();
   ASSERT_EQ(Homeo("run " + spec + " --out " + ref + " --threads 2 -q").code, 0);
-  const std::string q = "SELECT t.key, t.status, m.name, quote(m.value) FROM trials t JOIN metrics m "
+  const std::string q = "SELECT t.key, t.status, m.name, m.value FROM trials t JOIN metrics m "
                         "ON m.trial_key = t.key ORDER BY 1, 3";
   EXPECT_EQ(Sql(db, q), Sql(fs::path(ref) / "results.sqlite", q));
   const auto a = AllTrajectories(run), b = AllTrajectories(ref);

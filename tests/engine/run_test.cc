@@ -38,7 +38,7 @@ TEST(EndToEnd, SameStudyOnOneAndTwoThreadsIsBitIdentical) {
   const auto r2 = Homeo("run " + (d / "s.toml").string() + " --threads 2 --out " + (d / "two").string());
   ASSERT_EQ(r2.code, 0) << r2.output;
   const std::string q =
-      "SELECT t.key, t.status, m.name, quote(m.value) FROM trials t JOIN metrics m ON m.trial_key = t.key "
+      "SELECT t.key, t.status, m.name, m.value FROM trials t JOIN metrics m ON m.trial_key = t.key "
       "ORDER BY t.key, m.name";
   const Rows a = Sql(d / "one" / "results.sqlite", q), b = Sql(d / "two" / "results.sqlite", q);
   ASSERT_EQ(a.size(), 4u * 2u + 4u * 3u + 4u * 4u);  // toy1d: 2 metrics, pendulum: 3, rover: 4
@@ -105,18 +105,18 @@ TEST(EndToEnd, QuickStartRunsAndIsReadableWithoutHomeo) {
     EXPECT_NE(e.path().extension(), ".tmp") << e.path();
 
   // Running again does nothing and changes nothing.
-  const Rows before = Sql(d / "qs" / "results.sqlite", "SELECT key, quote(pred_error) FROM results");
+  const Rows before = Sql(d / "qs" / "results.sqlite", "SELECT key, pred_error FROM results");
   const auto again = Homeo("run " + std::string(HOMEO_SOURCE_DIR) + "/studies/quickstart.toml --out " + (d / "qs").string());
   ASSERT_EQ(again.code, 0) << again.output;
   EXPECT_NE(again.output.find("36 already finished, 0 to run"), std::string::npos) << again.output;
-  EXPECT_EQ(before, Sql(d / "qs" / "results.sqlite", "SELECT key, quote(pred_error) FROM results"));
+  EXPECT_EQ(before, Sql(d / "qs" / "results.sqlite", "SELECT key, pred_error FROM results"));
 }
 
 TEST(EndToEnd, ResumeRunsOnlyWhatIsMissing) {
   const fs::path d = TempDir("resume");
   Write(d / "s.toml", kSmall);
   ASSERT_EQ(Homeo("run " + (d / "s.toml").string() + " -q --out " + (d / "r").string()).code, 0);
-  const Rows before = Sql(d / "r" / "results.sqlite", "SELECT key, quote(pred_error) FROM results");
+  const Rows before = Sql(d / "r" / "results.sqlite", "SELECT key, pred_error FROM results");
   // Lose one trajectory file, truncate another, leave a stray temporary file: all are repaired.
   const fs::path lost = d / "r" / "trajectories" / (before[3][0] + ".h5");
   const fs::path cut = d / "r" / "trajectories" / (before[5][0] + ".h5");
@@ -131,7 +131,7 @@ TEST(EndToEnd, ResumeRunsOnlyWhatIsMissing) {
   EXPECT_TRUE(fs::exists(lost));
   EXPECT_EQ(AllDatasets(cut).at("t").size(), 2000u);
   EXPECT_FALSE(fs::exists(d / "r" / "trajectories" / "junk.h5.tmp"));
-  EXPECT_EQ(before, Sql(d / "r" / "results.sqlite", "SELECT key, quote(pred_error) FROM results"));
+  EXPECT_EQ(before, Sql(d / "r" / "results.sqlite", "SELECT key, pred_error FROM results"));
 }
 
 TEST(EndToEnd, FailedTrialsAreRecordedAndGiveExitThree) {
@@ -255,7 +255,7 @@ TEST(EndToEnd, InterruptedRunExits130AndResumesToTheSameResults) {
     EXPECT_NE(e.path().extension(), ".tmp") << e.path();
   EXPECT_EQ(Homeo("run " + (d / "s.toml").string() + " -q --out " + (d / "r").string()).code, 0);
   ASSERT_EQ(Homeo("run " + (d / "s.toml").string() + " -q --out " + (d / "ref").string()).code, 0);
-  const std::string q = "SELECT key, status, quote(pred_error), quote(state_coverage), quote(full_turns) FROM results";
+  const std::string q = "SELECT key, status, pred_error, state_coverage, full_turns FROM results";
   EXPECT_EQ(Sql(d / "r" / "results.sqlite", q), Sql(d / "ref" / "results.sqlite", q));
   EXPECT_EQ(Sql(d / "r" / "results.sqlite", q).size(), 12u);
 }
@@ -345,7 +345,7 @@ TEST(EndToEnd, EditedSpecReusesUnchangedTrialsAndReportsTheChange) {
   const fs::path d = TempDir("edited");
   Write(d / "s.toml", kSmall);
   ASSERT_EQ(Homeo("run " + (d / "s.toml").string() + " -q --out " + (d / "r").string()).code, 0);
-  const Rows before = Sql(d / "r" / "results.sqlite", "SELECT key, quote(pred_error) FROM results WHERE \"controller.eps_c\" = 0.1");
+  const Rows before = Sql(d / "r" / "results.sqlite", "SELECT key, pred_error FROM results WHERE \"controller.eps_c\" = 0.1");
   std::string edited = kSmall;
   edited.replace(edited.find("[0.05, 0.1]"), 11, "[0.1, 0.2, 0.3]");
   Write(d / "s.toml", edited);
@@ -355,7 +355,7 @@ TEST(EndToEnd, EditedSpecReusesUnchangedTrialsAndReportsTheChange) {
                           ": 8 trials added, 4 removed, 4 unchanged (finished ones are kept)"),
             std::string::npos) << r.output;
   EXPECT_NE(r.output.find("12 trials, 4 already finished, 8 to run"), std::string::npos) << r.output;
-  EXPECT_EQ(before, Sql(d / "r" / "results.sqlite", "SELECT key, quote(pred_error) FROM results WHERE \"controller.eps_c\" = 0.1"));
+  EXPECT_EQ(before, Sql(d / "r" / "results.sqlite", "SELECT key, pred_error FROM results WHERE \"controller.eps_c\" = 0.1"));
   EXPECT_EQ(Sql(d / "r" / "results.sqlite", "SELECT count(*) FROM results")[0][0], "12");
   EXPECT_EQ(Sql(d / "r" / "results.sqlite", "SELECT count(*) FROM specs")[0][0], "2");  // both versions kept
 }

@@ -23,7 +23,7 @@ kind = "pendulum"
 )";
 
 const std::string kMetrics =
-    "SELECT t.key, t.status, m.name, quote(m.value) FROM trials t JOIN metrics m ON m.trial_key = t.key "
+    "SELECT t.key, t.status, m.name, m.value FROM trials t JOIN metrics m ON m.trial_key = t.key "
     "ORDER BY 1, 3";
 
 void ExpectCompleteAndEqualToReference(const fs::path& run, const fs::path& spec, const fs::path& ref) {

@@ -60,6 +60,12 @@ inline Rows Sql(const fs::path& db_path, const std::string& sql) {
   while (sqlite3_step(st) == SQLITE_ROW) {
     std::vector<std::string> r;
     for (int i = 0; i < sqlite3_column_count(st); ++i) {
+      if (sqlite3_column_type(st, i) == SQLITE_FLOAT) {  // all 17 digits: comparisons are exact
+        char buf[40];
+        std::snprintf(buf, sizeof buf, "%.17g", sqlite3_column_double(st, i));
+        r.push_back(buf);
+        continue;
+      }
       const auto* t = sqlite3_column_text(st, i);
       r.push_back(t ? reinterpret_cast<const char*>(t) : "NULL");
     }

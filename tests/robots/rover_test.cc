@@ -106,6 +106,7 @@ TEST(Rover, CrossesTheArenaAlongXAndYAtEveryDifficulty) {
 TEST(Rover, SensorsAreWheelRatesOverMaxRate) {
   PrepareThreadForPhysics();
   RoverParams p;
+  p.sensor_noise = 0.0;
   Rng rng(3);
   RoverWorld w(p, rng);
   Eigen::VectorXd y(4), x(4);

@@ -53,7 +53,7 @@ check "integrity" "$(q "$work/run" 'PRAGMA integrity_check' | tail -1)" "ok"
 check "not done" "$(q "$work/run" "SELECT count(*) FROM trials WHERE status != 'done'" | tail -1)" "0"
 check "duplicates" "$(q "$work/run" 'SELECT count(*) - count(DISTINCT key) FROM trials' | tail -1)" "0"
 check "temporary files" "$(find "$work/run" -name '*.tmp' | wc -l)" "0"
-metrics="SELECT t.key, m.name, quote(m.value) FROM trials t JOIN metrics m ON m.trial_key = t.key ORDER BY 1, 2"
+metrics="SELECT t.key, m.name, m.value FROM trials t JOIN metrics m ON m.trial_key = t.key ORDER BY 1, 2"
 check "metrics" "$(q "$work/run" "$metrics" | md5sum)" "$(q "$work/ref" "$metrics" | md5sum)"
 files=0
 for f in "$work/ref/trajectories/"*.h5; do

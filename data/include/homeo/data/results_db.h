@@ -94,6 +94,8 @@ class ResultsDb {
   struct Table {
     std::vector<std::string> columns;
     std::vector<std::vector<std::optional<std::string>>> rows;
+    /// Per cell: 'i' integer, 'r' finite real, 't' text (or non-finite real), 'n' NULL.
+    std::vector<std::vector<char>> kinds;
   };
   Table Query(const std::string& sql);
 
@@ -103,6 +105,7 @@ class ResultsDb {
  private:
   struct Impl;
   explicit ResultsDb(std::unique_ptr<Impl> impl);
+  void RecordRows(const TrialRecord& r);
   std::unique_ptr<Impl> impl_;
 };
 
