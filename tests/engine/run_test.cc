@@ -359,3 +359,33 @@ TEST(EndToEnd, EditedSpecReusesUnchangedTrialsAndReportsTheChange) {
   EXPECT_EQ(Sql(d / "r" / "results.sqlite", "SELECT count(*) FROM results")[0][0], "12");
   EXPECT_EQ(Sql(d / "r" / "results.sqlite", "SELECT count(*) FROM specs")[0][0], "2");  // both versions kept
 }
+
+// A first run killed before it created its database leaves only homeo's own files: that resumes.
+TEST(EndToEnd, DirectoryOfAFirstRunKilledEarlyResumes) {
+  const fs::path d = TempDir("early");
+  Write(d / "s.toml", "[study]\nname = \"early\"\nduration = 1.0\n");
+  fs::create_directories(d / "r" / "trajectories");
+  Write(d / "r" / "study.toml", "partial");
+  Write(d / "r" / ".lock", "");
+  const auto r = Homeo("run " + (d / "s.toml").string() + " -q --out " + (d / "r").string());
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(Count(d / "r" / "results.sqlite", "SELECT count(*) FROM trials WHERE status = 'done'"), 1);
+  // Someone else's directory is refused, and left alone.
+  fs::create_directories(d / "other");
+  Write(d / "other" / "notes.txt", "mine");
+  const auto o = Homeo("run " + (d / "s.toml").string() + " --out " + (d / "other").string());
+  EXPECT_EQ(o.code, 2);
+  EXPECT_EQ(o.output, "error: " + (d / "other").string() +
+                          " is not empty and is not a homeo run directory (no results.sqlite)\n");
+  EXPECT_FALSE(fs::exists(d / "other" / ".lock"));
+}
+
+TEST(EndToEnd, QueryJsonIsTypedByColumnAndRealsKeepAllDigits) {
+  const fs::path d = TempDir("json");
+  Write(d / "s.toml", "[study]\nname = \"j\"\nduration = 1.0\n");
+  ASSERT_EQ(Homeo("run " + (d / "s.toml").string() + " -q --out " + (d / "q").string()).code, 0);
+  const auto j = Homeo("query " + (d / "q").string() +
+                       " \"SELECT 1 AS i, 0.1 AS r, '5' AS t, NULL AS n, 1.0/3 AS third\" --format json");
+  EXPECT_EQ(j.code, 0);
+  EXPECT_EQ(j.output, "[{\"i\": 1, \"r\": 0.1, \"t\": \"5\", \"n\": null, \"third\": 0.3333333333333333}]\n");
+}

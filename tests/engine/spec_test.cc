@@ -212,3 +212,14 @@ TEST(Docs, EveryStudyInTheRepositoryParses) {
     EXPECT_GT(Expand(spec).size(), 0u) << s;
   }
 }
+
+TEST(Expand, HugeSweepsAreRefusedWithoutOverflow) {
+  std::string text = "[study]\nname = \"h\"\nrepetitions = 100000\n[sweep.grid]\n";
+  for (const char* path : {"controller.eps_c", "controller.c_init", "controller.h_init", "model.eps_a", "model.a_init"}) {
+    text += std::string("\"") + path + "\" = [";
+    for (int i = 0; i < 700; ++i) text += (i ? ", " : "") + std::to_string(i / 1000.0);
+    text += "]\n";
+  }
+  EXPECT_EQ(ErrorOf(text), "s.toml:4:2: sweep: expected at most 100000 trials (raise it with --max-trials), found "
+                           "more than 9.2e18");
+}
