@@ -94,6 +94,14 @@ duration = 100.0
 kind = "pendulum"
 )";
 
+const char* kRover = R"(
+[study]
+name = "bench"
+duration = 100.0
+[robot]
+kind = "rover"
+)";
+
 const char* kToy = R"(
 [study]
 name = "bench"
@@ -128,8 +136,13 @@ int RunBench(double seconds, const std::string& filter) {
   row("trial pendulum + HDF5 every step, 1 thread", [&] { return TrialRate(kPendulum, 1, seconds, true); }, 0);
   row("trial pendulum, " + all, [&] { return TrialRate(kPendulum, cores, seconds, false); }, 0);
   row("trial pendulum + HDF5 every step, " + all, [&] { return TrialRate(kPendulum, cores, seconds, true); }, 0);
+  // Reference: LpzRobots' rover + homeokinetic controller, one core (ROBOTS.md).
+  row("trial rover, 1 thread", [&] { return TrialRate(kRover, 1, seconds, false); }, 69000);
+  row("trial rover + HDF5 every step, 1 thread", [&] { return TrialRate(kRover, 1, seconds, true); }, 69000);
+  row("trial rover, " + all, [&] { return TrialRate(kRover, cores, seconds, false); }, 0);
   std::printf("(trial rows: control steps/s of whole trials, homeokinetic controller + linear model;\n"
-              " reference: LpzRobots' homeokinetic step alone, ROBOTS.md)\n");
+              " reference: LpzRobots on this machine kind, ROBOTS.md: its homeokinetic step alone, and its\n"
+              " rover + homeokinetic (Sox) trial, one core, no logging)\n");
   return 0;
 }
 

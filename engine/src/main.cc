@@ -109,6 +109,7 @@ int main(int argc, char** argv) {
       const bool resume = cmd == "resume";
       po::options_description d(cmd + " options");
       RunOptions o;
+      o.program = argv[0];
       if (resume)
         d.add_options()("dir", po::value(&o.out_dir)->required(), "run directory");
       else

@@ -349,16 +349,16 @@ int RunStudy(const RunOptions& opt) {
     if (!opt.quiet) {
       std::cerr << "homeo: " << counts.done << " done, " << counts.failed << " failed, " << counts.pending
                 << " pending\n";
-      if (counts.failed > 0) std::cerr << "homeo: see failures with: homeo status " << dir.string() << "\n";
+      if (counts.failed > 0) std::cerr << "homeo: see failures with: " << opt.program << " status " << dir.string() << "\n";
     }
     if (interrupted) {
-      if (!opt.quiet) std::cerr << "homeo: resume with: homeo resume " << dir.string() << "\n";
+      if (!opt.quiet) std::cerr << "homeo: resume with: " << opt.program << " resume " << dir.string() << "\n";
       return kExitInterrupted;
     }
     if (!opt.quiet) {
       std::cout << "results: " << (dir / "results.sqlite").string() << "\n"
                 << "trajectories: " << (dir / "trajectories").string() << "/<key>.h5\n"
-                << "example query:\n  homeo query " << dir.string()
+                << "example query:\n  " << opt.program << " query " << dir.string()
                 << " \"SELECT \\\"robot.kind\\\", avg(pred_error), count(*) FROM results GROUP BY 1\"\n";
     }
     return counts.failed > 0 ? kExitTrialsFailed : kExitOk;

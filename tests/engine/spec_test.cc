@@ -207,7 +207,7 @@ TEST(Docs, SpecReferenceIsUpToDate) {
 }
 
 TEST(Docs, EveryStudyInTheRepositoryParses) {
-  for (const char* s : {"quickstart.toml"}) {
+  for (const char* s : {"quickstart.toml", "rover-terrain.toml", "rover-terrain-quick.toml"}) {
     const auto spec = ParseSpecFile(std::string(HOMEO_SOURCE_DIR) + "/studies/" + s);
     EXPECT_GT(Expand(spec).size(), 0u) << s;
   }

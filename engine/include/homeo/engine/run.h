@@ -16,6 +16,7 @@ enum ExitCode : int {
 };
 
 struct RunOptions {
+  std::string program = "homeo";  ///< how the user invoked homeo (for the hints it prints)
   std::string spec_path;
   std::string out_dir;          ///< empty: runs/<study name>
   int threads = 0;              ///< 0: all cores
