@@ -37,7 +37,58 @@ OdeWorld::OdeWorld() {
   dWorldSetContactSurfaceLayer(world_, 0.001);
 }
 
+dSpaceID OdeWorld::space() {
+  if (!space_) {
+    space_ = dHashSpaceCreate(nullptr);
+    dSpaceSetCleanup(space_, 0);  // geoms are owned and destroyed by the robots
+    contacts_ = dJointGroupCreate(0);
+  }
+  return space_;
+}
+
+namespace {
+constexpr int kMaxContacts = 10;  // per geom pair
+}  // namespace
+
+// Contact joints between touching geoms, with the pair's material (ROBOTS.md formulas).
+void OdeWorld::NearCallback(void* data, dGeomID a, dGeomID b) {
+  auto* self = static_cast<OdeWorld*>(data);
+  dBodyID ba = dGeomGetBody(a), bb = dGeomGetBody(b);
+  if (!ba && !bb) return;  // two static geoms
+  if (ba && bb && dAreConnected(ba, bb)) return;
+  dContact c[kMaxContacts];
+  const int n = dCollide(a, b, kMaxContacts, &c[0].geom, sizeof(dContact));
+  if (n == 0) return;
+  const auto* ma = static_cast<const Material*>(dGeomGetData(a));
+  const auto* mb = static_cast<const Material*>(dGeomGetData(b));
+  if (!ma) ma = &kPlastic;
+  if (!mb) mb = &kPlastic;
+  const double dt = self->dt_;
+  const double k1 = ma->hardness, k2 = mb->hardness;
+  const double kp = 100.0 * k1 * k2 / (k1 + k2);
+  const double kd = 50.0 * ((1 - ma->elasticity) * k2 + (1 - mb->elasticity) * k1) / (k1 + k2);
+  for (int i = 0; i < n; ++i) {
+    dSurfaceParameters& s = c[i].surface;
+    s.mode = dContactSoftERP | dContactSoftCFM | dContactApprox1 | dContactSlip1 | dContactSlip2;
+    s.mu = ma->roughness * mb->roughness;
+    s.soft_erp = dt * kp / (dt * kp + kd);
+    s.soft_cfm = 1.0 / (dt * kp + kd);
+    s.slip1 = s.slip2 = ma->slip + mb->slip;
+    dJointID j = dJointCreateContact(self->world_, self->contacts_, &c[i]);
+    dJointAttach(j, ba, bb);
+  }
+}
+
+void OdeWorld::Step(double dt) {
+  dt_ = dt;
+  if (space_) dSpaceCollide(space_, this, &NearCallback);
+  dWorldStep(world_, dt);
+  if (contacts_) dJointGroupEmpty(contacts_);
+}
+
 OdeWorld::~OdeWorld() {
+  if (contacts_) dJointGroupDestroy(contacts_);
+  if (space_) dSpaceDestroy(space_);
   if (world_) {
     dWorldSetStepThreadingImplementation(world_, nullptr, nullptr);
     dWorldDestroy(world_);

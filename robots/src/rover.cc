@@ -10,69 +10,28 @@
 
 namespace homeo::robots {
 namespace {
-
-/// Contact material of a geom (ROBOTS.md): roughness r, hardness k, elasticity e, slip s.
-struct Material {
-  double roughness, hardness, elasticity, slip;
-};
-constexpr Material kPlastic{0.8, 40.0, 0.5, 0.01};
-constexpr Material kRubber40{3.0, 40.0, 0.95, 0.0};
-
-constexpr int kMaxContacts = 10;  // per geom pair
 constexpr double kHeightfieldStep = 0.25;  // m between terrain samples
-
 }  // namespace
 
 struct RoverWorld::Impl {
-  detail::OdeWorld world;
-  dSpaceID space = nullptr;
-  dJointGroupID contacts = nullptr;
+  detail::OdeWorld world;  // destroyed last: after the geoms, bodies and joints below
   dHeightfieldDataID terrain_data = nullptr;
   std::vector<dGeomID> static_geoms;
   dBodyID body = nullptr;
   std::array<dBodyID, 4> wheels{};
   std::array<dJointID, 4> hinges{};
   std::vector<dGeomID> robot_geoms;
-  Material ground = kPlastic, rubber = kRubber40;
+  detail::Material ground = detail::kPlastic, rubber = detail::Rubber(40.0);
 
   ~Impl() {
     for (dJointID j : hinges)
       if (j) dJointDestroy(j);
-    if (contacts) dJointGroupDestroy(contacts);
     for (dGeomID g : robot_geoms) dGeomDestroy(g);
     for (dGeomID g : static_geoms) dGeomDestroy(g);
     if (terrain_data) dGeomHeightfieldDataDestroy(terrain_data);
     for (dBodyID b : wheels)
       if (b) dBodyDestroy(b);
     if (body) dBodyDestroy(body);
-    if (space) dSpaceDestroy(space);
-  }
-
-  // Contact joints between touching geoms, with the pair's material (ROBOTS.md formulas).
-  static void NearCallback(void* data, dGeomID a, dGeomID b) {
-    auto* self = static_cast<Impl*>(data);
-    dBodyID ba = dGeomGetBody(a), bb = dGeomGetBody(b);
-    if (!ba && !bb) return;  // two static geoms
-    if (ba && bb && dAreConnected(ba, bb)) return;
-    dContact c[kMaxContacts];
-    const int n = dCollide(a, b, kMaxContacts, &c[0].geom, sizeof(dContact));
-    if (n == 0) return;
-    const auto* ma = static_cast<const Material*>(dGeomGetData(a));
-    const auto* mb = static_cast<const Material*>(dGeomGetData(b));
-    const double dt = kControlPeriod;
-    const double k1 = ma->hardness, k2 = mb->hardness;
-    const double kp = 100.0 * k1 * k2 / (k1 + k2);
-    const double kd = 50.0 * ((1 - ma->elasticity) * k2 + (1 - mb->elasticity) * k1) / (k1 + k2);
-    for (int i = 0; i < n; ++i) {
-      dSurfaceParameters& s = c[i].surface;
-      s.mode = dContactSoftERP | dContactSoftCFM | dContactApprox1 | dContactSlip1 | dContactSlip2;
-      s.mu = ma->roughness * mb->roughness;
-      s.soft_erp = dt * kp / (dt * kp + kd);
-      s.soft_cfm = 1.0 / (dt * kp + kd);
-      s.slip1 = s.slip2 = ma->slip + mb->slip;
-      dJointID j = dJointCreateContact(self->world.id(), self->contacts, &c[i]);
-      dJointAttach(j, ba, bb);
-    }
   }
 };
 
@@ -91,8 +50,7 @@ RoverWorld::RoverWorld(const RoverParams& p, Rng& rng) : p_(p), rng_(rng), impl_
   Impl& m = *impl_;
   dWorldID w = m.world.id();
   dWorldSetGravity(w, 0, 0, -9.81);
-  m.space = dHashSpaceCreate(nullptr);
-  m.contacts = dJointGroupCreate(0);
+  dSpaceID space = m.world.space();
 
   // Terrain: a heightfield (ODE's trimesh is not thread-safe in this build), z up.
   const int samples = static_cast<int>(std::lround(p_.arena_size / kHeightfieldStep)) + 1;
@@ -110,11 +68,11 @@ RoverWorld::RoverWorld(const RoverParams& p, Rng& rng) : p_(p), rng_(rng), impl_
   dGeomHeightfieldDataBuildDouble(m.terrain_data, heights.data(), 1, p_.arena_size, p_.arena_size, samples,
                                   samples, 1.0, 0.0, 1.0, 0);
   dGeomHeightfieldDataSetBounds(m.terrain_data, 0.0, hmax);
-  dGeomID hf = dCreateHeightfield(m.space, m.terrain_data, 1);
+  dGeomID hf = dCreateHeightfield(space, m.terrain_data, 1);
   dMatrix3 r;
   dRFromAxisAndAngle(r, 1, 0, 0, std::numbers::pi / 2);  // heightfield's local y becomes world z
   dGeomSetRotation(hf, r);
-  dGeomSetData(hf, &m.ground);
+  detail::OdeWorld::SetMaterial(hf, &m.ground);
   m.static_geoms.push_back(hf);
   // Walls.
   const double half = p_.arena_size / 2, t = 0.5, hw = 1.0 + hmax;
@@ -123,9 +81,9 @@ RoverWorld::RoverWorld(const RoverParams& p, Rng& rng) : p_(p), rng_(rng), impl_
                               {0, half + t / 2, p_.arena_size + 2 * t, t, hw},
                               {0, -half - t / 2, p_.arena_size + 2 * t, t, hw}};
   for (const auto& wl : walls) {
-    dGeomID g = dCreateBox(m.space, wl[2], wl[3], wl[4]);
+    dGeomID g = dCreateBox(space, wl[2], wl[3], wl[4]);
     dGeomSetPosition(g, wl[0], wl[1], wl[4] / 2);
-    dGeomSetData(g, &m.ground);
+    detail::OdeWorld::SetMaterial(g, &m.ground);
     m.static_geoms.push_back(g);
   }
 
@@ -140,12 +98,12 @@ RoverWorld::RoverWorld(const RoverParams& p, Rng& rng) : p_(p), rng_(rng), impl_
   dBodySetPosition(m.body, p_.x0, p_.y0, z0);
   dRFromAxisAndAngle(r, 0, 0, 1, p_.yaw0);
   dBodySetRotation(m.body, r);
-  dGeomID cap = dCreateCapsule(m.space, p_.radius, p_.length);
+  dGeomID cap = dCreateCapsule(space, p_.radius, p_.length);
   dGeomSetBody(cap, m.body);
   dMatrix3 to_x;
   dRFromAxisAndAngle(to_x, 0, 1, 0, std::numbers::pi / 2);  // capsule axis z -> body x
   dGeomSetOffsetRotation(cap, to_x);
-  dGeomSetData(cap, &m.ground);  // the body is plastic
+  detail::OdeWorld::SetMaterial(cap, &m.ground);  // the body is plastic
   m.robot_geoms.push_back(cap);
   const double offsets[4][2] = {{p_.length / 2, 0.30}, {p_.length / 2, -0.30}, {-p_.length / 2, 0.30}, {-p_.length / 2, -0.30}};
   for (int i = 0; i < 4; ++i) {
@@ -157,9 +115,9 @@ RoverWorld::RoverWorld(const RoverParams& p, Rng& rng) : p_(p), rng_(rng), impl_
     dBodySetMass(wb, &wm);
     dBodySetPosition(wb, xy[0], xy[1], zw);
     dBodySetRotation(wb, r);
-    dGeomID g = dCreateSphere(m.space, p_.wheel_radius);
+    dGeomID g = dCreateSphere(space, p_.wheel_radius);
     dGeomSetBody(g, wb);
-    dGeomSetData(g, &m.rubber);
+    detail::OdeWorld::SetMaterial(g, &m.rubber);
     m.robot_geoms.push_back(g);
     dJointID h = dJointCreateHinge(w, nullptr);
     dJointAttach(h, wb, m.body);  // rate = wheel relative to body about the axle
@@ -195,9 +153,7 @@ void RoverWorld::Act(const Eigen::VectorXd& y) {
   for (int i = 0; i < 4; ++i)
     dJointSetHingeParam(impl_->hinges[static_cast<std::size_t>(i)], dParamVel,
                         std::clamp(y[i], -1.0, 1.0) * p_.max_wheel_rate);
-  dSpaceCollide(impl_->space, impl_.get(), &Impl::NearCallback);
   impl_->world.Step(kControlPeriod);
-  dJointGroupEmpty(impl_->contacts);
 }
 
 void RoverWorld::State(Eigen::VectorXd& s) const {
