@@ -3,6 +3,7 @@ add_library(homeo_robots
   src/toy1d.cc
   src/pendulum.cc
   src/rover.cc
+  src/sphere.cc
 )
 add_library(homeo::robots ALIAS homeo_robots)
 target_include_directories(homeo_robots PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -60,6 +60,20 @@ void VisitRover(V& v, robots::RoverParams& p) {
 }
 
 template <class V>
+void VisitSphere(V& v, robots::SphereParams& p) {
+  v.Real("diameter", p.diameter, 0.1, 10, "m", "shell diameter");
+  v.Real("shell_mass", p.shell_mass, 0.01, 100, "kg", "shell mass");
+  v.Real("mass", p.mass, 0.01, 100, "kg", "each of the three internal masses");
+  v.Real("travel", p.travel, 0.01, 0.35, "", "slider range ±travel·diameter (hard stops at 1.3× that)");
+  v.Real("kp", p.kp, 0, 1e4, "N/m", "servo force = kp·(e + ki·∫e + kd·ė), limited to ±kp N");
+  v.Real("ki", p.ki, 0, 1e3, "1/s", "servo integral gain, relative to kp");
+  v.Real("kd", p.kd, 0, 1e3, "s", "servo derivative gain, relative to kp");
+  v.Real("max_slider_speed", p.max_slider_speed, 0.01, 100, "m/s", "servo speed limit");
+  v.Real("sensor_noise", p.sensor_noise, 0, 1, "", "amplitude of uniform noise added to every sensor");
+  v.Real("max_speed", p.max_speed, 0.1, 1000, "m/s", "a faster shell fails the trial");
+}
+
+template <class V>
 void VisitHomeokineticController(V& v, learners::HomeokineticParams& p) {
   v.Real("eps_c", p.eps_c, 0, 100, "", "controller learning rate ε_C (0 freezes C and h)");
   v.Bool("learn_bias", p.learn_bias, "learn the controller bias h");
@@ -151,12 +165,13 @@ Schema BuildSchema() {
   study("snapshot_every", FieldType::kInt, Value{d.snapshot_every}, 1, 1e9, true, "steps",
         "control steps between snapshots of the controller and model parameters");
 
-  SectionDef robot{"robot", {"toy1d", "pendulum", "rover"}, "toy1d", {}, "the world: robot and environment"};
+  SectionDef robot{"robot", {"toy1d", "pendulum", "rover", "sphere"}, "toy1d", {}, "the world: robot and environment"};
   Collect<robots::Toy1dParams>(robot.fields, "robot.", "toy1d",
                                [](auto& v, auto& p) { VisitToy1d(v, p); });
   Collect<robots::PendulumParams>(robot.fields, "robot.", "pendulum",
                                   [](auto& v, auto& p) { VisitPendulum(v, p); });
   Collect<robots::RoverParams>(robot.fields, "robot.", "rover", [](auto& v, auto& p) { VisitRover(v, p); });
+  Collect<robots::SphereParams>(robot.fields, "robot.", "sphere", [](auto& v, auto& p) { VisitSphere(v, p); });
   SectionDef controller{"controller", {"homeokinetic"}, "homeokinetic", {}, "the controller"};
   Collect<learners::HomeokineticParams>(controller.fields, "controller.", "homeokinetic",
                                         [](auto& v, auto& p) { VisitHomeokineticController(v, p); });
@@ -301,6 +316,13 @@ robots::RoverParams BindRover(const ParamSet& p) {
   Binder b{"robot.", &p};
   VisitRover(b, rp);
   return rp;
+}
+
+robots::SphereParams BindSphere(const ParamSet& p) {
+  robots::SphereParams sp;
+  Binder b{"robot.", &p};
+  VisitSphere(b, sp);
+  return sp;
 }
 
 robots::PendulumParams BindPendulum(const ParamSet& p) {

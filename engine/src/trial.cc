@@ -1,5 +1,6 @@
 #include "homeo/engine/trial.h"
 
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <numbers>
@@ -11,6 +12,7 @@
 #include "homeo/learners/homeokinetic.h"
 #include "homeo/robots/pendulum.h"
 #include "homeo/robots/rover.h"
+#include "homeo/robots/sphere.h"
 #include "homeo/robots/toy1d.h"
 
 #ifndef HOMEO_VERSION
@@ -29,6 +31,7 @@ std::unique_ptr<robots::World> MakeWorld(const ParamSet& p, Rng& rng) {
   if (kind == "toy1d") return std::make_unique<robots::Toy1dWorld>(BindToy1d(p), rng);
   if (kind == "pendulum") return std::make_unique<robots::PendulumWorld>(BindPendulum(p), rng);
   if (kind == "rover") return std::make_unique<robots::RoverWorld>(BindRover(p), rng);
+  if (kind == "sphere") return std::make_unique<robots::SphereWorld>(BindSphere(p), rng);
   throw SpecError("robot.kind \"" + kind + "\" has no world");  // unreachable after validation
 }
 
@@ -99,10 +102,33 @@ class RoverMetrics final : public WorldMetrics {
   analysis::PathLength path_;
 };
 
+/// Sphere (thesis Sec 3.3): path length and mean speed of the shell, and the mean absolute
+/// rotation rate about each mass axis.
+class SphereMetrics final : public WorldMetrics {
+ public:
+  void Add(const Eigen::VectorXd&, const Eigen::VectorXd& s) override {
+    path_.Add(s[0], s[1]);
+    for (int i = 0; i < 3; ++i) rate_[static_cast<std::size_t>(i)].Add(std::abs(s[7 + i]));
+  }
+  void Values(std::vector<std::pair<std::string, double>>& out) const override {
+    out.emplace_back("path_length", path_.Value());
+    const double t = static_cast<double>(std::max<std::int64_t>(path_.Samples() - 1, 1)) * robots::kControlPeriod;
+    out.emplace_back("mean_speed", path_.Value() / t);
+    out.emplace_back("axis1_rate", rate_[0].Value());
+    out.emplace_back("axis2_rate", rate_[1].Value());
+    out.emplace_back("axis3_rate", rate_[2].Value());
+  }
+
+ private:
+  analysis::PathLength path_;
+  std::array<analysis::Mean, 3> rate_;
+};
+
 std::unique_ptr<WorldMetrics> MakeMetrics(const ParamSet& p) {
   const std::string& kind = Str(p, "robot.kind");
   if (kind == "toy1d") return std::make_unique<Toy1dMetrics>();
   if (kind == "rover") return std::make_unique<RoverMetrics>(BindRover(p));
+  if (kind == "sphere") return std::make_unique<SphereMetrics>();
   return std::make_unique<PendulumMetrics>(BindPendulum(p).coverage_omega);
 }
 
@@ -114,6 +140,7 @@ std::vector<std::string> MetricNames(const std::string& robot_kind) {
   if (robot_kind == "toy1d") return {"pred_error", "sign_changes"};
   if (robot_kind == "pendulum") return {"pred_error", "full_turns", "state_coverage"};
   if (robot_kind == "rover") return {"pred_error", "coverage", "path_length", "mean_speed"};
+  if (robot_kind == "sphere") return {"pred_error", "path_length", "mean_speed", "axis1_rate", "axis2_rate", "axis3_rate"};
   return {"pred_error"};
 }
 

@@ -160,7 +160,7 @@ TEST(SpecErrors, MessagesNameLocationKeyExpectedAndFound) {
             "s.toml:6:1: robot.alpha: expected a key of robot.kind = \"pendulum\", found a key of "
             "robot.kind = \"toy1d\"");
   EXPECT_EQ(ErrorOf("[study]\nname = \"x\"\n[robot]\nkind = \"pendulumm\"\n"),
-            "s.toml:4:8: robot.kind: expected one of \"toy1d\", \"pendulum\", \"rover\", found string "
+            "s.toml:4:8: robot.kind: expected one of \"toy1d\", \"pendulum\", \"rover\", \"sphere\", found string "
             "\"pendulumm\" (did you mean \"pendulum\"?)");
   EXPECT_EQ(ErrorOf("[study]\nname = \"x\"\nrepetitons = 2\n"),
             "s.toml:3:1: study.repetitons: unknown key (did you mean \"repetitions\"?)");
@@ -207,7 +207,7 @@ TEST(Docs, SpecReferenceIsUpToDate) {
 }
 
 TEST(Docs, EveryStudyInTheRepositoryParses) {
-  for (const char* s : {"quickstart.toml", "rover-terrain.toml", "rover-terrain-quick.toml"}) {
+  for (const char* s : {"quickstart.toml", "rover-terrain.toml", "rover-terrain-quick.toml", "sphere.toml", "sphere-quick.toml"}) {
     const auto spec = ParseSpecFile(std::string(HOMEO_SOURCE_DIR) + "/studies/" + s);
     EXPECT_GT(Expand(spec).size(), 0u) << s;
   }

@@ -9,6 +9,7 @@
 #include "homeo/learners/homeokinetic.h"
 #include "homeo/robots/pendulum.h"
 #include "homeo/robots/rover.h"
+#include "homeo/robots/sphere.h"
 #include "homeo/robots/toy1d.h"
 
 namespace homeo::engine {
@@ -57,5 +58,6 @@ learners::HomeokineticParams BindHomeokinetic(const ParamSet& p, int n, int m);
 robots::Toy1dParams BindToy1d(const ParamSet& p);
 robots::PendulumParams BindPendulum(const ParamSet& p);
 robots::RoverParams BindRover(const ParamSet& p);
+robots::SphereParams BindSphere(const ParamSet& p);
 
 }  // namespace homeo::engine

@@ -1,0 +1,114 @@
+#include "homeo/robots/sphere.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+#include "ode_world.h"
+
+namespace homeo::robots {
+
+struct SphereWorld::Impl {
+  detail::OdeWorld world;  // destroyed last
+  dGeomID ground = nullptr, shell_geom = nullptr;
+  dBodyID shell = nullptr;
+  std::array<dBodyID, 3> masses{};
+  std::array<dJointID, 3> sliders{};
+  std::array<double, 3> integral{};  // PID integral term per servo
+  detail::Material plastic = detail::kPlastic;
+  ~Impl() {
+    for (dJointID j : sliders)
+      if (j) dJointDestroy(j);
+    if (shell_geom) dGeomDestroy(shell_geom);
+    if (ground) dGeomDestroy(ground);
+    for (dBodyID b : masses)
+      if (b) dBodyDestroy(b);
+    if (shell) dBodyDestroy(shell);
+  }
+};
+
+SphereWorld::SphereWorld(const SphereParams& p, Rng& rng) : p_(p), rng_(rng), impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  dWorldID w = m.world.id();
+  dWorldSetGravity(w, 0, 0, -9.81);
+  dSpaceID space = m.world.space();
+  m.ground = dCreatePlane(space, 0, 0, 1, 0);
+  detail::OdeWorld::SetMaterial(m.ground, &m.plastic);
+  const double r = p_.diameter / 2;
+  m.shell = dBodyCreate(w);
+  dMass sm;
+  dMassSetSphereTotal(&sm, p_.shell_mass, r);
+  dBodySetMass(m.shell, &sm);
+  dBodySetPosition(m.shell, 0, 0, r);
+  m.shell_geom = dCreateSphere(space, r);
+  dGeomSetBody(m.shell_geom, m.shell);
+  detail::OdeWorld::SetMaterial(m.shell_geom, &m.plastic);
+  const double stop = 1.3 * p_.travel * p_.diameter;
+  for (int i = 0; i < 3; ++i) {
+    dBodyID b = dBodyCreate(w);
+    dMass mm;
+    dMassSetSphereTotal(&mm, p_.mass, 0.05 * p_.diameter);  // point-like
+    dBodySetMass(b, &mm);
+    dBodySetPosition(b, 0, 0, r);
+    dJointID j = dJointCreateSlider(w, nullptr);
+    dJointAttach(j, b, m.shell);  // position = mass relative to the shell along the axis
+    dJointSetSliderAxis(j, i == 0, i == 1, i == 2);
+    dJointSetSliderParam(j, dParamLoStop, -stop);
+    dJointSetSliderParam(j, dParamHiStop, stop);
+    m.masses[static_cast<std::size_t>(i)] = b;
+    m.sliders[static_cast<std::size_t>(i)] = j;
+  }
+}
+
+SphereWorld::~SphereWorld() = default;
+
+double SphereWorld::SliderPosition(int i) const { return dJointGetSliderPosition(impl_->sliders[static_cast<std::size_t>(i)]); }
+
+void SphereWorld::Sense(Eigen::VectorXd& x) {
+  const dReal* R = dBodyGetRotation(impl_->shell);  // row-major 3×4
+  for (int i = 0; i < 3; ++i) x[i] = R[8 + i] + rng_.Uniform(-p_.sensor_noise, p_.sensor_noise);
+}
+
+void SphereWorld::Act(const Eigen::VectorXd& y) {
+  // Servo per mass: PID on the slider position, force ≤ kp, no push beyond max_slider_speed.
+  for (int i = 0; i < 3; ++i) {
+    dJointID j = impl_->sliders[static_cast<std::size_t>(i)];
+    const double target = std::clamp(y[i], -1.0, 1.0) * p_.travel * p_.diameter;
+    const double pos = dJointGetSliderPosition(j), vel = dJointGetSliderPositionRate(j);
+    const double err = target - pos;
+    double& integ = impl_->integral[static_cast<std::size_t>(i)];
+    integ = std::clamp(integ + err * kControlPeriod, -1.0, 1.0);
+    // force = KP·(e + KI·∫e + KD·ė): the integral and derivative gains are relative to KP (with
+    // an absolute KD = 0.1 the 1-kg masses ring almost undamped).
+    double f = std::clamp(p_.kp * (err + p_.ki * integ - p_.kd * vel), -p_.kp, p_.kp);
+    if ((vel > p_.max_slider_speed && f > 0) || (vel < -p_.max_slider_speed && f < 0)) f = 0;
+    dJointAddSliderForce(j, f);
+  }
+  impl_->world.Step(kControlPeriod);
+}
+
+std::vector<StateGroup> SphereWorld::StateGroups() const {
+  return {{"pose", {"x", "y", "z", "qw", "qx", "qy", "qz"}, "m; unit quaternion"},
+          {"world/axis_rate", {"w1", "w2", "w3"}, "rad/s"}};
+}
+
+void SphereWorld::State(Eigen::VectorXd& s) const {
+  const dReal* pos = dBodyGetPosition(impl_->shell);
+  const dReal* q = dBodyGetQuaternion(impl_->shell);
+  const dReal* w = dBodyGetAngularVel(impl_->shell);
+  dVector3 wb;
+  dBodyVectorFromWorld(impl_->shell, w[0], w[1], w[2], wb);  // rates about the mass axes
+  s << pos[0], pos[1], pos[2], q[0], q[1], q[2], q[3], wb[0], wb[1], wb[2];
+}
+
+std::optional<WorldFault> SphereWorld::Check() const {
+  const dReal* pos = dBodyGetPosition(impl_->shell);
+  const dReal* v = dBodyGetLinearVel(impl_->shell);
+  for (int i = 0; i < 3; ++i)
+    if (!std::isfinite(pos[i]) || !std::isfinite(v[i])) return WorldFault{"sphere state is not finite"};
+  if (std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) > p_.max_speed) return WorldFault{"sphere speed exceeds max_speed"};
+  if (pos[2] < 0.0) return WorldFault{"sphere fell through the ground"};
+  return std::nullopt;
+}
+
+}  // namespace homeo::robots
