@@ -102,6 +102,14 @@ duration = 100.0
 kind = "rover"
 )";
 
+const char* kSphere = R"(
+[study]
+name = "bench"
+duration = 100.0
+[robot]
+kind = "sphere"
+)";
+
 const char* kToy = R"(
 [study]
 name = "bench"
@@ -140,9 +148,11 @@ int RunBench(double seconds, const std::string& filter) {
   row("trial rover, 1 thread", [&] { return TrialRate(kRover, 1, seconds, false); }, 69000);
   row("trial rover + HDF5 every step, 1 thread", [&] { return TrialRate(kRover, 1, seconds, true); }, 69000);
   row("trial rover, " + all, [&] { return TrialRate(kRover, cores, seconds, false); }, 0);
+  row("trial sphere, 1 thread", [&] { return TrialRate(kSphere, 1, seconds, false); }, 164000);
+  row("trial sphere + HDF5 every step, 1 thread", [&] { return TrialRate(kSphere, 1, seconds, true); }, 164000);
   std::printf("(trial rows: control steps/s of whole trials, homeokinetic controller + linear model;\n"
               " reference: LpzRobots on this machine kind, ROBOTS.md: its homeokinetic step alone, and its\n"
-              " rover + homeokinetic (Sox) trial, one core, no logging)\n");
+              " rover (Sox) and sphere trials with the homeokinetic controller, one core, no logging)\n");
   return 0;
 }
 
