@@ -4,6 +4,8 @@ add_library(homeo_robots
   src/pendulum.cc
   src/rover.cc
   src/sphere.cc
+  src/terrain.cc
+  src/hexapod.cc
 )
 add_library(homeo::robots ALIAS homeo_robots)
 target_include_directories(homeo_robots PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -86,6 +86,43 @@ double TrialRate(const std::string& spec_text, int threads, double seconds, bool
   return rate;
 }
 
+/// Bare physics: control periods per second of the trial's world with zero motor commands and
+/// no controller, on `threads` threads, each stepping its own world.
+double PhysicsRate(const std::string& spec_text, int threads, double seconds) {
+  const Spec spec = ParseSpecText(spec_text, "<bench>");
+  const Trial trial = Expand(spec).front();
+  std::atomic<std::int64_t> steps{0};
+  const auto t0 = Clock::now();
+  tbb::task_arena arena(threads);
+  arena.execute([&] {
+    tbb::parallel_for(0, threads, [&](int i) {
+      robots::PrepareThreadForPhysics();
+      Rng rng(static_cast<std::uint64_t>(i) + 1);
+      auto world = MakeWorld(trial.params, rng);
+      Eigen::VectorXd x(world->SensorCount());
+      const Eigen::VectorXd y = Eigen::VectorXd::Zero(world->MotorCount());
+      std::int64_t n = 0;
+      while (Elapsed(t0) < seconds) {
+        for (int k = 0; k < 64; ++k) {
+          world->Sense(x);
+          world->Act(y);
+        }
+        n += 64;
+      }
+      steps += n;
+    }, tbb::static_partitioner());
+  });
+  return static_cast<double>(steps.load()) / Elapsed(t0);
+}
+
+const char* kHexapod = R"(
+[study]
+name = "bench"
+duration = 100.0
+[robot]
+kind = "hexapod"
+)";
+
 const char* kPendulum = R"(
 [study]
 name = "bench"
@@ -148,11 +185,28 @@ int RunBench(double seconds, const std::string& filter) {
   row("trial rover, 1 thread", [&] { return TrialRate(kRover, 1, seconds, false); }, 69000);
   row("trial rover + HDF5 every step, 1 thread", [&] { return TrialRate(kRover, 1, seconds, true); }, 69000);
   row("trial rover, " + all, [&] { return TrialRate(kRover, cores, seconds, false); }, 0);
+  row("trial rover + HDF5 every step, " + all, [&] { return TrialRate(kRover, cores, seconds, true); }, 0);
+  // Reference: a bare ODE four-wheel car on a heightfield with dWorldStep, one core (ROBOTS.md).
+  row("physics rover, 1 thread", [&] { return PhysicsRate(kRover, 1, seconds); }, 99000);
+  row("physics rover, " + all, [&] { return PhysicsRate(kRover, cores, seconds); }, 0);
   row("trial sphere, 1 thread", [&] { return TrialRate(kSphere, 1, seconds, false); }, 164000);
   row("trial sphere + HDF5 every step, 1 thread", [&] { return TrialRate(kSphere, 1, seconds, true); }, 164000);
+  row("trial sphere, " + all, [&] { return TrialRate(kSphere, cores, seconds, false); }, 0);
+  row("trial sphere + HDF5 every step, " + all, [&] { return TrialRate(kSphere, cores, seconds, true); }, 0);
+  row("physics sphere, 1 thread", [&] { return PhysicsRate(kSphere, 1, seconds); }, 0);
+  row("physics sphere, " + all, [&] { return PhysicsRate(kSphere, cores, seconds); }, 0);
+  // Reference: LpzRobots' hexapod + homeokinetic controller, control every 2nd physics step.
+  row("trial hexapod, 1 thread", [&] { return TrialRate(kHexapod, 1, seconds, false); }, 2100);
+  row("trial hexapod + HDF5 every step, 1 thread", [&] { return TrialRate(kHexapod, 1, seconds, true); }, 2100);
+  row("trial hexapod, " + all, [&] { return TrialRate(kHexapod, cores, seconds, false); }, 0);
+  row("trial hexapod + HDF5 every step, " + all, [&] { return TrialRate(kHexapod, cores, seconds, true); }, 0);
+  row("physics hexapod (2 ODE steps each), 1 thread", [&] { return PhysicsRate(kHexapod, 1, seconds); }, 0);
+  row("physics hexapod (2 ODE steps each), " + all, [&] { return PhysicsRate(kHexapod, cores, seconds); }, 0);
   std::printf("(trial rows: control steps/s of whole trials, homeokinetic controller + linear model;\n"
-              " reference: LpzRobots on this machine kind, ROBOTS.md: its homeokinetic step alone, and its\n"
-              " rover (Sox) and sphere trials with the homeokinetic controller, one core, no logging)\n");
+              " physics rows: control periods/s of the world alone, zero motor commands, no controller;\n"
+              " reference: ROBOTS.md, this machine kind: LpzRobots' homeokinetic step alone, its rover (Sox),\n"
+              " sphere and hexapod trials with the homeokinetic controller, one core, no logging, and a bare\n"
+              " ODE four-wheel car on a heightfield)\n");
   return 0;
 }
 

@@ -36,14 +36,20 @@ void VisitPendulum(V& v, robots::PendulumParams& p) {
 }
 
 template <class V>
-void VisitRover(V& v, robots::RoverParams& p) {
+void VisitTerrain(V& v, robots::TerrainParams& p) {
   v.Real("terrain.difficulty", p.difficulty, 0, 1, "",
          "terrain difficulty α: bump height = α·bump_height (0: flat; 1: steepest, still traversable)");
   v.Real("terrain.bump_height", p.bump_height, 0, 0.5, "m", "peak height of the bumps at α = 1");
   v.Real("terrain.bump_spacing", p.bump_spacing, 0.5, 20, "m",
          "distance between bump peaks; the flat channels between them run along x and y");
   v.Real("terrain.arena_size", p.arena_size, 4, 400, "m",
-         "side of the walled square arena; the coverage grid's cells are twice the rover's diameter (20×20 by default)");
+         "side of the walled square arena; the coverage grid's cells are twice the robot's diameter "
+         "(20×20 by default)");
+}
+
+template <class V>
+void VisitRover(V& v, robots::RoverParams& p) {
+  VisitTerrain(v, p.terrain);
   v.Real("length", p.length, 0.1, 2, "m", "body capsule length (cylinder part), along x");
   v.Real("radius", p.radius, 0.05, 1, "m", "body capsule radius");
   v.Real("body_mass", p.body_mass, 0.1, 100, "kg", "body mass");
@@ -61,16 +67,54 @@ void VisitRover(V& v, robots::RoverParams& p) {
 
 template <class V>
 void VisitSphere(V& v, robots::SphereParams& p) {
+  VisitTerrain(v, p.terrain);
   v.Real("diameter", p.diameter, 0.1, 10, "m", "shell diameter");
   v.Real("shell_mass", p.shell_mass, 0.01, 100, "kg", "shell mass");
   v.Real("mass", p.mass, 0.01, 100, "kg", "each of the three internal masses");
   v.Real("travel", p.travel, 0.01, 0.35, "", "slider range ±travel·diameter (hard stops at 1.3× that)");
   v.Real("kp", p.kp, 0, 1e4, "N/m", "servo force = kp·(e + ki·∫e + kd·ė), limited to ±kp N");
-  v.Real("ki", p.ki, 0, 1e3, "1/s", "servo integral gain, relative to kp");
+  v.Real("ki", p.ki, 0, 1e3, "1/s",
+         "servo integral gain, relative to kp (0.005: kp·ki = 0.5 N/(m·s), ROBOTS.md's KI; at 0.5 the "
+         "integral cancels the masses' sag and a resting sphere rolls off on its own)");
   v.Real("kd", p.kd, 0, 1e3, "s", "servo derivative gain, relative to kp");
   v.Real("max_slider_speed", p.max_slider_speed, 0.01, 100, "m/s", "servo speed limit");
   v.Real("sensor_noise", p.sensor_noise, 0, 1, "", "amplitude of uniform noise added to every sensor");
   v.Real("max_speed", p.max_speed, 0.1, 1000, "m/s", "a faster shell fails the trial");
+}
+
+template <class V>
+void VisitHexapod(V& v, robots::HexapodParams& p) {
+  VisitTerrain(v, p.terrain);
+  v.Real("trunk_length", p.trunk_length, 0.2, 5, "m", "trunk box along the forward axis (also the coverage diameter)");
+  v.Real("trunk_width", p.trunk_width, 0.05, 5, "m", "trunk box width");
+  v.Real("trunk_height", p.trunk_height, 0.02, 2, "m", "trunk box height");
+  v.Real("mass", p.mass, 0.05, 100, "kg", "total mass");
+  v.Real("trunk_mass_fraction", p.trunk_mass_fraction, 0.1, 0.95, "",
+         "share of the mass in the trunk; each leg gets an equal share of the rest, a tenth of it in the tarsus");
+  v.Real("leg_length", p.leg_length, 0.1, 3, "m", "thigh + shin, two capsules of half this length");
+  v.Real("leg_radius", p.leg_radius, 0.005, 0.2, "m", "leg capsule radius");
+  v.Real("tarsus_length", p.tarsus_length, 0.01, 0.5, "m", "tarsus (foot) capsule length; rubber(20) contact");
+  v.Real("servo_power", p.servo_power, 0, 100, "N·m",
+         "hip servo power F: torque limit F·tanh(|2·error/range| + servo_damping)");
+  v.Real("servo_damping", p.servo_damping, 0, 10, "", "damp term of the servo torque law");
+  v.Real("servo_velocity", p.servo_velocity, 0.1, 1000, "rad/s", "servo V: commanded velocity (V/2)·error");
+  v.Real("updown_limit", p.updown_limit, 0.05, 1.4, "rad", "hip up/down range ±; sensor = angle / limit");
+  v.Real("frontback_limit", p.frontback_limit, 0.05, 1.4, "rad", "hip front/back range ±; sensor = angle / limit");
+  v.Real("knee_stiffness", p.knee_stiffness, 0, 50, "N·m/rad", "passive knee spring, held at angle 0");
+  v.Real("knee_damping", p.knee_damping, 0, 0.4, "N·m·s/rad", "passive knee damping");
+  v.Real("knee_limit", p.knee_limit, 0.05, 2.5, "rad", "knee range ± (hard stops)");
+  v.Real("tarsus_stiffness", p.tarsus_stiffness, 0, 5, "N·m/rad", "passive tarsus spring, held at angle 0");
+  v.Real("tarsus_damping", p.tarsus_damping, 0, 0.015, "N·m·s/rad",
+         "passive tarsus damping (explicit torque: larger values are unstable for the light tarsus)");
+  v.Real("tarsus_limit", p.tarsus_limit, 0.05, 2.5, "rad", "tarsus range ± (hard stops)");
+  v.Real("gravity", p.gravity, 0, 100, "m/s²", "gravitational acceleration (6 as in the reference simulation, ROBOTS.md)");
+  v.Int("substeps", p.substeps, 1, 20, "", "physics steps per 0.01 s control step (2: control every 2nd step)");
+  v.Real("sensor_noise", p.sensor_noise, 0, 1, "", "amplitude of uniform noise added to every sensor");
+  v.Bool("hang", p.hang, "hold the trunk fixed in the air, feet 0.3 m above the ground (scaffolding, thesis Sec 3.2.5)");
+  v.Real("x0", p.x0, -200, 200, "m", "start position x of the trunk centre");
+  v.Real("y0", p.y0, -200, 200, "m", "start position y of the trunk centre");
+  v.Real("yaw0", p.yaw0, -3.141592653589793, 3.141592653589793, "rad", "start heading (0: forward along +x)");
+  v.Real("max_speed", p.max_speed, 0.1, 1000, "m/s", "a faster trunk fails the trial");
 }
 
 template <class V>
@@ -165,13 +209,14 @@ Schema BuildSchema() {
   study("snapshot_every", FieldType::kInt, Value{d.snapshot_every}, 1, 1e9, true, "steps",
         "control steps between snapshots of the controller and model parameters");
 
-  SectionDef robot{"robot", {"toy1d", "pendulum", "rover", "sphere"}, "toy1d", {}, "the world: robot and environment"};
+  SectionDef robot{"robot", {"toy1d", "pendulum", "rover", "sphere", "hexapod"}, "toy1d", {}, "the world: robot and environment"};
   Collect<robots::Toy1dParams>(robot.fields, "robot.", "toy1d",
                                [](auto& v, auto& p) { VisitToy1d(v, p); });
   Collect<robots::PendulumParams>(robot.fields, "robot.", "pendulum",
                                   [](auto& v, auto& p) { VisitPendulum(v, p); });
   Collect<robots::RoverParams>(robot.fields, "robot.", "rover", [](auto& v, auto& p) { VisitRover(v, p); });
   Collect<robots::SphereParams>(robot.fields, "robot.", "sphere", [](auto& v, auto& p) { VisitSphere(v, p); });
+  Collect<robots::HexapodParams>(robot.fields, "robot.", "hexapod", [](auto& v, auto& p) { VisitHexapod(v, p); });
   SectionDef controller{"controller", {"homeokinetic"}, "homeokinetic", {}, "the controller"};
   Collect<learners::HomeokineticParams>(controller.fields, "controller.", "homeokinetic",
                                         [](auto& v, auto& p) { VisitHomeokineticController(v, p); });
@@ -323,6 +368,13 @@ robots::SphereParams BindSphere(const ParamSet& p) {
   Binder b{"robot.", &p};
   VisitSphere(b, sp);
   return sp;
+}
+
+robots::HexapodParams BindHexapod(const ParamSet& p) {
+  robots::HexapodParams hp;
+  Binder b{"robot.", &p};
+  VisitHexapod(b, hp);
+  return hp;
 }
 
 robots::PendulumParams BindPendulum(const ParamSet& p) {

@@ -10,6 +10,7 @@
 #include "homeo/core/rng.h"
 #include "homeo/engine/schema.h"
 #include "homeo/learners/homeokinetic.h"
+#include "homeo/robots/hexapod.h"
 #include "homeo/robots/pendulum.h"
 #include "homeo/robots/rover.h"
 #include "homeo/robots/sphere.h"
@@ -24,15 +25,6 @@ namespace {
 
 const std::string& Str(const ParamSet& p, const std::string& path) {
   return std::get<std::string>(p.at(path));
-}
-
-std::unique_ptr<robots::World> MakeWorld(const ParamSet& p, Rng& rng) {
-  const std::string& kind = Str(p, "robot.kind");
-  if (kind == "toy1d") return std::make_unique<robots::Toy1dWorld>(BindToy1d(p), rng);
-  if (kind == "pendulum") return std::make_unique<robots::PendulumWorld>(BindPendulum(p), rng);
-  if (kind == "rover") return std::make_unique<robots::RoverWorld>(BindRover(p), rng);
-  if (kind == "sphere") return std::make_unique<robots::SphereWorld>(BindSphere(p), rng);
-  throw SpecError("robot.kind \"" + kind + "\" has no world");  // unreachable after validation
 }
 
 std::unique_ptr<learners::Controller> MakeController(const ParamSet& p, int n, int m) {
@@ -79,13 +71,14 @@ class PendulumMetrics final : public WorldMetrics {
   analysis::FullTurns turns_;
 };
 
-/// Thesis Sec 4.5.1: coverage (percent of grid cells visited by the body centre; cell side twice
-/// the robot's diameter), path length in the plane, and mean planar speed.
-class RoverMetrics final : public WorldMetrics {
+/// Thesis Sec 4.5.1, for every robot in the arena: coverage (percent of grid cells visited by
+/// the body centre; cell side twice the robot's diameter), path length in the plane, and mean
+/// planar speed. State columns 0 and 1 are the body's x and y.
+class PlanarMetrics : public WorldMetrics {
  public:
-  explicit RoverMetrics(const robots::RoverParams& p)
-      : grid_(-p.arena_size / 2, p.arena_size / 2, robots::RoverWorld::CoverageCells(p), -p.arena_size / 2,
-              p.arena_size / 2, robots::RoverWorld::CoverageCells(p)) {}
+  PlanarMetrics(const robots::TerrainParams& t, double diameter)
+      : grid_(-t.arena_size / 2, t.arena_size / 2, robots::CoverageCells(t, diameter), -t.arena_size / 2,
+              t.arena_size / 2, robots::CoverageCells(t, diameter)) {}
   void Add(const Eigen::VectorXd&, const Eigen::VectorXd& s) override {
     grid_.Add(s[0], s[1]);
     path_.Add(s[0], s[1]);
@@ -102,33 +95,53 @@ class RoverMetrics final : public WorldMetrics {
   analysis::PathLength path_;
 };
 
-/// Sphere (thesis Sec 3.3): path length and mean speed of the shell, and the mean absolute
-/// rotation rate about each mass axis.
-class SphereMetrics final : public WorldMetrics {
+/// Sphere (thesis Sec 3.3): also the mean absolute rotation rate about each mass axis.
+class SphereMetrics final : public PlanarMetrics {
  public:
-  void Add(const Eigen::VectorXd&, const Eigen::VectorXd& s) override {
-    path_.Add(s[0], s[1]);
+  explicit SphereMetrics(const robots::SphereParams& p)
+      : PlanarMetrics(p.terrain, robots::SphereWorld::Diameter(p)) {}
+  void Add(const Eigen::VectorXd& x, const Eigen::VectorXd& s) override {
+    PlanarMetrics::Add(x, s);
     for (int i = 0; i < 3; ++i) rate_[static_cast<std::size_t>(i)].Add(std::abs(s[7 + i]));
   }
   void Values(std::vector<std::pair<std::string, double>>& out) const override {
-    out.emplace_back("path_length", path_.Value());
-    const double t = static_cast<double>(std::max<std::int64_t>(path_.Samples() - 1, 1)) * robots::kControlPeriod;
-    out.emplace_back("mean_speed", path_.Value() / t);
+    PlanarMetrics::Values(out);
     out.emplace_back("axis1_rate", rate_[0].Value());
     out.emplace_back("axis2_rate", rate_[1].Value());
     out.emplace_back("axis3_rate", rate_[2].Value());
   }
 
  private:
-  analysis::PathLength path_;
   std::array<analysis::Mean, 3> rate_;
+};
+
+/// Hexapod: also the mean signed speed along the trunk's forward axis (the Ch. 5 reward).
+class HexapodMetrics final : public PlanarMetrics {
+ public:
+  explicit HexapodMetrics(const robots::HexapodParams& p)
+      : PlanarMetrics(p.terrain, robots::HexapodWorld::Diameter(p)) {}
+  void Add(const Eigen::VectorXd& x, const Eigen::VectorXd& s) override {
+    PlanarMetrics::Add(x, s);
+    forward_.Add(s[10]);
+  }
+  void Values(std::vector<std::pair<std::string, double>>& out) const override {
+    PlanarMetrics::Values(out);
+    out.emplace_back("sagittal_speed", forward_.Value());
+  }
+
+ private:
+  analysis::Mean forward_;
 };
 
 std::unique_ptr<WorldMetrics> MakeMetrics(const ParamSet& p) {
   const std::string& kind = Str(p, "robot.kind");
   if (kind == "toy1d") return std::make_unique<Toy1dMetrics>();
-  if (kind == "rover") return std::make_unique<RoverMetrics>(BindRover(p));
-  if (kind == "sphere") return std::make_unique<SphereMetrics>();
+  if (kind == "rover") {
+    const auto rp = BindRover(p);
+    return std::make_unique<PlanarMetrics>(rp.terrain, robots::RoverWorld::Diameter(rp));
+  }
+  if (kind == "sphere") return std::make_unique<SphereMetrics>(BindSphere(p));
+  if (kind == "hexapod") return std::make_unique<HexapodMetrics>(BindHexapod(p));
   return std::make_unique<PendulumMetrics>(BindPendulum(p).coverage_omega);
 }
 
@@ -136,11 +149,23 @@ bool AllFinite(const Eigen::VectorXd& v) { return v.allFinite(); }
 
 }  // namespace
 
+std::unique_ptr<robots::World> MakeWorld(const ParamSet& p, Rng& rng) {
+  const std::string& kind = Str(p, "robot.kind");
+  if (kind == "toy1d") return std::make_unique<robots::Toy1dWorld>(BindToy1d(p), rng);
+  if (kind == "pendulum") return std::make_unique<robots::PendulumWorld>(BindPendulum(p), rng);
+  if (kind == "rover") return std::make_unique<robots::RoverWorld>(BindRover(p), rng);
+  if (kind == "sphere") return std::make_unique<robots::SphereWorld>(BindSphere(p), rng);
+  if (kind == "hexapod") return std::make_unique<robots::HexapodWorld>(BindHexapod(p), rng);
+  throw SpecError("robot.kind \"" + kind + "\" has no world");  // unreachable after validation
+}
+
 std::vector<std::string> MetricNames(const std::string& robot_kind) {
   if (robot_kind == "toy1d") return {"pred_error", "sign_changes"};
   if (robot_kind == "pendulum") return {"pred_error", "full_turns", "state_coverage"};
   if (robot_kind == "rover") return {"pred_error", "coverage", "path_length", "mean_speed"};
-  if (robot_kind == "sphere") return {"pred_error", "path_length", "mean_speed", "axis1_rate", "axis2_rate", "axis3_rate"};
+  if (robot_kind == "sphere")
+    return {"pred_error", "coverage", "path_length", "mean_speed", "axis1_rate", "axis2_rate", "axis3_rate"};
+  if (robot_kind == "hexapod") return {"pred_error", "coverage", "path_length", "mean_speed", "sagittal_speed"};
   return {"pred_error"};
 }
 

@@ -47,7 +47,7 @@ dSpaceID OdeWorld::space() {
 }
 
 namespace {
-constexpr int kMaxContacts = 10;  // per geom pair
+constexpr int kMaxContacts = 10;  // per geom pair (at most)
 }  // namespace
 
 // Contact joints between touching geoms, with the pair's material (ROBOTS.md formulas).
@@ -57,12 +57,31 @@ void OdeWorld::NearCallback(void* data, dGeomID a, dGeomID b) {
   if (!ba && !bb) return;  // two static geoms
   if (ba && bb && dAreConnected(ba, bb)) return;
   dContact c[kMaxContacts];
-  const int n = dCollide(a, b, kMaxContacts, &c[0].geom, sizeof(dContact));
+  const int n = dCollide(a, b, self->max_contacts_, &c[0].geom, sizeof(dContact));
   if (n == 0) return;
   const auto* ma = static_cast<const Material*>(dGeomGetData(a));
   const auto* mb = static_cast<const Material*>(dGeomGetData(b));
   if (!ma) ma = &kPlastic;
   if (!mb) mb = &kPlastic;
+  // ODE's heightfield collider places a sphere's contact on the triangle, not under the sphere
+  // centre; the normal force then has a lever arm and rolls a resting sphere away (measured: a
+  // shell at rest on a heightfield vertex accelerated to 1 m/s within 45 s). Put the contact on
+  // the sphere's surface along the normal instead.
+  for (dGeomID g : {a, b}) {
+    if (dGeomGetClass(g) != dSphereClass) continue;
+    const dReal* c0 = dGeomGetPosition(g);
+    const double r = dGeomSphereGetRadius(g);
+    for (int i = 0; i < n; ++i) {
+      dContactGeom& cg = c[i].geom;
+      double nx = cg.normal[0], ny = cg.normal[1], nz = cg.normal[2];
+      if ((c0[0] - cg.pos[0]) * nx + (c0[1] - cg.pos[1]) * ny + (c0[2] - cg.pos[2]) * nz < 0) {
+        nx = -nx, ny = -ny, nz = -nz;  // orient from the contact towards the sphere centre
+      }
+      cg.pos[0] = c0[0] - (r - cg.depth / 2) * nx;
+      cg.pos[1] = c0[1] - (r - cg.depth / 2) * ny;
+      cg.pos[2] = c0[2] - (r - cg.depth / 2) * nz;
+    }
+  }
   const double dt = self->dt_;
   const double k1 = ma->hardness, k2 = mb->hardness;
   const double kp = 100.0 * k1 * k2 / (k1 + k2);

@@ -30,6 +30,9 @@ class OdeWorld {
   /// Collides the space (if any) with the ROBOTS.md contact model, then one dWorldStep of dt
   /// seconds (deterministic across threads; QuickStep is not offered).
   void Step(double dt);
+  /// Contact points kept per touching geom pair (1..10; default 10). Each costs three rows of
+  /// the dense LCP that dWorldStep solves, so many-bodied robots keep fewer.
+  void set_max_contacts(int n) { max_contacts_ = n < 1 ? 1 : (n > 10 ? 10 : n); }
 
  private:
   static void NearCallback(void* data, dGeomID a, dGeomID b);
@@ -38,6 +41,7 @@ class OdeWorld {
   dSpaceID space_ = nullptr;
   dJointGroupID contacts_ = nullptr;
   double dt_ = 0.01;
+  int max_contacts_ = 10;
 };
 
 }  // namespace homeo::robots::detail

@@ -7,44 +7,29 @@
 #include <vector>
 
 #include "ode_world.h"
+#include "terrain.h"
 
 namespace homeo::robots {
-namespace {
-constexpr double kHeightfieldStep = 0.25;  // m between terrain samples
-}  // namespace
 
 struct RoverWorld::Impl {
   detail::OdeWorld world;  // destroyed last: after the geoms, bodies and joints below
-  dHeightfieldDataID terrain_data = nullptr;
-  std::vector<dGeomID> static_geoms;
+  std::unique_ptr<detail::Terrain> terrain;
   dBodyID body = nullptr;
   std::array<dBodyID, 4> wheels{};
   std::array<dJointID, 4> hinges{};
   std::vector<dGeomID> robot_geoms;
-  detail::Material ground = detail::kPlastic, rubber = detail::Rubber(40.0);
+  detail::Material plastic = detail::kPlastic, rubber = detail::Rubber(40.0);
 
   ~Impl() {
     for (dJointID j : hinges)
       if (j) dJointDestroy(j);
     for (dGeomID g : robot_geoms) dGeomDestroy(g);
-    for (dGeomID g : static_geoms) dGeomDestroy(g);
-    if (terrain_data) dGeomHeightfieldDataDestroy(terrain_data);
+    terrain.reset();
     for (dBodyID b : wheels)
       if (b) dBodyDestroy(b);
     if (body) dBodyDestroy(body);
   }
 };
-
-int RoverWorld::CoverageCells(const RoverParams& p) {
-  return std::max(1, static_cast<int>(std::lround(p.arena_size / (2.0 * Diameter(p)))));
-}
-
-double RoverWorld::TerrainHeight(double x, double y) const {
-  // Regular bumps: zero along the lines x, y = k·spacing (channels), peaks of α·bump_height
-  // halfway between them.
-  const double w = 2 * std::numbers::pi / p_.bump_spacing;
-  return p_.difficulty * p_.bump_height * 0.25 * (1 - std::cos(w * x)) * (1 - std::cos(w * y));
-}
 
 RoverWorld::RoverWorld(const RoverParams& p, Rng& rng) : p_(p), rng_(rng), impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
@@ -52,40 +37,8 @@ RoverWorld::RoverWorld(const RoverParams& p, Rng& rng) : p_(p), rng_(rng), impl_
   dWorldSetGravity(w, 0, 0, -9.81);
   dSpaceID space = m.world.space();
 
-  // Terrain: a heightfield (ODE's trimesh is not thread-safe in this build), z up.
-  const int samples = static_cast<int>(std::lround(p_.arena_size / kHeightfieldStep)) + 1;
-  std::vector<double> heights(static_cast<std::size_t>(samples) * samples);
-  double hmax = 0.0;
-  for (int j = 0; j < samples; ++j)
-    for (int i = 0; i < samples; ++i) {
-      const double x = -p_.arena_size / 2 + i * p_.arena_size / (samples - 1);
-      const double y = p_.arena_size / 2 - j * p_.arena_size / (samples - 1);  // local z = −world y
-      const double h = TerrainHeight(x, y);
-      heights[static_cast<std::size_t>(j) * samples + i] = h;
-      hmax = std::max(hmax, h);
-    }
-  m.terrain_data = dGeomHeightfieldDataCreate();
-  dGeomHeightfieldDataBuildDouble(m.terrain_data, heights.data(), 1, p_.arena_size, p_.arena_size, samples,
-                                  samples, 1.0, 0.0, 1.0, 0);
-  dGeomHeightfieldDataSetBounds(m.terrain_data, 0.0, hmax);
-  dGeomID hf = dCreateHeightfield(space, m.terrain_data, 1);
+  m.terrain = std::make_unique<detail::Terrain>(m.world, p_.terrain);
   dMatrix3 r;
-  dRFromAxisAndAngle(r, 1, 0, 0, std::numbers::pi / 2);  // heightfield's local y becomes world z
-  dGeomSetRotation(hf, r);
-  detail::OdeWorld::SetMaterial(hf, &m.ground);
-  m.static_geoms.push_back(hf);
-  // Walls.
-  const double half = p_.arena_size / 2, t = 0.5, hw = 1.0 + hmax;
-  const double walls[4][5] = {{half + t / 2, 0, t, p_.arena_size + 2 * t, hw},
-                              {-half - t / 2, 0, t, p_.arena_size + 2 * t, hw},
-                              {0, half + t / 2, p_.arena_size + 2 * t, t, hw},
-                              {0, -half - t / 2, p_.arena_size + 2 * t, t, hw}};
-  for (const auto& wl : walls) {
-    dGeomID g = dCreateBox(space, wl[2], wl[3], wl[4]);
-    dGeomSetPosition(g, wl[0], wl[1], wl[4] / 2);
-    detail::OdeWorld::SetMaterial(g, &m.ground);
-    m.static_geoms.push_back(g);
-  }
 
   // Body: capsule along x. Wheels: spheres on hinges about the body's y axis.
   const double cy = std::cos(p_.yaw0), sy = std::sin(p_.yaw0);
@@ -103,7 +56,7 @@ RoverWorld::RoverWorld(const RoverParams& p, Rng& rng) : p_(p), rng_(rng), impl_
   dMatrix3 to_x;
   dRFromAxisAndAngle(to_x, 0, 1, 0, std::numbers::pi / 2);  // capsule axis z -> body x
   dGeomSetOffsetRotation(cap, to_x);
-  detail::OdeWorld::SetMaterial(cap, &m.ground);  // the body is plastic
+  detail::OdeWorld::SetMaterial(cap, &m.plastic);  // the body is plastic
   m.robot_geoms.push_back(cap);
   const double offsets[4][2] = {{p_.length / 2, 0.30}, {p_.length / 2, -0.30}, {-p_.length / 2, 0.30}, {-p_.length / 2, -0.30}};
   for (int i = 0; i < 4; ++i) {
@@ -170,8 +123,7 @@ std::optional<WorldFault> RoverWorld::Check() const {
     if (!std::isfinite(pos[i]) || !std::isfinite(v[i])) return WorldFault{"rover state is not finite"};
   if (std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) > p_.max_speed)
     return WorldFault{"rover speed exceeds max_speed"};
-  const double half = p_.arena_size / 2 + 1.0;
-  if (std::abs(pos[0]) > half || std::abs(pos[1]) > half) return WorldFault{"rover left the arena"};
+  if (!impl_->terrain->Inside(pos[0], pos[1], 1.0)) return WorldFault{"rover left the arena"};
   if (pos[2] < TerrainHeight(pos[0], pos[1]) - 1.0) return WorldFault{"rover fell through the terrain"};
   return std::nullopt;
 }

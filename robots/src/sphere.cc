@@ -5,12 +5,14 @@
 #include <cmath>
 
 #include "ode_world.h"
+#include "terrain.h"
 
 namespace homeo::robots {
 
 struct SphereWorld::Impl {
   detail::OdeWorld world;  // destroyed last
-  dGeomID ground = nullptr, shell_geom = nullptr;
+  std::unique_ptr<detail::Terrain> terrain;
+  dGeomID shell_geom = nullptr;
   dBodyID shell = nullptr;
   std::array<dBodyID, 3> masses{};
   std::array<dJointID, 3> sliders{};
@@ -20,7 +22,7 @@ struct SphereWorld::Impl {
     for (dJointID j : sliders)
       if (j) dJointDestroy(j);
     if (shell_geom) dGeomDestroy(shell_geom);
-    if (ground) dGeomDestroy(ground);
+    terrain.reset();
     for (dBodyID b : masses)
       if (b) dBodyDestroy(b);
     if (shell) dBodyDestroy(shell);
@@ -32,14 +34,15 @@ SphereWorld::SphereWorld(const SphereParams& p, Rng& rng) : p_(p), rng_(rng), im
   dWorldID w = m.world.id();
   dWorldSetGravity(w, 0, 0, -9.81);
   dSpaceID space = m.world.space();
-  m.ground = dCreatePlane(space, 0, 0, 1, 0);
-  detail::OdeWorld::SetMaterial(m.ground, &m.plastic);
+  m.world.set_max_contacts(1);
+  m.terrain = std::make_unique<detail::Terrain>(m.world, p_.terrain);
   const double r = p_.diameter / 2;
   m.shell = dBodyCreate(w);
   dMass sm;
   dMassSetSphereTotal(&sm, p_.shell_mass, r);
   dBodySetMass(m.shell, &sm);
-  dBodySetPosition(m.shell, 0, 0, r);
+  const double z0 = m.terrain->Height(p_.x0, p_.y0) + r;
+  dBodySetPosition(m.shell, p_.x0, p_.y0, z0);
   m.shell_geom = dCreateSphere(space, r);
   dGeomSetBody(m.shell_geom, m.shell);
   detail::OdeWorld::SetMaterial(m.shell_geom, &m.plastic);
@@ -49,7 +52,7 @@ SphereWorld::SphereWorld(const SphereParams& p, Rng& rng) : p_(p), rng_(rng), im
     dMass mm;
     dMassSetSphereTotal(&mm, p_.mass, 0.05 * p_.diameter);  // point-like
     dBodySetMass(b, &mm);
-    dBodySetPosition(b, 0, 0, r);
+    dBodySetPosition(b, p_.x0, p_.y0, z0);
     dJointID j = dJointCreateSlider(w, nullptr);
     dJointAttach(j, b, m.shell);  // position = mass relative to the shell along the axis
     dJointSetSliderAxis(j, i == 0, i == 1, i == 2);
@@ -107,7 +110,8 @@ std::optional<WorldFault> SphereWorld::Check() const {
   for (int i = 0; i < 3; ++i)
     if (!std::isfinite(pos[i]) || !std::isfinite(v[i])) return WorldFault{"sphere state is not finite"};
   if (std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) > p_.max_speed) return WorldFault{"sphere speed exceeds max_speed"};
-  if (pos[2] < 0.0) return WorldFault{"sphere fell through the ground"};
+  if (!impl_->terrain->Inside(pos[0], pos[1], 1.0)) return WorldFault{"sphere left the arena"};
+  if (pos[2] < impl_->terrain->Height(pos[0], pos[1])) return WorldFault{"sphere fell through the ground"};
   return std::nullopt;
 }
 

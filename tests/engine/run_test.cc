@@ -34,7 +34,8 @@ TEST(EndToEnd, SameStudyOnOneAndTwoThreadsIsBitIdentical) {
   const fs::path d = TempDir("threads");
   Write(d / "s.toml", std::string(kSmall) +
                          "[[sweep.variants]]\nset = { \"robot.kind\" = \"rover\", \"robot.terrain.difficulty\" = 0.5 }\n"
-                         "[[sweep.variants]]\nset = { \"robot.kind\" = \"sphere\" }\n");
+                         "[[sweep.variants]]\nset = { \"robot.kind\" = \"sphere\" }\n"
+                         "[[sweep.variants]]\nset = { \"robot.kind\" = \"hexapod\", \"robot.terrain.difficulty\" = 0.5 }\n");
   const auto r1 = Homeo("run " + (d / "s.toml").string() + " --threads 1 --out " + (d / "one").string());
   ASSERT_EQ(r1.code, 0) << r1.output;
   const auto r2 = Homeo("run " + (d / "s.toml").string() + " --threads 2 --out " + (d / "two").string());
@@ -43,7 +44,7 @@ TEST(EndToEnd, SameStudyOnOneAndTwoThreadsIsBitIdentical) {
       "SELECT t.key, t.status, m.name, m.value FROM trials t JOIN metrics m ON m.trial_key = t.key "
       "ORDER BY t.key, m.name";
   const Rows a = Sql(d / "one" / "results.sqlite", q), b = Sql(d / "two" / "results.sqlite", q);
-  ASSERT_EQ(a.size(), 4u * 2u + 4u * 3u + 4u * 4u + 4u * 6u);  // metrics: toy1d 2, pendulum 3, rover 4, sphere 6
+  ASSERT_EQ(a.size(), 4u * 2u + 4u * 3u + 4u * 4u + 4u * 7u + 4u * 5u);  // metrics: toy1d 2, pendulum 3, rover 4, sphere 7, hexapod 5
   EXPECT_EQ(a, b);
   int files = 0;
   for (const auto& e : fs::directory_iterator(d / "one" / "trajectories")) {
@@ -59,7 +60,7 @@ TEST(EndToEnd, SameStudyOnOneAndTwoThreadsIsBitIdentical) {
     }
     ++files;
   }
-  EXPECT_EQ(files, 16);
+  EXPECT_EQ(files, 20);
 }
 
 TEST(EndToEnd, QuickStartRunsAndIsReadableWithoutHomeo) {

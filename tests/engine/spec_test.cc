@@ -160,7 +160,7 @@ TEST(SpecErrors, MessagesNameLocationKeyExpectedAndFound) {
             "s.toml:6:1: robot.alpha: expected a key of robot.kind = \"pendulum\", found a key of "
             "robot.kind = \"toy1d\"");
   EXPECT_EQ(ErrorOf("[study]\nname = \"x\"\n[robot]\nkind = \"pendulumm\"\n"),
-            "s.toml:4:8: robot.kind: expected one of \"toy1d\", \"pendulum\", \"rover\", \"sphere\", found string "
+            "s.toml:4:8: robot.kind: expected one of \"toy1d\", \"pendulum\", \"rover\", \"sphere\", \"hexapod\", found string "
             "\"pendulumm\" (did you mean \"pendulum\"?)");
   EXPECT_EQ(ErrorOf("[study]\nname = \"x\"\nrepetitons = 2\n"),
             "s.toml:3:1: study.repetitons: unknown key (did you mean \"repetitions\"?)");

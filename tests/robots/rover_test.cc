@@ -29,7 +29,7 @@ TEST(Rover, RestsStillOnFlatGroundAndOnTheSteepestTerrain) {
   PrepareThreadForPhysics();
   for (double alpha : {0.0, 1.0}) {
     RoverParams p;
-    p.difficulty = alpha;
+    p.terrain.difficulty = alpha;
     Rng rng(1);
     RoverWorld w(p, rng);
     Eigen::VectorXd y = Eigen::VectorXd::Zero(4);
@@ -53,7 +53,7 @@ TEST(Rover, RestsStillOnFlatGroundAndOnTheSteepestTerrain) {
 TEST(Rover, ParkedOnASlopeCreepsSlowlyAndStaysUpright) {
   PrepareThreadForPhysics();
   RoverParams p;
-  p.difficulty = 1.0;
+  p.terrain.difficulty = 1.0;
   p.x0 = 1.3;
   p.y0 = 0.4;
   Rng rng(1);
@@ -80,7 +80,7 @@ TEST(Rover, CrossesTheArenaAlongXAndYAtEveryDifficulty) {
     for (int axis = 0; axis < 2; ++axis) {
       for (double offset : {0.0, 0.5, 1.0}) {
         RoverParams p;
-        p.difficulty = alpha;
+        p.terrain.difficulty = alpha;
         p.x0 = axis == 0 ? -17.0 : offset;
         p.y0 = axis == 0 ? offset : -17.0;
         p.yaw0 = axis == 0 ? 0.0 : 1.5707963267948966;
@@ -119,7 +119,7 @@ TEST(Rover, SensorsAreWheelRatesOverMaxRate) {
 TEST(Rover, SameSeedSameTrajectory) {
   PrepareThreadForPhysics();
   RoverParams p;
-  p.difficulty = 0.7;
+  p.terrain.difficulty = 0.7;
   p.sensor_noise = 0.05;
   auto run = [&] {
     Rng rng(4);

@@ -21,24 +21,30 @@ Eigen::VectorXd StateOf(const SphereWorld& w) {
 }
 }  // namespace
 
-// Masses held at the centre: the sphere stays still for 60 s (tolerance 1 cm), nothing explodes.
+// Masses held at the centre, on flat ground and at α = 1 (at a channel crossing, the lowest
+// point): the sphere stays still for 60 s (tolerance 1 cm), nothing explodes. (With the servo's
+// integral gain 100× larger, the integral cancels the masses' sag, the resting sphere becomes
+// unstable and rolls 19 m in 64 s; SphereParams::ki.)
 TEST(Sphere, RestsStillWithTheMassesCentred) {
   PrepareThreadForPhysics();
-  SphereParams p;
-  Rng rng(1);
-  SphereWorld w(p, rng);
-  const Eigen::VectorXd y = Eigen::VectorXd::Zero(3);
-  for (int i = 0; i < 200; ++i) w.Act(y);
-  const Eigen::VectorXd a = StateOf(w);
-  for (int i = 0; i < 6000; ++i) {
-    w.Act(y);
-    ASSERT_FALSE(w.Check().has_value()) << w.Check()->reason;
+  for (double alpha : {0.0, 1.0}) {
+    SphereParams p;
+    p.terrain.difficulty = alpha;
+    Rng rng(1);
+    SphereWorld w(p, rng);
+    const Eigen::VectorXd y = Eigen::VectorXd::Zero(3);
+    for (int i = 0; i < 200; ++i) w.Act(y);
+    const Eigen::VectorXd a = StateOf(w);
+    for (int i = 0; i < 6000; ++i) {
+      w.Act(y);
+      ASSERT_FALSE(w.Check().has_value()) << w.Check()->reason;
+    }
+    const Eigen::VectorXd b = StateOf(w);
+    const double drift = std::hypot(b[0] - a[0], b[1] - a[1]);
+    std::cout << "alpha " << alpha << ": sphere drift over 60 s at rest: " << drift << " m\n";
+    EXPECT_LT(drift, 0.01) << "alpha " << alpha;
+    EXPECT_TRUE(b.allFinite());
   }
-  const Eigen::VectorXd b = StateOf(w);
-  const double drift = std::hypot(b[0] - a[0], b[1] - a[1]);
-  std::cout << "sphere drift over 60 s at rest: " << drift << " m\n";
-  EXPECT_LT(drift, 0.01);
-  EXPECT_TRUE(b.allFinite());
 }
 
 // The servos follow their targets. The position servo (ROBOTS.md: KP = 100, force limited to KP)

@@ -7,6 +7,7 @@
 
 #include "homeo/engine/spec.h"
 #include "homeo/learners/homeokinetic.h"
+#include "homeo/robots/hexapod.h"
 #include "homeo/robots/pendulum.h"
 #include "homeo/robots/rover.h"
 #include "homeo/robots/sphere.h"
@@ -58,6 +59,7 @@ learners::HomeokineticParams BindHomeokinetic(const ParamSet& p, int n, int m);
 robots::Toy1dParams BindToy1d(const ParamSet& p);
 robots::PendulumParams BindPendulum(const ParamSet& p);
 robots::RoverParams BindRover(const ParamSet& p);
+robots::HexapodParams BindHexapod(const ParamSet& p);
 robots::SphereParams BindSphere(const ParamSet& p);
 
 }  // namespace homeo::engine

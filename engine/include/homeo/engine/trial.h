@@ -9,7 +9,9 @@
 
 #include "homeo/data/results_db.h"
 #include "homeo/data/trajectory_file.h"
+#include "homeo/core/rng.h"
 #include "homeo/engine/spec.h"
+#include "homeo/robots/world.h"
 
 namespace homeo::engine {
 
@@ -41,6 +43,9 @@ struct TrialRun {
   bool interrupted = false;
   std::int64_t steps = 0;
 };
+
+/// The world of a trial's parameters (robot.*), drawing its noise from rng.
+std::unique_ptr<robots::World> MakeWorld(const ParamSet& p, Rng& rng);
 
 /// Metric names a world kind reports (all kinds report pred_error).
 std::vector<std::string> MetricNames(const std::string& robot_kind);

@@ -5,17 +5,14 @@
 #include <memory>
 
 #include "homeo/core/rng.h"
+#include "homeo/robots/terrain.h"
 #include "homeo/robots/world.h"
 
 namespace homeo::robots {
 
 struct RoverParams {
-  // terrain.*
-  double difficulty = 0.0;     ///< α ∈ [0, 1]: bump height = α · bump_height (0: flat)
-  double bump_height = 0.2;    ///< m, peak height of a bump at α = 1 (max slope α·π·h/spacing: 17° at α = 1)
-  double bump_spacing = 2.0;   ///< m, distance between bump peaks (and between the channels)
-  double arena_size = 40.0;    ///< m, side of the square arena (walls at ±arena_size/2); the
-                               ///< coverage grid has cells of twice the rover's diameter (20×20)
+  TerrainParams terrain;       ///< the arena; the coverage grid has cells of twice the rover's
+                               ///< diameter (20×20 by default)
   // robot
   double length = 0.5;         ///< m, body capsule length (cylinder part), along x
   double radius = 0.25;        ///< m, body capsule radius
@@ -50,11 +47,11 @@ class RoverWorld final : public World {
   std::optional<WorldFault> Check() const override;
 
   /// Terrain height (m) at world (x, y).
-  double TerrainHeight(double x, double y) const;
+  double TerrainHeight(double x, double y) const { return robots::TerrainHeight(p_.terrain, x, y); }
   /// Diameter used for the coverage grid (m): the body's full length.
   static double Diameter(const RoverParams& p) { return p.length + 2 * p.radius; }
   /// Cells per side of the coverage grid over the arena: cell side ≈ 2 · diameter.
-  static int CoverageCells(const RoverParams& p);
+  static int CoverageCells(const RoverParams& p) { return robots::CoverageCells(p.terrain, Diameter(p)); }
 
  private:
   struct Impl;

@@ -1,0 +1,191 @@
+// The hexapod (ROBOTS.md, thesis Sec 3.2.5): servo law, rest, servo tracking, walking contact,
+// determinism.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <iostream>
+#include <numbers>
+
+#include "homeo/core/rng.h"
+#include "homeo/robots/hexapod.h"
+#include "homeo/robots/physics.h"
+
+using namespace homeo;
+using namespace homeo::robots;
+
+namespace {
+Eigen::VectorXd StateOf(const HexapodWorld& w) {
+  Eigen::VectorXd s(11);
+  w.State(s);
+  return s;
+}
+}  // namespace
+
+// The servo law of ROBOTS.md on hand-computed values.
+TEST(HexapodServo, FollowsTheServoModel) {
+  // Range [−0.9, 0.9]: u = 0.5 → target 0.45; error 0.45 − 0.1 = 0.35.
+  ServoCommand c = Servo(0.5, 0.1, -0.9, 0.9, 1.5, 0.05, 10.0, 0.005);
+  EXPECT_DOUBLE_EQ(c.velocity, 5.0 * 0.35);
+  EXPECT_DOUBLE_EQ(c.max_torque, 1.5 * std::tanh(2 * 0.35 / 1.8 + 0.05));
+  // Capped so as not to overshoot in one step: error 0.001 → at most 0.001 / dt = 0.2 rad/s.
+  c = Servo(0.0, -0.001, -0.9, 0.9, 1.5, 0.05, 1000.0, 0.005);
+  EXPECT_DOUBLE_EQ(c.velocity, 0.2);
+  // Commands beyond ±1 saturate at the range ends; at the target the torque is F·tanh(damp).
+  c = Servo(3.0, 0.9, -0.9, 0.9, 1.5, 0.05, 10.0, 0.005);
+  EXPECT_DOUBLE_EQ(c.velocity, 0.0);
+  EXPECT_DOUBLE_EQ(c.max_torque, 1.5 * std::tanh(0.05));
+  // Asymmetric range [0, 2]: u = −1 → target 0.
+  c = Servo(-1.0, 1.0, 0.0, 2.0, 1.0, 0.0, 4.0, 0.01);
+  EXPECT_DOUBLE_EQ(c.velocity, -2.0);
+}
+
+// Zero commands (every hip at mid-range) on flat ground and at α = 1: after settling, the trunk
+// stays upright and nothing explodes for 60 s. Stated drift tolerance: 1 cm on level ground (flat,
+// or a channel crossing at α = 1); 15 cm standing on a slope, where the contact model's
+// force-dependent slip (ROBOTS.md: plastic slip 0.01 m/(s·N)) lets the feet creep downhill at
+// ~slip × (tangential force per foot, ≈ 0.3 N) ≈ 3 mm/s at most.
+TEST(Hexapod, RestsStillOnFlatGroundAndOnTheSteepestTerrain) {
+  PrepareThreadForPhysics();
+  for (double alpha : {0.0, 1.0}) {
+    for (double x0 : {0.0, 1.3}) {  // a channel crossing, and a point on a slope
+      HexapodParams p;
+      p.terrain.difficulty = alpha;
+      p.x0 = x0;
+      p.y0 = 0.4 * x0;
+      Rng rng(1);
+      HexapodWorld w(p, rng);
+      const Eigen::VectorXd y = Eigen::VectorXd::Zero(12);
+      for (int i = 0; i < 300; ++i) w.Act(y);
+      const Eigen::VectorXd a = StateOf(w);
+      for (int i = 0; i < 6000; ++i) {
+        w.Act(y);
+        ASSERT_FALSE(w.Check().has_value()) << w.Check()->reason << " alpha " << alpha;
+      }
+      const Eigen::VectorXd b = StateOf(w);
+      ASSERT_TRUE(b.allFinite());
+      const double drift = std::sqrt((b.head<3>() - a.head<3>()).squaredNorm());
+      std::cout << "alpha " << alpha << " x0 " << x0 << ": trunk height " << b[2] << " m, drift over 60 s "
+                << drift << " m\n";
+      const bool level = alpha == 0.0 || x0 == 0.0;
+      EXPECT_LT(drift, level ? 0.01 : 0.15) << "alpha " << alpha << " x0 " << x0;
+      EXPECT_GT(b[2], 0.2) << "trunk on the ground";
+      // Upright: the trunk's up axis stays within 20° of vertical (quaternion w, x, y, z).
+      const double qx = b[4], qy = b[5];
+      const double up_z = 1 - 2 * (qx * qx + qy * qy);
+      EXPECT_GT(up_z, std::cos(20 * std::numbers::pi / 180)) << "alpha " << alpha;
+    }
+  }
+}
+
+// Hanging in the air (no ground contact), every hip angle follows its servo target; under the
+// legs' own weight the compliant servo leaves a small error: stated tolerance 0.08 in sensor
+// units (≈ 0.07 rad up/down, 0.1 rad front/back). Standing on the ground, the trunk's weight on
+// the same soft servos (torque F·tanh(|2e/range| + damp)) leaves at most 0.25.
+TEST(Hexapod, HipAnglesFollowServoTargets) {
+  PrepareThreadForPhysics();
+  for (bool hang : {true, false}) {
+    HexapodParams p;
+    p.hang = hang;
+    p.sensor_noise = 0.0;
+    Rng rng(2);
+    HexapodWorld w(p, rng);
+    Eigen::VectorXd y(12), x(12);
+    for (int i = 0; i < 12; ++i) y[i] = 0.6 * std::sin(1.7 * i + 0.3);
+    for (int i = 0; i < 300; ++i) w.Act(y);
+    w.Sense(x);
+    const double worst = (x - y).cwiseAbs().maxCoeff();
+    std::cout << (hang ? "hanging" : "standing") << ": worst hip error " << worst << " (sensor units)\n";
+    EXPECT_LT(worst, hang ? 0.08 : 0.25);
+  }
+}
+
+// Signs, for every leg, hanging at yaw 0: +1 up/down lifts the foot, +1 front/back moves it
+// forward (+x).
+TEST(Hexapod, PositiveCommandsLiftAndAdvanceEveryFoot) {
+  PrepareThreadForPhysics();
+  for (int l = 0; l < 6; ++l) {
+    for (int axis = 0; axis < 2; ++axis) {
+      HexapodParams p;
+      p.hang = true;
+      p.sensor_noise = 0.0;
+      Rng rng(5);
+      HexapodWorld w(p, rng);
+      Eigen::VectorXd z = Eigen::VectorXd::Zero(12);
+      for (int i = 0; i < 100; ++i) w.Act(z);
+      const auto rest = w.FootPosition(l);
+      z[2 * l + axis] = 1.0;
+      for (int i = 0; i < 200; ++i) w.Act(z);
+      const auto moved = w.FootPosition(l);
+      if (axis == 0)
+        EXPECT_GT(moved[2], rest[2] + 0.1) << "leg " << l << " up";
+      else
+        EXPECT_GT(moved[0], rest[0] + 0.1) << "leg " << l << " forward";
+    }
+  }
+}
+
+// The knees are passive springs held at 0: standing still they bend a little under the load.
+TEST(Hexapod, KneesAreSpringsHeldAtZero) {
+  PrepareThreadForPhysics();
+  HexapodParams p;
+  Rng rng(3);
+  HexapodWorld w(p, rng);
+  const Eigen::VectorXd y = Eigen::VectorXd::Zero(12);
+  for (int i = 0; i < 500; ++i) w.Act(y);
+  for (int l = 0; l < 6; ++l) {
+    std::cout << "knee " << l << ": " << w.KneeAngle(l) << " rad\n";
+    EXPECT_LT(std::abs(w.KneeAngle(l)), 0.3) << "leg " << l;
+  }
+}
+
+// A tripod gait scripted as sine waves moves the trunk: legs with ground contact push it.
+TEST(Hexapod, ScriptedTripodGaitWalks) {
+  PrepareThreadForPhysics();
+  HexapodParams p;
+  p.sensor_noise = 0.0;
+  Rng rng(4);
+  HexapodWorld w(p, rng);
+  Eigen::VectorXd y(12);
+  const Eigen::VectorXd a = StateOf(w);
+  double forward = 0.0;
+  const int steps = 2000;
+  for (int t = 0; t < steps; ++t) {
+    const double ph = 2 * std::numbers::pi * 1.0 * t * kControlPeriod;  // 1 Hz
+    for (int l = 0; l < 6; ++l) {
+      const int side = l % 2, row = l / 2;
+      const double g = ((row + side) % 2 == 0) ? 0.0 : std::numbers::pi;  // tripods FL,MR,RL / FR,ML,RR
+      y[2 * l] = 0.6 * std::sin(ph + g + std::numbers::pi / 2);  // up while swinging forward
+      y[2 * l + 1] = 0.5 * std::sin(ph + g);
+    }
+    w.Act(y);
+    ASSERT_FALSE(w.Check().has_value()) << w.Check()->reason;
+    forward += StateOf(w)[10];
+  }
+  const Eigen::VectorXd b = StateOf(w);
+  const double moved = std::hypot(b[0] - a[0], b[1] - a[1]);
+  std::cout << "tripod gait: moved " << moved << " m in 20 s, mean forward speed " << forward / steps << " m/s\n";
+  EXPECT_GT(moved, 0.5);
+}
+
+// Same seed, same trajectory, bit for bit; another seed (sensor noise) differs.
+TEST(Hexapod, SameSeedSameTrajectory) {
+  PrepareThreadForPhysics();
+  auto run = [](std::uint64_t seed) {
+    HexapodParams p;
+    p.terrain.difficulty = 0.5;
+    Rng rng(seed);
+    HexapodWorld w(p, rng);
+    Eigen::VectorXd x(12), y(12);
+    for (int t = 0; t < 500; ++t) {
+      w.Sense(x);
+      for (int i = 0; i < 12; ++i) y[i] = std::tanh(2.0 * x[(i + 1) % 12] + std::sin(0.05 * t + i));
+      w.Act(y);
+    }
+    return StateOf(w);
+  };
+  const Eigen::VectorXd a = run(7), b = run(7), c = run(8);
+  EXPECT_EQ(0, std::memcmp(a.data(), b.data(), sizeof(double) * 11));
+  EXPECT_NE(0, std::memcmp(a.data(), c.data(), sizeof(double) * 11));
+}
