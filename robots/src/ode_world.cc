@@ -64,9 +64,9 @@ void OdeWorld::NearCallback(void* data, dGeomID a, dGeomID b) {
   if (!ma) ma = &kPlastic;
   if (!mb) mb = &kPlastic;
   // ODE's heightfield collider places a sphere's contact on the triangle, not under the sphere
-  // centre; the normal force then has a lever arm and rolls a resting sphere away (measured: a
-  // shell at rest on a heightfield vertex accelerated to 1 m/s within 45 s). Put the contact on
-  // the sphere's surface along the normal instead.
+  // centre; on a sloped cell the normal force then has a lever arm (measured: a resting sphere at
+  // a channel crossing at α = 1 rolled 7.9 m in 60 s). Put the contact on the sphere's surface
+  // along the normal instead.
   for (dGeomID g : {a, b}) {
     if (dGeomGetClass(g) != dSphereClass) continue;
     const dReal* c0 = dGeomGetPosition(g);
