@@ -181,6 +181,8 @@ int RunBench(double seconds, const std::string& filter) {
   row("trial pendulum + HDF5 every step, 1 thread", [&] { return TrialRate(kPendulum, 1, seconds, true); }, 0);
   row("trial pendulum, " + all, [&] { return TrialRate(kPendulum, cores, seconds, false); }, 0);
   row("trial pendulum + HDF5 every step, " + all, [&] { return TrialRate(kPendulum, cores, seconds, true); }, 0);
+  row("physics pendulum, 1 thread", [&] { return PhysicsRate(kPendulum, 1, seconds); }, 0);
+  row("physics pendulum, " + all, [&] { return PhysicsRate(kPendulum, cores, seconds); }, 0);
   // Reference: LpzRobots' rover + homeokinetic controller, one core (ROBOTS.md).
   row("trial rover, 1 thread", [&] { return TrialRate(kRover, 1, seconds, false); }, 69000);
   row("trial rover + HDF5 every step, 1 thread", [&] { return TrialRate(kRover, 1, seconds, true); }, 69000);
