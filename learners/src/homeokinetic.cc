@@ -17,20 +17,23 @@ using Eigen::VectorXd;
 // Clips v to ±limit; limit 0 (or negative) means no clipping (ERRATA, LpzRobots regularisation).
 double Clip(double v, double limit) { return limit > 0.0 ? std::clamp(v, -limit, limit) : v; }
 
-// Workspaces of the gradient computation; all must be sized (m, n×m, n×n, n) before the call.
+// Workspaces of the gradient computation; all must be sized (m, m, n×m, n×n, n, m) before the call.
 struct GradientWork {
   VectorXd& ym;    // m
   VectorXd& gp;    // m
   MatrixXd& ag;    // n×m
   MatrixXd& gram;  // n×n
   VectorXd& tmp_n; // n
+  VectorXd& tmp_m; // m
   Eigen::LDLT<MatrixXd>& ldlt;
 };
 
-// Unclipped, unscaled controller gradient step; writes sig (L, xi, eta, chi, mu, zeta, tle),
-// dC (m×n) and dh (m). Does no heap allocation when every output is already sized.
-void GradientInto(const MatrixXd& C, const Eigen::Ref<const VectorXd>& h, const MatrixXd& A,
-                  const MatrixXd* S, const Eigen::Ref<const VectorXd>& x,
+// Unclipped, unscaled controller gradient step for the map with Jacobians M_y (n×m) and M_x
+// (n×n or null) at (x, y = tanh(Cx + h)); `curved` supplies the model's curvature term τ (null:
+// none). Writes sig (L, xi, eta, chi, mu, zeta, tau, tle), dC (m×n) and dh (m). No heap
+// allocation when every output is already sized.
+void GradientInto(const MatrixXd& C, const Eigen::Ref<const VectorXd>& h, const MatrixXd& My,
+                  const MatrixXd* Mx, const ForwardModel* curved, const Eigen::Ref<const VectorXd>& x,
                   const Eigen::Ref<const VectorXd>& xi, double eps_c, double lambda,
                   GradientWork& w, HomeokineticSignals& sig, MatrixXd& dC, VectorXd& dh) {
   // y = g(z), z = C x + h (thesis eq 3.18 and the definition below eq 3.22)
@@ -39,10 +42,10 @@ void GradientInto(const MatrixXd& C, const Eigen::Ref<const VectorXd>& h, const 
   w.ym.array() = w.ym.array().tanh();
   // G' = diag(1 − y²) for g = tanh (thesis eq 3.22)
   w.gp.array() = 1.0 - w.ym.array().square();
-  // L = A G' C (+ S for the extended model) (thesis eq 3.21, ERRATA "Jacobian")
-  w.ag.noalias() = A * w.gp.asDiagonal();
+  // L = M_y G' C + M_x; linear model: A G' C (+ S) (thesis eq 3.21, ERRATA "Jacobian")
+  w.ag.noalias() = My * w.gp.asDiagonal();
   sig.L.noalias() = w.ag * C;
-  if (S != nullptr) sig.L += *S;
+  if (Mx != nullptr) sig.L += *Mx;
   // L Lᵀ + λI, the regularised Gram matrix of the pseudo-inverse (ERRATA regularisation)
   w.gram.noalias() = sig.L * sig.L.transpose();
   w.gram.diagonal().array() += lambda;
@@ -54,20 +57,30 @@ void GradientInto(const MatrixXd& C, const Eigen::Ref<const VectorXd>& h, const 
   // χ = (Lᵀ)⁺η = (LLᵀ + λI)⁻¹ L η (thesis eq 3.15)
   w.tmp_n.noalias() = sig.L * sig.eta;
   sig.chi = w.ldlt.solve(w.tmp_n);
-  // μ = G' Aᵀ χ (thesis eq 3.23)
-  sig.mu.noalias() = A.transpose() * sig.chi;
+  // μ = G' M_yᵀ χ (thesis eq 3.23)
+  sig.mu.noalias() = My.transpose() * sig.chi;
   sig.mu.array() *= w.gp.array();
   // ζ = C η (thesis eq 3.26 without the stray r, ERRATA)
   sig.zeta.noalias() = C * sig.eta;
   // E = ηᵀη, the time-loop error (thesis eq 3.13)
   sig.tle = sig.eta.squaredNorm();
-  // −2 μ ⊙ ζ ⊙ y, the G'' term (thesis eq 3.25, sign and indices per ERRATA); ym reused
+  // The model's curvature: τ_k = χᵀ (∂M_x/∂y_k) η + χᵀ (∂M_y/∂y_k) G'ζ (the ∂D'/∂C term of
+  // thesis eqs 4.18/4.19 that ERRATA says the printed rule drops; zero for motor-space models).
+  if (curved != nullptr) {
+    w.tmp_m.array() = w.gp.array() * sig.zeta.array();
+    curved->Curvature(sig.chi, sig.eta, w.tmp_m, sig.tau);
+  } else {
+    sig.tau.setZero();
+  }
+  // −2 μ ⊙ ζ ⊙ y + G' τ: the G'' term (thesis eq 3.25, sign and indices per ERRATA) and the
+  // curvature term, both per unit of x in ΔC; ym reused
   w.ym.array() *= -2.0 * sig.mu.array() * sig.zeta.array();
-  // ΔC = ε_C (μ ηᵀ − 2 (μ ⊙ ζ ⊙ y) xᵀ) (thesis eq 3.27 as corrected in ERRATA)
+  if (curved != nullptr) w.ym.array() += w.gp.array() * sig.tau.array();
+  // ΔC = ε_C (μ ηᵀ − 2 (μ ⊙ ζ ⊙ y) xᵀ [+ (G'τ) xᵀ]) (thesis eq 3.27 as corrected in ERRATA)
   dC.noalias() = sig.mu * sig.eta.transpose();
   dC.noalias() += w.ym * x.transpose();
   dC *= eps_c;
-  // Δh = −2 ε_C (μ ⊙ ζ ⊙ y) (thesis eq 3.28 as corrected in ERRATA)
+  // Δh = ε_C (−2 μ ⊙ ζ ⊙ y [+ G'τ]) (thesis eq 3.28 as corrected in ERRATA)
   dh = eps_c * w.ym;
 }
 
@@ -85,20 +98,25 @@ const HomeokineticParams& Validated(const HomeokineticParams& p) {
 }  // namespace
 
 HomeokineticController::HomeokineticController(const HomeokineticParams& p)
+    : HomeokineticController(p, MakeLinearModel(Validated(p).Linear(), p.n, p.m)) {}
+
+HomeokineticController::HomeokineticController(const HomeokineticParams& p, std::unique_ptr<ForwardModel> model)
     : p_(Validated(p)),
+      model_(std::move(model)),
       pred_error_(std::numeric_limits<double>::quiet_NaN()),
       ldlt_(p_.n) {  // constructed in place: a copied, never-computed LDLT reads an unset m_info
+  if (!model_ || model_->n() != p_.n || model_->m() != p_.m)
+    throw std::invalid_argument("HomeokineticController: the model's n and m must match the controller's");
   const Eigen::Index n = p_.n;
   const Eigen::Index m = p_.m;
-  // C₀ = c_init · I, h₀ = h_init · 1, A₀ = a_init · I, b₀ = b_init · 1, S₀ = s_init · I (ERRATA)
+  // C₀ = c_init · I, h₀ = h_init · 1 (ERRATA)
   C_ = p_.c_init * MatrixXd::Identity(m, n);
   h_ = MatrixXd::Constant(m, 1, p_.h_init);
-  A_ = p_.a_init * MatrixXd::Identity(n, m);
-  b_ = MatrixXd::Constant(n, 1, p_.b_init);
-  S_ = p_.extended ? MatrixXd(p_.s_init * MatrixXd::Identity(n, n)) : MatrixXd::Zero(n, n);
+  S_zero_ = MatrixXd::Zero(n, n);
   x_prev_ = VectorXd::Zero(n);
   y_prev_ = VectorXd::Zero(m);
-  xhat_next_ = b_.col(0);  // prediction for y = 0, x = 0 until the first Step
+  xhat_next_ = VectorXd::Zero(n);
+  model_->Map(x_prev_, y_prev_, xhat_next_);  // prediction for x = y = 0 until the first Step
 
   sig_.L = MatrixXd::Zero(n, n);
   sig_.xi = VectorXd::Zero(n);
@@ -106,16 +124,30 @@ HomeokineticController::HomeokineticController(const HomeokineticParams& p)
   sig_.chi = VectorXd::Zero(n);
   sig_.mu = VectorXd::Zero(m);
   sig_.zeta = VectorXd::Zero(m);
+  sig_.tau = VectorXd::Zero(m);
   sig_.tle = 0.0;
 
   dC_ = MatrixXd::Zero(m, n);
   dh_ = VectorXd::Zero(m);
   ym_ = VectorXd::Zero(m);
   gp_ = VectorXd::Zero(m);
+  tmp_m_ = VectorXd::Zero(m);
   ag_ = MatrixXd::Zero(n, m);
   gram_ = MatrixXd::Identity(n, n);
   tmp_n_ = VectorXd::Zero(n);
   ldlt_.compute(gram_);  // sizes the factorisation's internal buffers once
+}
+
+const MatrixXd& HomeokineticController::ModelMatrix(const char* name) const {
+  for (const NamedMatrix& nm : model_->Parameters())
+    if (nm.name == name) return *nm.value;
+  throw std::logic_error(std::string("HomeokineticController: the model has no ") + name);
+}
+
+const MatrixXd& HomeokineticController::S() const {
+  for (const NamedMatrix& nm : model_->Parameters())
+    if (nm.name == "model/S") return *nm.value;
+  return S_zero_;
 }
 
 void HomeokineticController::ControllerGradient(const MatrixXd& C, const VectorXd& h,
@@ -129,10 +161,10 @@ void HomeokineticController::ControllerGradient(const MatrixXd& C, const VectorX
       (S != nullptr && (S->rows() != n || S->cols() != n))) {
     throw std::invalid_argument("HomeokineticController::ControllerGradient: size mismatch");
   }
-  VectorXd ym(m), gp(m), tmp_n(n);
+  VectorXd ym(m), gp(m), tmp_n(n), tmp_m(m);
   MatrixXd ag(n, m), gram(n, n);
   Eigen::LDLT<MatrixXd> ldlt(n);
-  GradientWork w{ym, gp, ag, gram, tmp_n, ldlt};
+  GradientWork w{ym, gp, ag, gram, tmp_n, tmp_m, ldlt};
   HomeokineticSignals local;
   HomeokineticSignals& s = sig != nullptr ? *sig : local;
   s.L.resize(n, n);
@@ -141,9 +173,37 @@ void HomeokineticController::ControllerGradient(const MatrixXd& C, const VectorX
   s.chi.resize(n);
   s.mu.resize(m);
   s.zeta.resize(m);
+  s.tau.resize(m);
   dC.resize(m, n);
   dh.resize(m);
-  GradientInto(C, h, A, S, x, xi, eps_c, lambda, w, s, dC, dh);
+  GradientInto(C, h, A, S, nullptr, x, xi, eps_c, lambda, w, s, dC, dh);
+}
+
+void HomeokineticController::ModelGradient(const MatrixXd& C, const VectorXd& h, ForwardModel& model,
+                                           const VectorXd& x, const VectorXd& xi, double eps_c, double lambda,
+                                           MatrixXd& dC, VectorXd& dh, HomeokineticSignals* sig) {
+  const Eigen::Index m = C.rows(), n = C.cols();
+  if (h.size() != m || x.size() != n || xi.size() != n || model.n() != n || model.m() != m)
+    throw std::invalid_argument("HomeokineticController::ModelGradient: size mismatch");
+  const VectorXd y = (C * x + h).array().tanh().matrix();
+  model.Linearise(x, y);
+  VectorXd ym(m), gp(m), tmp_n(n), tmp_m(m);
+  MatrixXd ag(n, m), gram(n, n);
+  Eigen::LDLT<MatrixXd> ldlt(n);
+  GradientWork w{ym, gp, ag, gram, tmp_n, tmp_m, ldlt};
+  HomeokineticSignals local;
+  HomeokineticSignals& s = sig != nullptr ? *sig : local;
+  s.L.resize(n, n);
+  s.xi.resize(n);
+  s.eta.resize(n);
+  s.chi.resize(n);
+  s.mu.resize(m);
+  s.zeta.resize(m);
+  s.tau.resize(m);
+  dC.resize(m, n);
+  dh.resize(m);
+  GradientInto(C, h, model.My(), model.Mx(), model.Curved() ? &model : nullptr, x, xi, eps_c, lambda, w, s,
+               dC, dh);
 }
 
 void HomeokineticController::Step(const VectorXd& x, VectorXd& y) {
@@ -156,10 +216,11 @@ void HomeokineticController::Step(const VectorXd& x, VectorXd& y) {
     sig_.xi.noalias() = x - xhat_next_;
     pred_error_ = sig_.xi.squaredNorm();
 
-    // Controller update first, at (x_{t−1}, z_{t−1} = C x_{t−1} + h) with the old model.
-    GradientWork w{ym_, gp_, ag_, gram_, tmp_n_, ldlt_};
-    GradientInto(C_, h_.col(0), A_, p_.extended ? &S_ : nullptr, x_prev_, sig_.xi, p_.eps_c,
-                 p_.pinv_lambda, w, sig_, dC_, dh_);
+    // Controller update first, at (x_{t−1}, z_{t−1} = C x_{t−1} + h) with the old model, which
+    // is linearised there (its last Predict).
+    GradientWork w{ym_, gp_, ag_, gram_, tmp_n_, tmp_m_, ldlt_};
+    GradientInto(C_, h_.col(0), model_->My(), model_->Mx(), model_->Curved() ? model_.get() : nullptr, x_prev_,
+                 sig_.xi, p_.eps_c, p_.pinv_lambda, w, sig_, dC_, dh_);
     if (p_.eps_c != 0.0) {
       // optional logarithmic error: scale by 0.1 / (ηᵀη + 0.001) (ERRATA regularisation)
       const double scale = p_.log_error ? 0.1 / (sig_.tle + 0.001) : 1.0;
@@ -172,27 +233,8 @@ void HomeokineticController::Step(const VectorXd& x, VectorXd& y) {
         for (Eigen::Index i = 0; i < h_.rows(); ++i) h_(i, 0) += Clip(scale * dh_(i), p_.clip_c);
       }
     }
-
-    if (p_.eps_a != 0.0) {
-      const double ea = p_.eps_a;
-      const VectorXd& xi = sig_.xi;
-      // ΔA = ε_A ξ y_{t−1}ᵀ (thesis eq 3.31, ERRATA)
-      for (Eigen::Index j = 0; j < A_.cols(); ++j) {
-        for (Eigen::Index i = 0; i < A_.rows(); ++i) {
-          A_(i, j) += Clip(ea * xi(i) * y_prev_(j), p_.clip_a);
-        }
-      }
-      // Δb = ε_A ξ (thesis eq 3.32, ERRATA)
-      for (Eigen::Index i = 0; i < b_.rows(); ++i) b_(i, 0) += Clip(ea * xi(i), p_.clip_a);
-      // ΔS = ε_A ξ x_{t−1}ᵀ (extended model, ERRATA)
-      if (p_.extended) {
-        for (Eigen::Index j = 0; j < S_.cols(); ++j) {
-          for (Eigen::Index i = 0; i < S_.rows(); ++i) {
-            S_(i, j) += Clip(ea * xi(i) * x_prev_(j), p_.clip_a);
-          }
-        }
-      }
-    }
+    // The model learns from the transition (x_{t−1}, y_{t−1}) → x_t.
+    model_->Learn(x_prev_, y_prev_, x, sig_.xi);
   } else {
     pred_error_ = std::numeric_limits<double>::quiet_NaN();
   }
@@ -202,10 +244,8 @@ void HomeokineticController::Step(const VectorXd& x, VectorXd& y) {
   y.noalias() = C_ * x;
   y += h_.col(0);
   y.array() = y.array().tanh();
-  // x̂_{t+1} = A y_t + b (+ S x_t) (thesis eq 3.19, extended model per ERRATA)
-  xhat_next_.noalias() = A_ * y;
-  xhat_next_ += b_.col(0);
-  if (p_.extended) xhat_next_.noalias() += S_ * x;
+  // x̂_{t+1} = M(x_t, y_t) (thesis eq 3.19 for the linear model)
+  model_->Predict(x, y, xhat_next_);
 
   x_prev_ = x;
   y_prev_ = y;
@@ -213,17 +253,13 @@ void HomeokineticController::Step(const VectorXd& x, VectorXd& y) {
 }
 
 std::vector<NamedMatrix> HomeokineticController::Parameters() const {
-  std::vector<NamedMatrix> out{{"controller/C", &C_},
-                               {"controller/h", &h_},
-                               {"model/A", &A_},
-                               {"model/b", &b_}};
-  if (p_.extended) out.push_back({"model/S", &S_});
+  std::vector<NamedMatrix> out{{"controller/C", &C_}, {"controller/h", &h_}};
+  for (const NamedMatrix& nm : model_->Parameters()) out.push_back(nm);
   return out;
 }
 
 bool HomeokineticController::Finite() const {
-  return C_.allFinite() && h_.allFinite() && A_.allFinite() && b_.allFinite() && S_.allFinite() &&
-         y_prev_.allFinite() && xhat_next_.allFinite();
+  return C_.allFinite() && h_.allFinite() && model_->Finite() && y_prev_.allFinite() && xhat_next_.allFinite();
 }
 
 }  // namespace homeo::learners

@@ -1,10 +1,13 @@
 #pragma once
-// Standard homeokinetic controller (thesis Sec 3.2.3) with the linear motor-space model
-// x̂_{t+1} = A y_t + b (+ S x_t when extended), update rules as corrected in ERRATA.md.
+// Standard homeokinetic controller (thesis Sec 3.2.3), generic over its forward model
+// (homeo/learners/model.h); with the linear motor-space model x̂_{t+1} = A y_t + b (+ S x_t when
+// extended) the update rules are those of ERRATA.md.
 
 #include <Eigen/Dense>
+#include <memory>
 
 #include "homeo/learners/controller.h"
+#include "homeo/learners/model.h"
 
 namespace homeo::learners {
 
@@ -28,23 +31,30 @@ struct HomeokineticParams {
   bool extended = false;     ///< use x̂ = A y + b + S x
   double s_init = 0.05;      ///< S₀ = s_init · I (n×n), only when extended
   double clip_a = 0.1;       ///< |ΔA_ij|, |Δb_i|, |ΔS_ij| clipped to this per step (0 = none)
+
+  /// The linear model's part of these parameters.
+  LinearModelParams Linear() const { return {eps_a, a_init, b_init, extended, s_init, clip_a}; }
 };
 
 /// Intermediate quantities of the last controller update, exposed for tests and recording.
 struct HomeokineticSignals {
-  Eigen::MatrixXd L;     ///< n×n Jacobian A G' C (+ S)
+  Eigen::MatrixXd L;     ///< n×n Jacobian M_y G' C + M_x (linear model: A G' C (+ S))
   Eigen::VectorXd xi;    ///< n, prediction error ξ_t
   Eigen::VectorXd eta;   ///< n, η = L⁺ ξ
   Eigen::VectorXd chi;   ///< n, χ = (Lᵀ)⁺ η
-  Eigen::VectorXd mu;    ///< m, μ = G' Aᵀ χ
+  Eigen::VectorXd mu;    ///< m, μ = G' M_yᵀ χ
   Eigen::VectorXd zeta;  ///< m, ζ = C η
+  Eigen::VectorXd tau;   ///< m, the model's curvature term (zero for motor-space models)
   double tle = 0.0;      ///< time-loop error E = ηᵀη
 };
 
-/// Homeokinetic controller y = tanh(C x + h) with linear model; one object per trial.
+/// Homeokinetic controller y = tanh(C x + h) with a forward model; one object per trial.
 class HomeokineticController final : public Controller {
  public:
+  /// With the linear model of p's model.* fields.
   explicit HomeokineticController(const HomeokineticParams& p);
+  /// With the given model (its n and m must match p's); the model.* fields of p are unused.
+  HomeokineticController(const HomeokineticParams& p, std::unique_ptr<ForwardModel> model);
 
   void Step(const Eigen::VectorXd& x, Eigen::VectorXd& y) override;
   const Eigen::VectorXd& Prediction() const override { return xhat_next_; }
@@ -55,9 +65,11 @@ class HomeokineticController final : public Controller {
   // State access (read-only) for tests and analysis.
   const Eigen::MatrixXd& C() const { return C_; }
   const Eigen::MatrixXd& h() const { return h_; }  ///< m×1
-  const Eigen::MatrixXd& A() const { return A_; }
-  const Eigen::MatrixXd& b() const { return b_; }  ///< n×1
-  const Eigen::MatrixXd& S() const { return S_; }
+  /// The model's matrices "model/A", "model/b" (n×1), "model/S" (zero when it has none).
+  const Eigen::MatrixXd& A() const { return ModelMatrix("model/A"); }
+  const Eigen::MatrixXd& b() const { return ModelMatrix("model/b"); }
+  const Eigen::MatrixXd& S() const;
+  ForwardModel& model() { return *model_; }
   const HomeokineticSignals& signals() const { return sig_; }
 
   /// Unclipped, unscaled controller gradient step for the given quantities:
@@ -69,9 +81,17 @@ class HomeokineticController final : public Controller {
                                  double eps_c, double lambda, Eigen::MatrixXd& dC,
                                  Eigen::VectorXd& dh, HomeokineticSignals* sig = nullptr);
 
+  /// The same for any model: linearises `model` at (x, tanh(C x + h)) and returns the unclipped
+  /// step −(ε_C/2)·∂E/∂(C, h) of the time-loop error E = ηᵀη, including the model's curvature.
+  static void ModelGradient(const Eigen::MatrixXd& C, const Eigen::VectorXd& h, ForwardModel& model,
+                            const Eigen::VectorXd& x, const Eigen::VectorXd& xi, double eps_c, double lambda,
+                            Eigen::MatrixXd& dC, Eigen::VectorXd& dh, HomeokineticSignals* sig = nullptr);
+
  private:
+  const Eigen::MatrixXd& ModelMatrix(const char* name) const;
   HomeokineticParams p_;
-  Eigen::MatrixXd C_, h_, A_, b_, S_;
+  std::unique_ptr<ForwardModel> model_;
+  Eigen::MatrixXd C_, h_, S_zero_;
   Eigen::VectorXd x_prev_, y_prev_, xhat_next_;
   bool have_prev_ = false;
   double pred_error_;
@@ -81,6 +101,7 @@ class HomeokineticController final : public Controller {
   Eigen::VectorXd dh_;
   Eigen::VectorXd ym_;     ///< m, y at the update point, then reused for μ ⊙ ζ ⊙ y
   Eigen::VectorXd gp_;     ///< m, diagonal of G' = 1 − y²
+  Eigen::VectorXd tmp_m_;  ///< m, G'ζ for the model's curvature
   Eigen::MatrixXd ag_;     ///< n×m, A G'
   Eigen::MatrixXd gram_;   ///< n×n, L Lᵀ + λI
   Eigen::VectorXd tmp_n_;  ///< n, scratch for the two solves

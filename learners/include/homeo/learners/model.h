@@ -1,0 +1,93 @@
+#pragma once
+// Forward models of the sensorimotor loop (thesis Ch. 3-4): x̂_{t+1} = M(x_t, y_t). The
+// homeokinetic controller is generic over them: it needs the model's one-step map, its
+// Jacobians M_x = ∂M/∂x and M_y = ∂M/∂y at the point of the last prediction, and (for models
+// whose Jacobians depend on y) one contraction of their derivatives with respect to y.
+
+#include <Eigen/Dense>
+#include <memory>
+#include <vector>
+
+#include "homeo/core/rng.h"
+#include "homeo/learners/controller.h"
+
+namespace homeo::learners {
+
+class ForwardModel {
+ public:
+  virtual ~ForwardModel() = default;
+  virtual int n() const = 0;  ///< sensors
+  virtual int m() const = 0;  ///< motors
+
+  /// The one-step map x̂ = M(x, y) from the model's current internal state (for a reservoir: the
+  /// state the next prediction starts from); changes nothing.
+  virtual void Map(const Eigen::VectorXd& x, const Eigen::VectorXd& y, Eigen::VectorXd& xhat) const = 0;
+  /// Sets the linearisation point (x, y) (from the current internal state): M_x, M_y and the
+  /// curvature below refer to it afterwards.
+  virtual void Linearise(const Eigen::VectorXd& x, const Eigen::VectorXd& y) = 0;
+  /// n×m, ∂M/∂y at the linearisation point.
+  virtual const Eigen::MatrixXd& My() const = 0;
+  /// n×n, ∂M/∂x at the linearisation point, or null when M does not depend on x.
+  virtual const Eigen::MatrixXd* Mx() const = 0;
+  /// True if M_x or M_y depend on y (then Curvature is not zero).
+  virtual bool Curved() const { return false; }
+  /// τ_k = χᵀ (∂M_x/∂y_k) η + χᵀ (∂M_y/∂y_k) w for k = 1..m at the linearisation point.
+  virtual void Curvature(const Eigen::VectorXd& chi, const Eigen::VectorXd& eta, const Eigen::VectorXd& w,
+                         Eigen::VectorXd& tau) const {
+    (void)chi, (void)eta, (void)w;
+    tau.setZero();
+  }
+
+  /// Predicts x̂_{t+1} = M(x_t, y_t), advances the internal state (a reservoir) to time t and
+  /// linearises there.
+  virtual void Predict(const Eigen::VectorXd& x, const Eigen::VectorXd& y, Eigen::VectorXd& xhat) = 0;
+  /// Learns from the last transition: the prediction made at (x_prev, y_prev) missed x_t by
+  /// ξ = x_t − x̂_t. Called after the controller's update, before the next Predict.
+  virtual void Learn(const Eigen::VectorXd& x_prev, const Eigen::VectorXd& y_prev, const Eigen::VectorXd& x,
+                     const Eigen::VectorXd& xi) = 0;
+
+  virtual std::vector<NamedMatrix> Parameters() const = 0;
+  virtual bool Finite() const = 0;
+};
+
+/// Linear motor-space model x̂ = A y + b (+ S x), gradient descent (thesis eqs 3.19, 3.31, 3.32
+/// per ERRATA), each update element clipped to ±clip (0: none).
+struct LinearModelParams {
+  double eps_a = 0.1;     ///< learning rate ε_A (0 freezes A, b, S)
+  double a_init = 1.0;    ///< A₀ = a_init · I (n×m)
+  double b_init = 0.0;    ///< b₀ = b_init · 1
+  bool extended = false;  ///< x̂ = A y + b + S x
+  double s_init = 0.05;   ///< S₀ = s_init · I (extended only)
+  double clip = 0.1;      ///< |ΔA_ij|, |Δb_i|, |ΔS_ij| per step (0: none)
+};
+
+/// Recursive least squares for the motor-space map x̂ = A y + b (bias by an augmented constant
+/// input), forgetting factor λ, P₀ = δ⁻¹ I (thesis Sec 4.2.1.1, standard form per ERRATA).
+struct RlsModelParams {
+  double forgetting = 0.999;  ///< λ ∈ (0, 1]
+  double delta = 0.01;        ///< P₀ = I / δ
+  double a_init = 1.0;        ///< A₀ = a_init · I
+};
+
+/// Echo-state network (thesis Sec 4.2.2, eqs 4.3-4.4 with ERRATA): reservoir
+/// s_t = tanh(W^{xs} x_t + W^{ys} y_t + W^{ss} s_{t−1}) with fixed random weights, output
+/// x̂ = W^{xo} x + W^{yo} y + W^{so} s learned online by gradient descent.
+struct EsnModelParams {
+  int units = 100;              ///< reservoir size p
+  double connectivity = 0.1;    ///< fraction of non-zero reservoir weights
+  double spectral_radius = 0.9; ///< of W^{ss}
+  double input_scaling = 0.5;   ///< W^{xs}, W^{ys} uniform in ±input_scaling
+  double eps_a = 0.01;          ///< output learning rate
+  double a_init = 1.0;          ///< W^{yo}₀ = a_init · I
+  double clip = 0.1;            ///< per-element update clip (0: none)
+};
+
+std::unique_ptr<ForwardModel> MakeLinearModel(const LinearModelParams& p, int n, int m);
+std::unique_ptr<ForwardModel> MakeRlsModel(const RlsModelParams& p, int n, int m);
+/// The reservoir's random weights come from rng (the trial's generator).
+std::unique_ptr<ForwardModel> MakeEsnModel(const EsnModelParams& p, int n, int m, Rng& rng);
+
+/// Largest |eigenvalue| of a square matrix (for tests and the ESN's scaling).
+double SpectralRadius(const Eigen::MatrixXd& w);
+
+}  // namespace homeo::learners

@@ -1,0 +1,243 @@
+// Forward models: linear (gradient descent), RLS and echo-state network (thesis Ch. 3-4, ERRATA).
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include <Eigen/Eigenvalues>
+
+#include "homeo/learners/model.h"
+
+namespace homeo::learners {
+namespace {
+
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+
+double Clip(double v, double limit) { return limit > 0.0 ? std::clamp(v, -limit, limit) : v; }
+
+void CheckShape(int n, int m, const char* who) {
+  if (n < 1 || m < 1)
+    throw std::invalid_argument(std::string(who) + ": n and m must be >= 1 (got n=" + std::to_string(n) +
+                                ", m=" + std::to_string(m) + ")");
+}
+
+// x̂ = A y + b (+ S x); ΔA = ε ξ yᵀ, Δb = ε ξ, ΔS = ε ξ xᵀ (thesis eqs 3.31/3.32, ERRATA).
+class LinearModel final : public ForwardModel {
+ public:
+  LinearModel(const LinearModelParams& p, int n, int m) : p_(p), n_(n), m_(m) {
+    CheckShape(n, m, "linear model");
+    A_ = p_.a_init * MatrixXd::Identity(n, m);
+    b_ = MatrixXd::Constant(n, 1, p_.b_init);
+    S_ = p_.extended ? MatrixXd(p_.s_init * MatrixXd::Identity(n, n)) : MatrixXd::Zero(n, n);
+  }
+  int n() const override { return n_; }
+  int m() const override { return m_; }
+  void Map(const VectorXd& x, const VectorXd& y, VectorXd& xhat) const override {
+    xhat.noalias() = A_ * y;
+    xhat += b_.col(0);
+    if (p_.extended) xhat.noalias() += S_ * x;
+  }
+  void Linearise(const VectorXd&, const VectorXd&) override {}
+  const MatrixXd& My() const override { return A_; }
+  const MatrixXd* Mx() const override { return p_.extended ? &S_ : nullptr; }
+  void Predict(const VectorXd& x, const VectorXd& y, VectorXd& xhat) override { Map(x, y, xhat); }
+  void Learn(const VectorXd& x_prev, const VectorXd& y_prev, const VectorXd&, const VectorXd& xi) override {
+    if (p_.eps_a == 0.0) return;
+    const double ea = p_.eps_a;
+    for (Eigen::Index j = 0; j < A_.cols(); ++j)
+      for (Eigen::Index i = 0; i < A_.rows(); ++i) A_(i, j) += Clip(ea * xi(i) * y_prev(j), p_.clip);
+    for (Eigen::Index i = 0; i < b_.rows(); ++i) b_(i, 0) += Clip(ea * xi(i), p_.clip);
+    if (p_.extended)
+      for (Eigen::Index j = 0; j < S_.cols(); ++j)
+        for (Eigen::Index i = 0; i < S_.rows(); ++i) S_(i, j) += Clip(ea * xi(i) * x_prev(j), p_.clip);
+  }
+  std::vector<NamedMatrix> Parameters() const override {
+    std::vector<NamedMatrix> out{{"model/A", &A_}, {"model/b", &b_}};
+    if (p_.extended) out.push_back({"model/S", &S_});
+    return out;
+  }
+  bool Finite() const override { return A_.allFinite() && b_.allFinite() && S_.allFinite(); }
+
+ private:
+  LinearModelParams p_;
+  int n_, m_;
+  MatrixXd A_, b_, S_;
+};
+
+// RLS on θ = [A b] with φ = [y; 1]: k = Pφ/(λ + φᵀPφ), θ ← θ + ξ kᵀ (a-priori ξ),
+// P ← (P − k φᵀ P)/λ, P₀ = I/δ (ERRATA "RLS").
+class RlsModel final : public ForwardModel {
+ public:
+  RlsModel(const RlsModelParams& p, int n, int m) : p_(p), n_(n), m_(m) {
+    CheckShape(n, m, "rls model");
+    if (!(p_.forgetting > 0.0 && p_.forgetting <= 1.0)) throw std::invalid_argument("rls model: forgetting must be in (0, 1]");
+    if (!(p_.delta > 0.0)) throw std::invalid_argument("rls model: delta must be > 0");
+    A_ = p_.a_init * MatrixXd::Identity(n, m);
+    b_ = MatrixXd::Zero(n, 1);
+    P_ = MatrixXd::Identity(m + 1, m + 1) / p_.delta;
+    phi_ = VectorXd::Zero(m + 1);
+    k_ = VectorXd::Zero(m + 1);
+    pphi_ = VectorXd::Zero(m + 1);
+  }
+  int n() const override { return n_; }
+  int m() const override { return m_; }
+  void Map(const VectorXd&, const VectorXd& y, VectorXd& xhat) const override {
+    xhat.noalias() = A_ * y;
+    xhat += b_.col(0);
+  }
+  void Linearise(const VectorXd&, const VectorXd&) override {}
+  const MatrixXd& My() const override { return A_; }
+  const MatrixXd* Mx() const override { return nullptr; }
+  void Predict(const VectorXd& x, const VectorXd& y, VectorXd& xhat) override { Map(x, y, xhat); }
+  void Learn(const VectorXd&, const VectorXd& y_prev, const VectorXd&, const VectorXd& xi) override {
+    phi_.head(m_) = y_prev;
+    phi_(m_) = 1.0;
+    pphi_.noalias() = P_ * phi_;
+    const double denom = p_.forgetting + phi_.dot(pphi_);
+    k_ = pphi_ / denom;
+    A_.noalias() += xi * k_.head(m_).transpose();
+    b_.col(0) += xi * k_(m_);
+    // P ← (P − k (Pφ)ᵀ)/λ, using the symmetry of P (φᵀP = (Pφ)ᵀ); symmetrised against drift.
+    P_.noalias() -= k_ * pphi_.transpose();
+    P_ /= p_.forgetting;
+    P_ = 0.5 * (P_ + P_.transpose()).eval();
+  }
+  std::vector<NamedMatrix> Parameters() const override { return {{"model/A", &A_}, {"model/b", &b_}, {"model/P", &P_}}; }
+  bool Finite() const override { return A_.allFinite() && b_.allFinite() && P_.allFinite(); }
+
+ private:
+  RlsModelParams p_;
+  int n_, m_;
+  MatrixXd A_, b_, P_;
+  VectorXd phi_, k_, pphi_;
+};
+
+// Echo-state network, thesis eqs 4.3-4.4 with ERRATA (trained: output weights). The one-step
+// map from the reservoir state s_prev of the last prediction:
+//   a = W^{xs} x + W^{ys} y + W^{ss} s_prev,  s = tanh(a),
+//   x̂ = W^{xo} x + W^{yo} y + W^{so} s + b.
+// Jacobians: M_y = W^{yo} + W^{so} D' W^{ys}, M_x = W^{xo} + W^{so} D' W^{xs}, D' = diag(1 − s²);
+// curvature τ = W^{ysᵀ} ((W^{soᵀ} χ) ⊙ d'' ⊙ (W^{xs} η + W^{ys} w)), d'' = −2 s (1 − s²).
+class EsnModel final : public ForwardModel {
+ public:
+  EsnModel(const EsnModelParams& p, int n, int m, Rng& rng) : p_(p), n_(n), m_(m) {
+    CheckShape(n, m, "esn model");
+    const int q = p_.units;
+    if (q < 1) throw std::invalid_argument("esn model: units must be >= 1");
+    Wxs_ = MatrixXd(q, n);
+    Wys_ = MatrixXd(q, m);
+    for (Eigen::Index j = 0; j < n; ++j)
+      for (Eigen::Index i = 0; i < q; ++i) Wxs_(i, j) = rng.Uniform(-p_.input_scaling, p_.input_scaling);
+    for (Eigen::Index j = 0; j < m; ++j)
+      for (Eigen::Index i = 0; i < q; ++i) Wys_(i, j) = rng.Uniform(-p_.input_scaling, p_.input_scaling);
+    Wss_ = MatrixXd::Zero(q, q);
+    for (Eigen::Index j = 0; j < q; ++j)
+      for (Eigen::Index i = 0; i < q; ++i)
+        if (rng.Uniform(0.0, 1.0) < p_.connectivity) Wss_(i, j) = rng.Uniform(-1.0, 1.0);
+    const double rho = SpectralRadius(Wss_);
+    if (rho > 0.0) Wss_ *= p_.spectral_radius / rho;
+    Wxo_ = MatrixXd::Zero(n, n);
+    Wyo_ = p_.a_init * MatrixXd::Identity(n, m);
+    Wso_ = MatrixXd::Zero(n, q);
+    b_ = MatrixXd::Zero(n, 1);
+    s_ = VectorXd::Zero(q);
+    s_prev_ = VectorXd::Zero(q);
+    a_ = VectorXd::Zero(q);
+    sl_ = VectorXd::Zero(q);
+    d1_ = VectorXd::Zero(q);
+    d2_ = VectorXd::Zero(q);
+    u_ = VectorXd::Zero(q);
+    v_ = VectorXd::Zero(q);
+    My_ = Wyo_;
+    Mx_ = Wxo_;
+    tmp_ = MatrixXd::Zero(n, q);
+  }
+  int n() const override { return n_; }
+  int m() const override { return m_; }
+  void Map(const VectorXd& x, const VectorXd& y, VectorXd& xhat) const override {
+    VectorXd s = (Wxs_ * x + Wys_ * y + Wss_ * s_prev_).array().tanh().matrix();
+    xhat = Wxo_ * x + Wyo_ * y + Wso_ * s + b_.col(0);
+  }
+  void Linearise(const VectorXd& x, const VectorXd& y) override {
+    a_.noalias() = Wxs_ * x;
+    a_.noalias() += Wys_ * y;
+    a_.noalias() += Wss_ * s_prev_;
+    sl_.array() = a_.array().tanh();
+    d1_.array() = 1.0 - sl_.array().square();
+    d2_.array() = -2.0 * sl_.array() * d1_.array();
+    tmp_.noalias() = Wso_ * d1_.asDiagonal();
+    My_ = Wyo_;
+    My_.noalias() += tmp_ * Wys_;
+    Mx_ = Wxo_;
+    Mx_.noalias() += tmp_ * Wxs_;
+  }
+  const MatrixXd& My() const override { return My_; }
+  const MatrixXd* Mx() const override { return &Mx_; }
+  bool Curved() const override { return true; }
+  void Curvature(const VectorXd& chi, const VectorXd& eta, const VectorXd& w, VectorXd& tau) const override {
+    u_.noalias() = Wso_.transpose() * chi;
+    v_.noalias() = Wxs_ * eta;
+    v_.noalias() += Wys_ * w;
+    u_.array() *= d2_.array() * v_.array();
+    tau.noalias() = Wys_.transpose() * u_;
+  }
+  void Predict(const VectorXd& x, const VectorXd& y, VectorXd& xhat) override {
+    Linearise(x, y);  // from s_prev_ = the state before this step
+    s_ = sl_;
+    xhat.noalias() = Wxo_ * x;
+    xhat.noalias() += Wyo_ * y;
+    xhat.noalias() += Wso_ * s_;
+    xhat += b_.col(0);
+    s_prev_ = s_;  // the next map starts from this state; the linearisation stays at this point
+  }
+  void Learn(const VectorXd& x_prev, const VectorXd& y_prev, const VectorXd&, const VectorXd& xi) override {
+    if (p_.eps_a == 0.0) return;
+    const double e = p_.eps_a, c = p_.clip;
+    for (Eigen::Index j = 0; j < Wxo_.cols(); ++j)
+      for (Eigen::Index i = 0; i < n_; ++i) Wxo_(i, j) += Clip(e * xi(i) * x_prev(j), c);
+    for (Eigen::Index j = 0; j < Wyo_.cols(); ++j)
+      for (Eigen::Index i = 0; i < n_; ++i) Wyo_(i, j) += Clip(e * xi(i) * y_prev(j), c);
+    for (Eigen::Index j = 0; j < Wso_.cols(); ++j)
+      for (Eigen::Index i = 0; i < n_; ++i) Wso_(i, j) += Clip(e * xi(i) * s_(j), c);
+    for (Eigen::Index i = 0; i < n_; ++i) b_(i, 0) += Clip(e * xi(i), c);
+  }
+  std::vector<NamedMatrix> Parameters() const override {
+    return {{"model/Wxo", &Wxo_}, {"model/Wyo", &Wyo_}, {"model/Wso", &Wso_}, {"model/b", &b_}};
+  }
+  bool Finite() const override {
+    return Wxo_.allFinite() && Wyo_.allFinite() && Wso_.allFinite() && b_.allFinite() && s_.allFinite();
+  }
+  const MatrixXd& reservoir() const { return Wss_; }
+
+ private:
+  EsnModelParams p_;
+  int n_, m_;
+  MatrixXd Wxs_, Wys_, Wss_;       // fixed
+  MatrixXd Wxo_, Wyo_, Wso_, b_;   // trained
+  VectorXd s_, s_prev_;            // state after the last prediction, and the one it started from
+  VectorXd a_, sl_, d1_, d2_;      // at the linearisation point
+  mutable VectorXd u_, v_;
+  MatrixXd My_, Mx_, tmp_;
+};
+
+}  // namespace
+
+double SpectralRadius(const MatrixXd& w) {
+  if (w.rows() == 0) return 0.0;
+  Eigen::EigenSolver<MatrixXd> es(w, false);
+  return es.eigenvalues().cwiseAbs().maxCoeff();
+}
+
+std::unique_ptr<ForwardModel> MakeLinearModel(const LinearModelParams& p, int n, int m) {
+  return std::make_unique<LinearModel>(p, n, m);
+}
+std::unique_ptr<ForwardModel> MakeRlsModel(const RlsModelParams& p, int n, int m) {
+  return std::make_unique<RlsModel>(p, n, m);
+}
+std::unique_ptr<ForwardModel> MakeEsnModel(const EsnModelParams& p, int n, int m, Rng& rng) {
+  return std::make_unique<EsnModel>(p, n, m, rng);
+}
+
+}  // namespace homeo::learners
