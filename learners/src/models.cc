@@ -209,7 +209,10 @@ class EsnModel final : public ForwardModel {
   bool Finite() const override {
     return Wxo_.allFinite() && Wyo_.allFinite() && Wso_.allFinite() && b_.allFinite() && s_.allFinite();
   }
-  const MatrixXd& reservoir() const { return Wss_; }
+  std::vector<NamedMatrix> FixedParameters() const override {
+    return {{"model/Wxs", &Wxs_}, {"model/Wys", &Wys_}, {"model/Wss", &Wss_}};
+  }
+  const VectorXd* State() const override { return &s_; }
 
  private:
   EsnModelParams p_;

@@ -46,7 +46,12 @@ class ForwardModel {
   virtual void Learn(const Eigen::VectorXd& x_prev, const Eigen::VectorXd& y_prev, const Eigen::VectorXd& x,
                      const Eigen::VectorXd& xi) = 0;
 
+  /// Learned parameters, snapshotted into the trajectory ("model/A", ...).
   virtual std::vector<NamedMatrix> Parameters() const = 0;
+  /// Fixed random parameters (an ESN's reservoir), for tests and analysis.
+  virtual std::vector<NamedMatrix> FixedParameters() const { return {}; }
+  /// Internal state (a reservoir's activations after the last prediction); null if stateless.
+  virtual const Eigen::VectorXd* State() const { return nullptr; }
   virtual bool Finite() const = 0;
 };
 
