@@ -139,6 +139,31 @@ void VisitLinearModel(V& v, learners::HomeokineticParams& p) {
   v.Real("clip", p.clip_a, 0, 100, "", "each element of ΔA, Δb, ΔS is clipped to ±clip per step (0: off)");
 }
 
+template <class V>
+void VisitRlsModel(V& v, learners::RlsModelParams& p) {
+  v.Real("forgetting", p.forgetting, 1e-3, 1, "", "RLS forgetting factor λ (1: none; < 1 tracks a changing map)");
+  v.Real("delta", p.delta, 1e-9, 1e6, "", "initial inverse correlation P_0 = I/δ");
+  v.Real("a_init", p.a_init, -10, 10, "", "initial model matrix A_0 = a_init·I (n×m)");
+}
+
+template <class V>
+void VisitEsnModel(V& v, learners::EsnModelParams& p) {
+  v.Int("units", p.units, 1, 2000, "", "reservoir size p");
+  v.Real("connectivity", p.connectivity, 1e-3, 1, "", "fraction of non-zero reservoir weights W^ss");
+  v.Real("spectral_radius", p.spectral_radius, 0, 2, "", "W^ss is scaled to this spectral radius (< 1: echo states)");
+  v.Real("input_scaling", p.input_scaling, 0, 10, "", "input weights W^xs, W^ys uniform in ±input_scaling");
+  v.Real("eps_a", p.eps_a, 0, 100, "", "learning rate of the output weights W^xo, W^yo, W^so and bias b");
+  v.Real("a_init", p.a_init, -10, 10, "", "initial W^yo = a_init·I; W^xo, W^so, b start at 0");
+  v.Real("clip", p.clip, 0, 100, "", "each element of an output-weight update is clipped to ±clip per step (0: off)");
+}
+
+template <class V>
+void VisitNoiseController(V& v, learners::ColouredNoiseParams& p) {
+  v.Real("tau", p.tau, 1, 1e7, "steps",
+         "colour τ: every element c of C and h follows c ← (1 − 1/τ)c + n/√τ (1: white noise)");
+  v.Real("amplitude", p.amplitude, 0, 100, "", "n uniform in ±amplitude");
+}
+
 /// Collects FieldDefs with the struct's default values.
 struct Collector {
   std::string prefix, kind;
@@ -209,7 +234,7 @@ Schema BuildSchema() {
   study("snapshot_every", FieldType::kInt, Value{d.snapshot_every}, 1, 1e9, true, "steps",
         "control steps between snapshots of the controller and model parameters");
 
-  SectionDef robot{"robot", {"toy1d", "pendulum", "rover", "sphere", "hexapod"}, "toy1d", {}, "the world: robot and environment"};
+  SectionDef robot{"robot", {"toy1d", "pendulum", "rover", "sphere", "hexapod"}, "toy1d", {}, "the world: robot and environment", "", {}};
   Collect<robots::Toy1dParams>(robot.fields, "robot.", "toy1d",
                                [](auto& v, auto& p) { VisitToy1d(v, p); });
   Collect<robots::PendulumParams>(robot.fields, "robot.", "pendulum",
@@ -217,12 +242,18 @@ Schema BuildSchema() {
   Collect<robots::RoverParams>(robot.fields, "robot.", "rover", [](auto& v, auto& p) { VisitRover(v, p); });
   Collect<robots::SphereParams>(robot.fields, "robot.", "sphere", [](auto& v, auto& p) { VisitSphere(v, p); });
   Collect<robots::HexapodParams>(robot.fields, "robot.", "hexapod", [](auto& v, auto& p) { VisitHexapod(v, p); });
-  SectionDef controller{"controller", {"homeokinetic"}, "homeokinetic", {}, "the controller"};
+  SectionDef controller{"controller", {"homeokinetic", "noise"}, "homeokinetic", {}, "the controller", "", {}};
   Collect<learners::HomeokineticParams>(controller.fields, "controller.", "homeokinetic",
                                         [](auto& v, auto& p) { VisitHomeokineticController(v, p); });
-  SectionDef model{"model", {"linear"}, "linear", {}, "the controller's internal forward model"};
+  Collect<learners::ColouredNoiseParams>(controller.fields, "controller.", "noise",
+                                         [](auto& v, auto& p) { VisitNoiseController(v, p); });
+  SectionDef model{"model", {"linear", "rls", "esn"}, "linear", {},
+                   "the controller's internal forward model (only with controller.kind = \"homeokinetic\")",
+                   "controller", {"homeokinetic"}};
   Collect<learners::HomeokineticParams>(model.fields, "model.", "linear",
                                         [](auto& v, auto& p) { VisitLinearModel(v, p); });
+  Collect<learners::RlsModelParams>(model.fields, "model.", "rls", [](auto& v, auto& p) { VisitRlsModel(v, p); });
+  Collect<learners::EsnModelParams>(model.fields, "model.", "esn", [](auto& v, auto& p) { VisitEsnModel(v, p); });
   s.sections = {std::move(robot), std::move(controller), std::move(model)};
   return s;
 }
@@ -347,6 +378,29 @@ learners::HomeokineticParams BindHomeokinetic(const ParamSet& p, int n, int m) {
   Binder mo{"model.", &p};
   VisitLinearModel(mo, hp);
   return hp;
+}
+
+learners::RlsModelParams BindRls(const ParamSet& p) {
+  learners::RlsModelParams r;
+  Binder b{"model.", &p};
+  VisitRlsModel(b, r);
+  return r;
+}
+
+learners::EsnModelParams BindEsn(const ParamSet& p) {
+  learners::EsnModelParams e;
+  Binder b{"model.", &p};
+  VisitEsnModel(b, e);
+  return e;
+}
+
+learners::ColouredNoiseParams BindNoise(const ParamSet& p, int n, int m) {
+  learners::ColouredNoiseParams c;
+  c.n = n;
+  c.m = m;
+  Binder b{"controller.", &p};
+  VisitNoiseController(b, c);
+  return c;
 }
 
 robots::Toy1dParams BindToy1d(const ParamSet& p) {

@@ -515,6 +515,13 @@ std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials) {
           ParamSet params;
           std::map<std::string, std::string> kinds;
           for (const auto& sec : schema.sections) {
+            if (!sec.active_section.empty()) {
+              const std::string& on = kinds[sec.active_section];
+              if (std::find(sec.active_kinds.begin(), sec.active_kinds.end(), on) == sec.active_kinds.end()) {
+                kinds[sec.name] = "";  // inactive: no parameters, and none may be given
+                continue;
+              }
+            }
             std::string kind = sec.default_kind;
             auto it = merged.find(sec.name + ".kind");
             if (it != merged.end()) {
@@ -536,6 +543,11 @@ std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials) {
           // Every assignment written for this point must apply to its kinds, with the right type.
           auto check = [&](const Assignment& a) {
             const std::string sec = a.path.substr(0, a.path.find('.'));
+            if (kinds.count(sec) && kinds[sec].empty()) {
+              const SectionDef* sd = schema.Section(sec);
+              Fail(a.loc, a.path, "expected no " + sec + ".* keys with " + sd->active_section + ".kind = \"" +
+                                      kinds[sd->active_section] + "\", found one");
+            }
             if (a.path == sec + ".kind") return;
             const FieldDef* f = schema.Field(a.path, kinds[sec]);
             if (!f) {

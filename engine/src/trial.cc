@@ -27,10 +27,21 @@ const std::string& Str(const ParamSet& p, const std::string& path) {
   return std::get<std::string>(p.at(path));
 }
 
-std::unique_ptr<learners::Controller> MakeController(const ParamSet& p, int n, int m) {
+/// The trial's controller and model; their random numbers (an ESN's reservoir, the noise
+/// controller's noise) come from `rng`, a stream of the trial's own seed.
+std::unique_ptr<learners::Controller> MakeController(const ParamSet& p, int n, int m, Rng& rng) {
   const std::string& kind = Str(p, "controller.kind");
-  if (kind == "homeokinetic" && Str(p, "model.kind") == "linear")
-    return std::make_unique<learners::HomeokineticController>(BindHomeokinetic(p, n, m));
+  if (kind == "noise") return std::make_unique<learners::ColouredNoiseController>(BindNoise(p, n, m), rng);
+  if (kind == "homeokinetic") {
+    const learners::HomeokineticParams hp = BindHomeokinetic(p, n, m);
+    const std::string& model = Str(p, "model.kind");
+    std::unique_ptr<learners::ForwardModel> fm;
+    if (model == "linear") fm = learners::MakeLinearModel(hp.Linear(), n, m);
+    if (model == "rls") fm = learners::MakeRlsModel(BindRls(p), n, m);
+    if (model == "esn") fm = learners::MakeEsnModel(BindEsn(p), n, m, rng);
+    if (!fm) throw SpecError("model.kind \"" + model + "\" has no implementation");
+    return std::make_unique<learners::HomeokineticController>(hp, std::move(fm));
+  }
   throw SpecError("controller.kind \"" + kind + "\" has no implementation");
 }
 
@@ -179,7 +190,8 @@ TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* s
   Rng rng(trial.seed);
   auto world = MakeWorld(trial.params, rng);
   const int n = world->SensorCount(), m = world->MotorCount();
-  auto ctrl = MakeController(trial.params, n, m);
+  Rng learner_rng(MixSeed(trial.seed, 0x6c6561726e6572ULL));  // "learner": independent of the world's stream
+  auto ctrl = MakeController(trial.params, n, m, learner_rng);
   auto metrics = MakeMetrics(trial.params);
   const auto groups = world->StateGroups();
   int ns = 0;

@@ -13,6 +13,7 @@
 #include "homeo/core/rng.h"
 #include "homeo/learners/homeokinetic.h"
 #include "homeo/learners/model.h"
+#include "homeo/learners/noise.h"
 
 using namespace homeo;
 using namespace homeo::learners;
@@ -290,5 +291,41 @@ TEST(Models, EveryModelLearnsInsideTheHomeokineticLoop) {
     std::cout << "[loop] " << kind.name << ": mean prediction error " << early / 1000 << " -> " << late / 1000 << "\n";
     EXPECT_LT(late, early);
     EXPECT_LT(late / 1000, 2.0 * 2 * 0.05 * 0.05 / 3);
+  }
+}
+
+// Coloured noise (ERRATA eq 4.20): lag-1 autocorrelation and variance of a parameter match the
+// filter's stationary values within 3 %.
+TEST(ColouredNoise, Lag1AutocorrelationAndVarianceMatchTheFormula) {
+  for (double tau : {1.0, 5.0, 20.0}) {
+    ColouredNoiseParams p;
+    p.tau = tau;
+    p.amplitude = 0.7;
+    Rng rng(31);
+    ColouredNoiseController c(p, rng);
+    VectorXd x = VectorXd::Zero(1), y(1);
+    const int burn = 1000, n = 1000000;
+    double s = 0, s2 = 0, s11 = 0, prev = 0;
+    for (int t = 0; t < burn + n; ++t) {
+      c.Step(x, y);
+      const double v = c.C()(0, 0);
+      if (t >= burn) {
+        s += v;
+        s2 += v * v;
+        if (t > burn) s11 += v * prev;
+      }
+      prev = v;
+    }
+    const double mean = s / n, var = s2 / n - mean * mean;
+    const double lag1 = (s11 / (n - 1) - mean * mean) / var;
+    std::cout << "[noise] tau " << tau << ": variance " << var << " (theory " << ColouredNoiseController::Variance(p)
+              << "), lag-1 " << lag1 << " (theory " << ColouredNoiseController::Lag1(p) << ")\n";
+    EXPECT_NEAR(var, ColouredNoiseController::Variance(p), 0.03 * ColouredNoiseController::Variance(p));
+    if (tau > 1)
+      EXPECT_NEAR(lag1, ColouredNoiseController::Lag1(p), 0.03 * ColouredNoiseController::Lag1(p));
+    else
+      EXPECT_NEAR(lag1, 0.0, 0.01);  // white
+    EXPECT_TRUE(std::isnan(c.PredictionError()));
+    EXPECT_TRUE(std::isnan(c.Prediction()[0]));
   }
 }

@@ -7,6 +7,8 @@
 
 #include "homeo/engine/spec.h"
 #include "homeo/learners/homeokinetic.h"
+#include "homeo/learners/model.h"
+#include "homeo/learners/noise.h"
 #include "homeo/robots/hexapod.h"
 #include "homeo/robots/pendulum.h"
 #include "homeo/robots/rover.h"
@@ -37,6 +39,10 @@ struct SectionDef {
   std::string default_kind;
   std::vector<FieldDef> fields;            ///< fields of every kind (FieldDef::kind tells which)
   std::string doc;
+  /// When set, the section exists only if that earlier section's kind is one of active_kinds
+  /// (the model only for controllers that have one); otherwise none of its keys may be given.
+  std::string active_section;
+  std::vector<std::string> active_kinds;
 };
 
 /// The whole schema: the [study] fields and the kinded sections.
@@ -59,6 +65,9 @@ learners::HomeokineticParams BindHomeokinetic(const ParamSet& p, int n, int m);
 robots::Toy1dParams BindToy1d(const ParamSet& p);
 robots::PendulumParams BindPendulum(const ParamSet& p);
 robots::RoverParams BindRover(const ParamSet& p);
+learners::RlsModelParams BindRls(const ParamSet& p);
+learners::EsnModelParams BindEsn(const ParamSet& p);
+learners::ColouredNoiseParams BindNoise(const ParamSet& p, int n, int m);
 robots::HexapodParams BindHexapod(const ParamSet& p);
 robots::SphereParams BindSphere(const ParamSet& p);
 

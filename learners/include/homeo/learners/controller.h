@@ -25,7 +25,7 @@ class Controller {
   /// (x_{t-1}, y_{t-1}) -> x_t, and write motor commands y_t (size m, each in [-1, 1]).
   virtual void Step(const Eigen::VectorXd& x, Eigen::VectorXd& y) = 0;
 
-  /// Prediction x̂_{t+1} made at the last Step (size n). Empty if the controller has no model.
+  /// Prediction x̂_{t+1} made at the last Step (size n); NaN components if it has no model.
   virtual const Eigen::VectorXd& Prediction() const = 0;
 
   /// ‖ξ_t‖² = ‖x_t − x̂_t‖² of the last Step; NaN when undefined (no model, or first step).
