@@ -147,6 +147,14 @@ void VisitRlsModel(V& v, learners::RlsModelParams& p) {
 }
 
 template <class V>
+void VisitLwrModel(V& v, learners::LwrModelParams& p) {
+  v.Int("window", p.window, 1, 100000, "samples", "ω: the last ω samples are kept and weighted");
+  v.Real("sigma", p.sigma, 1e-3, 100, "", "Gaussian kernel width σ in motor space: w = exp(−‖y − y_k‖²/(2σ²))");
+  v.Real("ridge", p.ridge, 1e-9, 1e6, "", "ridge λ, towards the prior A = a_init·I, b = 0");
+  v.Real("a_init", p.a_init, -10, 10, "", "prior slope (the prediction before any data)");
+}
+
+template <class V>
 void VisitEsnModel(V& v, learners::EsnModelParams& p) {
   v.Int("units", p.units, 1, 2000, "", "reservoir size p");
   v.Real("connectivity", p.connectivity, 1e-3, 1, "", "fraction of non-zero reservoir weights W^ss");
@@ -247,12 +255,13 @@ Schema BuildSchema() {
                                         [](auto& v, auto& p) { VisitHomeokineticController(v, p); });
   Collect<learners::ColouredNoiseParams>(controller.fields, "controller.", "noise",
                                          [](auto& v, auto& p) { VisitNoiseController(v, p); });
-  SectionDef model{"model", {"linear", "rls", "esn"}, "linear", {},
+  SectionDef model{"model", {"linear", "rls", "lwr", "esn"}, "linear", {},
                    "the controller's internal forward model (only with controller.kind = \"homeokinetic\")",
                    "controller", {"homeokinetic"}};
   Collect<learners::HomeokineticParams>(model.fields, "model.", "linear",
                                         [](auto& v, auto& p) { VisitLinearModel(v, p); });
   Collect<learners::RlsModelParams>(model.fields, "model.", "rls", [](auto& v, auto& p) { VisitRlsModel(v, p); });
+  Collect<learners::LwrModelParams>(model.fields, "model.", "lwr", [](auto& v, auto& p) { VisitLwrModel(v, p); });
   Collect<learners::EsnModelParams>(model.fields, "model.", "esn", [](auto& v, auto& p) { VisitEsnModel(v, p); });
   s.sections = {std::move(robot), std::move(controller), std::move(model)};
   return s;
@@ -385,6 +394,13 @@ learners::RlsModelParams BindRls(const ParamSet& p) {
   Binder b{"model.", &p};
   VisitRlsModel(b, r);
   return r;
+}
+
+learners::LwrModelParams BindLwr(const ParamSet& p) {
+  learners::LwrModelParams l;
+  Binder b{"model.", &p};
+  VisitLwrModel(b, l);
+  return l;
 }
 
 learners::EsnModelParams BindEsn(const ParamSet& p) {

@@ -114,6 +114,107 @@ class RlsModel final : public ForwardModel {
   VectorXd phi_, k_, pphi_;
 };
 
+// Locally weighted regression (see LwrModelParams). With M = Σ w φφᵀ + λI, θ = M⁻¹(Σ w φ xᵀ + λθ₀)
+// and residuals e_k = x_k − θᵀφ_k, the exact derivative of x̂ = θᵀφ_q with respect to y_q is
+//   M_y = A + Σ_k e_k (φ_kᵀ M⁻¹ φ_q) (∂w_k/∂y_q)ᵀ,   ∂w_k/∂y_q = −w_k (y_q − y_k)/σ².
+class LwrModel final : public ForwardModel {
+ public:
+  LwrModel(const LwrModelParams& p, int n, int m) : p_(p), n_(n), m_(m) {
+    CheckShape(n, m, "lwr model");
+    if (p_.window < 1) throw std::invalid_argument("lwr model: window must be >= 1");
+    if (!(p_.sigma > 0.0)) throw std::invalid_argument("lwr model: sigma must be > 0");
+    if (!(p_.ridge > 0.0)) throw std::invalid_argument("lwr model: ridge must be > 0");
+    Y_ = MatrixXd::Zero(m + 1, p_.window);
+    X_ = MatrixXd::Zero(n, p_.window);
+    prior_ = MatrixXd::Zero(m + 1, n);
+    prior_.topRows(m) = p_.a_init * MatrixXd::Identity(m, n);
+    A_ = MatrixXd::Zero(n, m);
+    b_ = MatrixXd::Zero(n, 1);
+    My_ = MatrixXd::Zero(n, m);
+    y_lin_ = VectorXd::Zero(m);
+    Fit(VectorXd::Zero(m), theta_, My_);
+    A_ = theta_.topRows(m).transpose();
+    b_.col(0) = theta_.row(m).transpose();
+  }
+  int n() const override { return n_; }
+  int m() const override { return m_; }
+  void Map(const VectorXd&, const VectorXd& y, VectorXd& xhat) const override {
+    MatrixXd theta, my;
+    Fit(y, theta, my);
+    VectorXd phi(m_ + 1);
+    phi << y, 1.0;
+    xhat = theta.transpose() * phi;
+  }
+  void Linearise(const VectorXd&, const VectorXd& y) override {
+    y_lin_ = y;
+    Fit(y, theta_, My_);
+    A_ = theta_.topRows(m_).transpose();
+    b_.col(0) = theta_.row(m_).transpose();
+  }
+  const MatrixXd& My() const override { return My_; }
+  const MatrixXd* Mx() const override { return nullptr; }
+  bool Curved() const override { return true; }
+  void Curvature(const VectorXd& chi, const VectorXd&, const VectorXd& w, VectorXd& tau) const override {
+    const double d = 1e-4 * p_.sigma;
+    MatrixXd theta, mp, mm;
+    VectorXd yp = y_lin_, ym = y_lin_;
+    for (int k = 0; k < m_; ++k) {
+      yp[k] += d;
+      ym[k] -= d;
+      Fit(yp, theta, mp);
+      Fit(ym, theta, mm);
+      tau[k] = chi.dot((mp - mm) * w) / (2 * d);
+      yp[k] = ym[k] = y_lin_[k];
+    }
+  }
+  void Predict(const VectorXd& x, const VectorXd& y, VectorXd& xhat) override {
+    Linearise(x, y);
+    xhat = A_ * y + b_.col(0);
+  }
+  void Learn(const VectorXd&, const VectorXd& y_prev, const VectorXd& x, const VectorXd&) override {
+    Y_.col(next_).head(m_) = y_prev;
+    Y_(m_, next_) = 1.0;
+    X_.col(next_) = x;
+    next_ = (next_ + 1) % p_.window;
+    count_ = std::min(count_ + 1, p_.window);
+  }
+  std::vector<NamedMatrix> Parameters() const override { return {{"model/A", &A_}, {"model/b", &b_}}; }
+  bool Finite() const override { return A_.allFinite() && b_.allFinite() && My_.allFinite(); }
+
+ private:
+  // The weighted ridge fit at query y: θ ((m+1)×n) and the exact M_y (n×m).
+  void Fit(const VectorXd& y, MatrixXd& theta, MatrixXd& my) const {
+    const int c = count_, q = m_ + 1;
+    const auto Y = Y_.leftCols(c);
+    const auto X = X_.leftCols(c);
+    VectorXd w(c);
+    for (int k = 0; k < c; ++k) w[k] = std::exp(-(Y.col(k).head(m_) - y).squaredNorm() / (2 * p_.sigma * p_.sigma));
+    MatrixXd M = Y * w.asDiagonal() * Y.transpose();
+    M.diagonal().array() += p_.ridge;
+    MatrixXd rhs = Y * w.asDiagonal() * X.transpose();
+    rhs += p_.ridge * prior_;
+    Eigen::LDLT<MatrixXd> ldlt(M);
+    theta = ldlt.solve(rhs);
+    my = theta.topRows(m_).transpose();
+    if (c == 0) return;
+    VectorXd phi(q);
+    phi << y, 1.0;
+    const VectorXd v = ldlt.solve(phi);
+    const MatrixXd E = X - theta.transpose() * Y;                         // n×c residuals
+    const VectorXd s = (Y.transpose() * v).cwiseProduct(w) / (p_.sigma * p_.sigma);  // c
+    // Σ_k e_k s_k (y_k − y)ᵀ
+    const MatrixXd D = Y.topRows(m_).colwise() - y;                      // m×c
+    my.noalias() += E * s.asDiagonal() * D.transpose();
+  }
+
+  LwrModelParams p_;
+  int n_, m_;
+  MatrixXd Y_, X_, prior_;  // samples: φ_k = [y_k; 1] and x_k, ring buffer
+  int next_ = 0, count_ = 0;
+  MatrixXd theta_, A_, b_, My_;
+  VectorXd y_lin_;
+};
+
 // Echo-state network, thesis eqs 4.3-4.4 with ERRATA (trained: output weights). The one-step
 // map from the reservoir state s_prev of the last prediction:
 //   a = W^{xs} x + W^{ys} y + W^{ss} s_prev,  s = tanh(a),
@@ -238,6 +339,9 @@ std::unique_ptr<ForwardModel> MakeLinearModel(const LinearModelParams& p, int n,
 }
 std::unique_ptr<ForwardModel> MakeRlsModel(const RlsModelParams& p, int n, int m) {
   return std::make_unique<RlsModel>(p, n, m);
+}
+std::unique_ptr<ForwardModel> MakeLwrModel(const LwrModelParams& p, int n, int m) {
+  return std::make_unique<LwrModel>(p, n, m);
 }
 std::unique_ptr<ForwardModel> MakeEsnModel(const EsnModelParams& p, int n, int m, Rng& rng) {
   return std::make_unique<EsnModel>(p, n, m, rng);

@@ -46,6 +46,12 @@ std::vector<Kind> Kinds() {
          return MakeLinearModel(p, n, m);
        }},
       {"rls", [](int n, int m, Rng&) { return MakeRlsModel({}, n, m); }},
+      {"lwr",
+       [](int n, int m, Rng&) {
+         LwrModelParams p;
+         p.window = 200;
+         return MakeLwrModel(p, n, m);
+       }},
       {"esn",
        [](int n, int m, Rng& rng) {
          EsnModelParams p;
@@ -236,6 +242,46 @@ TEST(Models, RlsRecoversALinearMapAndTracksAChange) {
   std::cout << "[rls] after the change: lambda 0.99 error " << track << ", lambda 1 error " << stuck << "\n";
   EXPECT_LT(track, 0.02);
   EXPECT_GT(stuck, 5 * track);
+}
+
+// LWR fits a piecewise-linear map better than one global linear fit (least squares over the same
+// data): x = 0.8·y for y < 0 and x = −0.5·y + 0.3 for y ≥ 0 (a kink and a step at 0).
+TEST(Models, LwrFitsAPiecewiseLinearMapBetterThanAGlobalLinearFit) {
+  Rng rng(41);
+  LwrModelParams p;
+  p.window = 500;
+  p.sigma = 0.2;
+  auto lwr = MakeLwrModel(p, 1, 1);
+  auto truth = [](double y) { return y < 0 ? 0.8 * y : -0.5 * y + 0.3; };
+  VectorXd x(1), y(1), xhat(1);
+  std::vector<double> ys, xs;
+  for (int t = 0; t < 500; ++t) {
+    y[0] = rng.Uniform(-1, 1);
+    lwr->Predict(x, y, xhat);
+    x[0] = truth(y[0]) + 0.01 * rng.Normal();
+    lwr->Learn(x, y, x, x - xhat);
+    ys.push_back(y[0]);
+    xs.push_back(x[0]);
+  }
+  // Global least squares x ≈ a y + b over the same samples.
+  MatrixXd Phi(ys.size(), 2);
+  VectorXd X(ys.size());
+  for (std::size_t k = 0; k < ys.size(); ++k) {
+    Phi(static_cast<Eigen::Index>(k), 0) = ys[k];
+    Phi(static_cast<Eigen::Index>(k), 1) = 1.0;
+    X[static_cast<Eigen::Index>(k)] = xs[k];
+  }
+  const VectorXd ab = Phi.colPivHouseholderQr().solve(X);
+  double e_lwr = 0, e_lin = 0;
+  for (int i = 0; i < 200; ++i) {
+    const double q = -0.95 + 1.9 * i / 199.0;
+    y[0] = q;
+    lwr->Map(x, y, xhat);
+    e_lwr += std::pow(xhat[0] - truth(q), 2);
+    e_lin += std::pow(ab[0] * q + ab[1] - truth(q), 2);
+  }
+  std::cout << "[lwr] mean squared error: lwr " << e_lwr / 200 << ", global linear " << e_lin / 200 << "\n";
+  EXPECT_LT(e_lwr, 0.2 * e_lin);
 }
 
 // The reservoir has the spectral radius asked for; two different initial states driven by the

@@ -66,6 +66,7 @@ robots::Toy1dParams BindToy1d(const ParamSet& p);
 robots::PendulumParams BindPendulum(const ParamSet& p);
 robots::RoverParams BindRover(const ParamSet& p);
 learners::RlsModelParams BindRls(const ParamSet& p);
+learners::LwrModelParams BindLwr(const ParamSet& p);
 learners::EsnModelParams BindEsn(const ParamSet& p);
 learners::ColouredNoiseParams BindNoise(const ParamSet& p, int n, int m);
 robots::HexapodParams BindHexapod(const ParamSet& p);

@@ -74,6 +74,19 @@ struct RlsModelParams {
   double a_init = 1.0;        ///< A₀ = a_init · I
 };
 
+/// Locally weighted regression (thesis Sec 4.2.1.2, ERRATA): for a query y, sample k of the last
+/// `window` samples weighs w_k = exp(−‖y − y_k‖²/(2σ²)); θ = [A b]ᵀ solves the weighted ridge
+/// problem (Σ w_k φ_k φ_kᵀ + λI) θ = Σ w_k φ_k x_kᵀ + λ θ₀ with φ = [y; 1] and the prior
+/// θ₀ = [a_init·I 0]ᵀ (what the model predicts before it has data); x̂ = θᵀ φ_q. M_y is the
+/// exact derivative of that prediction (weights included); its y-derivatives are taken by
+/// central differences (2m extra fits per controller step).
+struct LwrModelParams {
+  int window = 2000;      ///< ω, samples kept
+  double sigma = 0.5;     ///< σ, kernel width in motor space
+  double ridge = 1e-3;    ///< λ
+  double a_init = 1.0;    ///< prior slope θ₀
+};
+
 /// Echo-state network (thesis Sec 4.2.2, eqs 4.3-4.4 with ERRATA): reservoir
 /// s_t = tanh(W^{xs} x_t + W^{ys} y_t + W^{ss} s_{t−1}) with fixed random weights, output
 /// x̂ = W^{xo} x + W^{yo} y + W^{so} s learned online by gradient descent.
@@ -89,6 +102,7 @@ struct EsnModelParams {
 
 std::unique_ptr<ForwardModel> MakeLinearModel(const LinearModelParams& p, int n, int m);
 std::unique_ptr<ForwardModel> MakeRlsModel(const RlsModelParams& p, int n, int m);
+std::unique_ptr<ForwardModel> MakeLwrModel(const LwrModelParams& p, int n, int m);
 /// The reservoir's random weights come from rng (the trial's generator).
 std::unique_ptr<ForwardModel> MakeEsnModel(const EsnModelParams& p, int n, int m, Rng& rng);
 
