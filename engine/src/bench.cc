@@ -15,6 +15,7 @@
 #include "homeo/engine/spec.h"
 #include "homeo/engine/trial.h"
 #include "homeo/learners/homeokinetic.h"
+#include "homeo/learners/model.h"
 #include "homeo/robots/physics.h"
 #include "writer.h"
 
@@ -27,12 +28,19 @@ using Clock = std::chrono::steady_clock;
 
 double Elapsed(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-/// Homeokinetic controller steps per second at m×n on a fixed table of bounded inputs.
-double ControllerRate(int n, int m, double seconds) {
+/// Homeokinetic controller steps per second at m×n with the given model on a fixed table of
+/// bounded inputs (the model learns from them as on a robot).
+double ControllerRate(int n, int m, double seconds, const std::string& model = "linear") {
   learners::HomeokineticParams p;
   p.n = n;
   p.m = m;
-  learners::HomeokineticController c(p);
+  Rng model_rng(7);
+  std::unique_ptr<learners::ForwardModel> fm;
+  if (model == "linear") fm = learners::MakeLinearModel(p.Linear(), n, m);
+  if (model == "rls") fm = learners::MakeRlsModel({}, n, m);
+  if (model == "lwr") fm = learners::MakeLwrModel({}, n, m);
+  if (model == "esn") fm = learners::MakeEsnModel({}, n, m, model_rng);
+  learners::HomeokineticController c(p, std::move(fm));
   Rng rng(42);
   std::vector<Eigen::VectorXd> xs(1024, Eigen::VectorXd(n));
   for (auto& x : xs)
@@ -174,6 +182,10 @@ int RunBench(double seconds, const std::string& filter) {
   row("homeokinetic step 1x1", [&] { return ControllerRate(1, 1, seconds); }, 0);
   row("homeokinetic step 4x4", [&] { return ControllerRate(4, 4, seconds); }, 470000);
   row("homeokinetic step 12x12", [&] { return ControllerRate(12, 12, seconds); }, 75000);
+  for (const char* model : {"rls", "lwr", "esn"}) {
+    row(std::string("homeokinetic step 4x4, model ") + model, [&] { return ControllerRate(4, 4, seconds, model); }, 0);
+    row(std::string("homeokinetic step 12x12, model ") + model, [&] { return ControllerRate(12, 12, seconds, model); }, 0);
+  }
   const std::string all = std::to_string(cores) + " threads";
   row("trial toy1d, 1 thread", [&] { return TrialRate(kToy, 1, seconds, false); }, 0);
   row("trial toy1d + HDF5 every step, 1 thread", [&] { return TrialRate(kToy, 1, seconds, true); }, 0);
@@ -187,6 +199,11 @@ int RunBench(double seconds, const std::string& filter) {
   row("trial rover, 1 thread", [&] { return TrialRate(kRover, 1, seconds, false); }, 69000);
   row("trial rover + HDF5 every step, 1 thread", [&] { return TrialRate(kRover, 1, seconds, true); }, 69000);
   row("trial rover, " + all, [&] { return TrialRate(kRover, cores, seconds, false); }, 0);
+  for (const char* model : {"rls", "lwr", "esn"})
+    row(std::string("trial rover, model ") + model + ", 1 thread",
+        [&] { return TrialRate(std::string(kRover) + "[model]\nkind = \"" + model + "\"\n", 1, seconds, false); }, 0);
+  row("trial rover, noise controller, 1 thread",
+      [&] { return TrialRate(std::string(kRover) + "[controller]\nkind = \"noise\"\n", 1, seconds, false); }, 0);
   row("trial rover + HDF5 every step, " + all, [&] { return TrialRate(kRover, cores, seconds, true); }, 0);
   // Reference: a bare ODE four-wheel car on a heightfield with dWorldStep, one core (ROBOTS.md).
   row("physics rover, 1 thread", [&] { return PhysicsRate(kRover, 1, seconds); }, 99000);
