@@ -40,6 +40,7 @@ double ControllerRate(int n, int m, double seconds, const std::string& model = "
   if (model == "rls") fm = learners::MakeRlsModel({}, n, m);
   if (model == "lwr") fm = learners::MakeLwrModel({}, n, m);
   if (model == "esn") fm = learners::MakeEsnModel({}, n, m, model_rng);
+  if (model == "rtrl") fm = learners::MakeRtrlModel({}, n, m, model_rng);
   learners::HomeokineticController c(p, std::move(fm));
   Rng rng(42);
   std::vector<Eigen::VectorXd> xs(1024, Eigen::VectorXd(n));
@@ -182,7 +183,7 @@ int RunBench(double seconds, const std::string& filter) {
   row("homeokinetic step 1x1", [&] { return ControllerRate(1, 1, seconds); }, 0);
   row("homeokinetic step 4x4", [&] { return ControllerRate(4, 4, seconds); }, 470000);
   row("homeokinetic step 12x12", [&] { return ControllerRate(12, 12, seconds); }, 75000);
-  for (const char* model : {"rls", "lwr", "esn"}) {
+  for (const char* model : {"rls", "lwr", "esn", "rtrl"}) {
     row(std::string("homeokinetic step 4x4, model ") + model, [&] { return ControllerRate(4, 4, seconds, model); }, 0);
     row(std::string("homeokinetic step 12x12, model ") + model, [&] { return ControllerRate(12, 12, seconds, model); }, 0);
   }
@@ -199,7 +200,7 @@ int RunBench(double seconds, const std::string& filter) {
   row("trial rover, 1 thread", [&] { return TrialRate(kRover, 1, seconds, false); }, 69000);
   row("trial rover + HDF5 every step, 1 thread", [&] { return TrialRate(kRover, 1, seconds, true); }, 69000);
   row("trial rover, " + all, [&] { return TrialRate(kRover, cores, seconds, false); }, 0);
-  for (const char* model : {"rls", "lwr", "esn"})
+  for (const char* model : {"rls", "lwr", "esn", "rtrl"})
     row(std::string("trial rover, model ") + model + ", 1 thread",
         [&] { return TrialRate(std::string(kRover) + "[model]\nkind = \"" + model + "\"\n", 1, seconds, false); }, 0);
   row("trial rover, noise controller, 1 thread",

@@ -166,6 +166,16 @@ void VisitEsnModel(V& v, learners::EsnModelParams& p) {
 }
 
 template <class V>
+void VisitRtrlModel(V& v, learners::RtrlModelParams& p) {
+  v.Int("units", p.units, 1, 200, "", "hidden units q (cost per step grows as q⁴)");
+  v.Real("eps_a", p.eps_a, 0, 100, "", "learning rate of every weight (RTRL for the recurrent ones)");
+  v.Real("init_scale", p.init_scale, 0, 10, "",
+         "initial input weights uniform in ±init_scale, recurrent weights in ±init_scale/√q");
+  v.Real("a_init", p.a_init, -10, 10, "", "initial direct motor-to-output weights W^yo = a_init·I");
+  v.Real("clip", p.clip, 0, 100, "", "each element of a weight update is clipped to ±clip per step (0: off)");
+}
+
+template <class V>
 void VisitNoiseController(V& v, learners::ColouredNoiseParams& p) {
   v.Real("tau", p.tau, 1, 1e7, "steps",
          "colour τ: every element c of C and h follows c ← (1 − 1/τ)c + n/√τ (1: white noise)");
@@ -255,7 +265,7 @@ Schema BuildSchema() {
                                         [](auto& v, auto& p) { VisitHomeokineticController(v, p); });
   Collect<learners::ColouredNoiseParams>(controller.fields, "controller.", "noise",
                                          [](auto& v, auto& p) { VisitNoiseController(v, p); });
-  SectionDef model{"model", {"linear", "rls", "lwr", "esn"}, "linear", {},
+  SectionDef model{"model", {"linear", "rls", "lwr", "esn", "rtrl"}, "linear", {},
                    "the controller's internal forward model (only with controller.kind = \"homeokinetic\")",
                    "controller", {"homeokinetic"}};
   Collect<learners::HomeokineticParams>(model.fields, "model.", "linear",
@@ -263,6 +273,7 @@ Schema BuildSchema() {
   Collect<learners::RlsModelParams>(model.fields, "model.", "rls", [](auto& v, auto& p) { VisitRlsModel(v, p); });
   Collect<learners::LwrModelParams>(model.fields, "model.", "lwr", [](auto& v, auto& p) { VisitLwrModel(v, p); });
   Collect<learners::EsnModelParams>(model.fields, "model.", "esn", [](auto& v, auto& p) { VisitEsnModel(v, p); });
+  Collect<learners::RtrlModelParams>(model.fields, "model.", "rtrl", [](auto& v, auto& p) { VisitRtrlModel(v, p); });
   s.sections = {std::move(robot), std::move(controller), std::move(model)};
   return s;
 }
@@ -408,6 +419,13 @@ learners::EsnModelParams BindEsn(const ParamSet& p) {
   Binder b{"model.", &p};
   VisitEsnModel(b, e);
   return e;
+}
+
+learners::RtrlModelParams BindRtrl(const ParamSet& p) {
+  learners::RtrlModelParams r;
+  Binder b{"model.", &p};
+  VisitRtrlModel(b, r);
+  return r;
 }
 
 learners::ColouredNoiseParams BindNoise(const ParamSet& p, int n, int m) {

@@ -40,6 +40,7 @@ std::unique_ptr<learners::Controller> MakeController(const ParamSet& p, int n, i
     if (model == "rls") fm = learners::MakeRlsModel(BindRls(p), n, m);
     if (model == "lwr") fm = learners::MakeLwrModel(BindLwr(p), n, m);
     if (model == "esn") fm = learners::MakeEsnModel(BindEsn(p), n, m, rng);
+    if (model == "rtrl") fm = learners::MakeRtrlModel(BindRtrl(p), n, m, rng);
     if (!fm) throw SpecError("model.kind \"" + model + "\" has no implementation");
     return std::make_unique<learners::HomeokineticController>(hp, std::move(fm));
   }

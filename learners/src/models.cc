@@ -326,7 +326,125 @@ class EsnModel final : public ForwardModel {
   MatrixXd My_, Mx_, tmp_;
 };
 
+// RTRL network (see RtrlModelParams). Map, Jacobians and curvature have the ESN's form with
+// W = [W^{xs} W^{ys} W^{ss} w_0] trained, so the same formulas apply. Sensitivities
+// P[i, a·K + c] = ∂h_i/∂W_ac, K = n+m+q+1: P_t = diag(d') (W^{ss} P_{t−1} + E_t), E_t[i, a·K + c] = δ_ia z_c.
+class RtrlModel final : public ForwardModel {
+ public:
+  RtrlModel(const RtrlModelParams& p, int n, int m, Rng& rng) : p_(p), n_(n), m_(m), q_(p.units) {
+    CheckShape(n, m, "rtrl model");
+    if (q_ < 1) throw std::invalid_argument("rtrl model: units must be >= 1");
+    K_ = n + m + q_ + 1;
+    W_ = MatrixXd::Zero(q_, K_);
+    for (int c = 0; c < K_; ++c) {
+      const bool recurrent = c >= n + m && c < n + m + q_;
+      const double r = recurrent ? p_.init_scale / std::sqrt(static_cast<double>(q_)) : p_.init_scale;
+      for (int i = 0; i < q_; ++i) W_(i, c) = c == K_ - 1 ? 0.0 : rng.Uniform(-r, r);
+    }
+    V_ = MatrixXd::Zero(n, q_);
+    Wxo_ = MatrixXd::Zero(n, n);
+    Wyo_ = p_.a_init * MatrixXd::Identity(n, m);
+    b_ = MatrixXd::Zero(n, 1);
+    h_ = VectorXd::Zero(q_);
+    z_ = VectorXd::Zero(K_);
+    P_ = MatrixXd::Zero(q_, q_ * K_);
+    Pn_ = MatrixXd::Zero(q_, q_ * K_);
+    grad_ = MatrixXd::Zero(q_, K_);
+    d1_ = VectorXd::Zero(q_);
+    d2_ = VectorXd::Zero(q_);
+    u_ = VectorXd::Zero(q_);
+    v_ = VectorXd::Zero(q_);
+    My_ = Wyo_;
+    Mx_ = Wxo_;
+  }
+  int n() const override { return n_; }
+  int m() const override { return m_; }
+  void Map(const VectorXd& x, const VectorXd& y, VectorXd& xhat) const override {
+    VectorXd z(K_);
+    z << x, y, h_, 1.0;
+    const VectorXd h = (W_ * z).array().tanh().matrix();
+    xhat = Wxo_ * x + Wyo_ * y + V_ * h + b_.col(0);
+  }
+  void Linearise(const VectorXd& x, const VectorXd& y) override {
+    z_ << x, y, h_, 1.0;
+    hl_ = (W_ * z_).array().tanh().matrix();
+    d1_.array() = 1.0 - hl_.array().square();
+    d2_.array() = -2.0 * hl_.array() * d1_.array();
+    const MatrixXd vd = V_ * d1_.asDiagonal();
+    My_ = Wyo_ + vd * W_.middleCols(n_, m_);
+    Mx_ = Wxo_ + vd * W_.leftCols(n_);
+  }
+  const MatrixXd& My() const override { return My_; }
+  const MatrixXd* Mx() const override { return &Mx_; }
+  bool Curved() const override { return true; }
+  void Curvature(const VectorXd& chi, const VectorXd& eta, const VectorXd& w, VectorXd& tau) const override {
+    u_.noalias() = V_.transpose() * chi;
+    v_.noalias() = W_.leftCols(n_) * eta;
+    v_.noalias() += W_.middleCols(n_, m_) * w;
+    u_.array() *= d2_.array() * v_.array();
+    tau.noalias() = W_.middleCols(n_, m_).transpose() * u_;
+  }
+  void Predict(const VectorXd& x, const VectorXd& y, VectorXd& xhat) override {
+    Linearise(x, y);  // z_ = [x; y; h_{t−1}; 1], hl_ = h_t
+    // P_t = diag(d') (W^{ss} P_{t−1} + E_t)
+    Pn_.noalias() = W_.middleCols(n_ + m_, q_) * P_;
+    for (int i = 0; i < q_; ++i) Pn_.block(i, i * K_, 1, K_) += z_.transpose();
+    Pn_ = d1_.asDiagonal() * Pn_;
+    P_.swap(Pn_);
+    h_ = hl_;
+    x_in_ = x;
+    y_in_ = y;
+    xhat = Wxo_ * x + Wyo_ * y + V_ * h_ + b_.col(0);
+  }
+  void Learn(const VectorXd&, const VectorXd&, const VectorXd&, const VectorXd& xi) override {
+    // ∂(½‖ξ‖²)/∂W_ac = −Σ_i (Vᵀξ)_i P[i, a·K + c]
+    const VectorXd g = V_.transpose() * xi;
+    const Eigen::RowVectorXd flat = -(g.transpose() * P_);
+    for (int a = 0; a < q_; ++a) grad_.row(a) = flat.segment(a * K_, K_);
+    if (p_.eps_a == 0.0) return;
+    const double e = p_.eps_a, c = p_.clip;
+    for (int col = 0; col < K_; ++col)
+      for (int a = 0; a < q_; ++a) W_(a, col) += Clip(-e * grad_(a, col), c);
+    for (int j = 0; j < q_; ++j)
+      for (int i = 0; i < n_; ++i) V_(i, j) += Clip(e * xi(i) * h_(j), c);
+    for (int j = 0; j < n_; ++j)
+      for (int i = 0; i < n_; ++i) Wxo_(i, j) += Clip(e * xi(i) * x_in_(j), c);
+    for (int j = 0; j < m_; ++j)
+      for (int i = 0; i < n_; ++i) Wyo_(i, j) += Clip(e * xi(i) * y_in_(j), c);
+    for (int i = 0; i < n_; ++i) b_(i, 0) += Clip(e * xi(i), c);
+  }
+  std::vector<NamedMatrix> Parameters() const override {
+    return {{"model/W", &W_}, {"model/V", &V_}, {"model/Wxo", &Wxo_}, {"model/Wyo", &Wyo_}, {"model/b", &b_}};
+  }
+  const VectorXd* State() const override { return &h_; }
+  bool Finite() const override {
+    return W_.allFinite() && V_.allFinite() && Wxo_.allFinite() && Wyo_.allFinite() && b_.allFinite() &&
+           h_.allFinite() && P_.allFinite();
+  }
+  const MatrixXd& LastGradient() const { return grad_; }
+
+ private:
+  RtrlModelParams p_;
+  int n_, m_, q_, K_ = 0;
+  MatrixXd W_, V_, Wxo_, Wyo_, b_;
+  VectorXd h_, z_, hl_, x_in_, y_in_;
+  MatrixXd P_, Pn_, grad_;
+  VectorXd d1_, d2_;
+  mutable VectorXd u_, v_;
+  MatrixXd My_, Mx_;
+};
+
 }  // namespace
+
+Eigen::MatrixXd RtrlLastGradient(const ForwardModel& model) {
+  const auto* r = dynamic_cast<const RtrlModel*>(&model);
+  if (!r) throw std::invalid_argument("RtrlLastGradient: not an RTRL model");
+  return r->LastGradient();
+}
+
+std::unique_ptr<ForwardModel> MakeRtrlModel(const RtrlModelParams& p, int n, int m, Rng& rng) {
+  return std::make_unique<RtrlModel>(p, n, m, rng);
+}
 
 double SpectralRadius(const MatrixXd& w) {
   if (w.rows() == 0) return 0.0;

@@ -60,6 +60,13 @@ std::vector<Kind> Kinds() {
          p.eps_a = 0.05;
          return MakeEsnModel(p, n, m, rng);
        }},
+      {"rtrl",
+       [](int n, int m, Rng& rng) {
+         RtrlModelParams p;
+         p.units = 8;
+         p.eps_a = 0.02;
+         return MakeRtrlModel(p, n, m, rng);
+       }},
   };
 }
 
@@ -242,6 +249,52 @@ TEST(Models, RlsRecoversALinearMapAndTracksAChange) {
   std::cout << "[rls] after the change: lambda 0.99 error " << track << ", lambda 1 error " << stuck << "\n";
   EXPECT_LT(track, 0.02);
   EXPECT_GT(stuck, 5 * track);
+}
+
+// RTRL: with the weights held fixed (eps_a = 0), the sum of the per-step gradients it computes
+// over a short sequence equals the finite-difference gradient of the sequence's loss
+// Σ ½‖x_{t+1} − x̂_{t+1}‖² with respect to every recurrent weight.
+TEST(Models, RtrlGradientMatchesFiniteDifferencesOfTheSequenceLoss) {
+  const int n = 3, m = 2, q = 5, T = 12;
+  RtrlModelParams p;
+  p.units = q;
+  p.eps_a = 0.0;
+  Rng data(8);
+  std::vector<VectorXd> xs, ys;
+  for (int t = 0; t <= T; ++t) {
+    xs.push_back(RandomV(data, n, -1, 1));
+    ys.push_back(RandomV(data, m, -1, 1));
+  }
+  // Loss of the sequence for a model built from seed 4 with W perturbed at (a, c) by d.
+  auto loss = [&](int a, int c, double d, MatrixXd* grad) {
+    Rng rng(4);
+    auto model = MakeRtrlModel(p, n, m, rng);
+    MatrixXd& W = const_cast<MatrixXd&>(*model->Parameters()[0].value);
+    // Non-trivial readout: V and the direct terms are learned weights; give them fixed values.
+    MatrixXd& V = const_cast<MatrixXd&>(*model->Parameters()[1].value);
+    Rng vr(5);
+    V = Random(vr, n, q, -1, 1);
+    W(a, c) += d;
+    double L = 0;
+    if (grad) grad->setZero(q, n + m + q + 1);
+    VectorXd xhat(n);
+    for (int t = 0; t < T; ++t) {
+      model->Predict(xs[t], ys[t], xhat);
+      const VectorXd xi = xs[t + 1] - xhat;
+      L += 0.5 * xi.squaredNorm();
+      model->Learn(xs[t], ys[t], xs[t + 1], xi);
+      if (grad) *grad += RtrlLastGradient(*model);
+    }
+    return L;
+  };
+  MatrixXd g;
+  loss(0, 0, 0.0, &g);
+  MatrixXd fd(q, n + m + q + 1);
+  const double e = 1e-6;
+  for (int a = 0; a < q; ++a)
+    for (int c = 0; c < n + m + q + 1; ++c) fd(a, c) = (loss(a, c, e, nullptr) - loss(a, c, -e, nullptr)) / (2 * e);
+  std::cout << "[rtrl] gradient relative error " << RelErr(g, fd) << "\n";
+  EXPECT_LT(RelErr(g, fd), 1e-6) << "rtrl\n" << g << "\nfd\n" << fd;
 }
 
 // LWR fits a piecewise-linear map better than one global linear fit (least squares over the same

@@ -68,6 +68,7 @@ robots::RoverParams BindRover(const ParamSet& p);
 learners::RlsModelParams BindRls(const ParamSet& p);
 learners::LwrModelParams BindLwr(const ParamSet& p);
 learners::EsnModelParams BindEsn(const ParamSet& p);
+learners::RtrlModelParams BindRtrl(const ParamSet& p);
 learners::ColouredNoiseParams BindNoise(const ParamSet& p, int n, int m);
 robots::HexapodParams BindHexapod(const ParamSet& p);
 robots::SphereParams BindSphere(const ParamSet& p);

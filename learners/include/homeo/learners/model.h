@@ -100,11 +100,30 @@ struct EsnModelParams {
   double clip = 0.1;            ///< per-element update clip (0: none)
 };
 
+/// Fully connected recurrent network trained by real-time recurrent learning (thesis Sec 4.2.3
+/// and 4.5.2, ERRATA): hidden units h_t = tanh(W [x_t; y_t; h_{t−1}; 1]), linear outputs
+/// x̂ = W^{xo} x + W^{yo} y + V h + b (no output feedback, the thesis's modification). All of
+/// W, V, W^{xo}, W^{yo}, b descend the gradient of ½‖ξ‖²; W's through the RTRL sensitivities
+/// ∂h/∂W, which cost O(q⁴) per step.
+struct RtrlModelParams {
+  int units = 15;               ///< hidden units q
+  double eps_a = 0.01;          ///< learning rate
+  double init_scale = 0.5;      ///< W's input weights uniform in ±init_scale, recurrent ±init_scale/√q
+  double a_init = 1.0;          ///< W^{yo}₀ = a_init · I
+  double clip = 0.1;            ///< per-element update clip (0: none)
+};
+
 std::unique_ptr<ForwardModel> MakeLinearModel(const LinearModelParams& p, int n, int m);
 std::unique_ptr<ForwardModel> MakeRlsModel(const RlsModelParams& p, int n, int m);
 std::unique_ptr<ForwardModel> MakeLwrModel(const LwrModelParams& p, int n, int m);
 /// The reservoir's random weights come from rng (the trial's generator).
 std::unique_ptr<ForwardModel> MakeEsnModel(const EsnModelParams& p, int n, int m, Rng& rng);
+
+/// The recurrent weights are drawn from rng (the trial's generator).
+std::unique_ptr<ForwardModel> MakeRtrlModel(const RtrlModelParams& p, int n, int m, Rng& rng);
+/// For tests: the gradient of ½‖ξ‖² with respect to the RTRL model's W (q × (n+m+q+1)) from its
+/// last Learn (computed also when eps_a = 0); throws if `model` is not an RTRL model.
+Eigen::MatrixXd RtrlLastGradient(const ForwardModel& model);
 
 /// Largest |eigenvalue| of a square matrix (for tests and the ESN's scaling).
 double SpectralRadius(const Eigen::MatrixXd& w);
