@@ -176,6 +176,18 @@ void VisitRtrlModel(V& v, learners::RtrlModelParams& p) {
 }
 
 template <class V>
+void VisitCuriosityController(V& v, learners::CuriosityParams& p) {
+  v.Real("eps_c", p.eps_c, 0, 100, "", "controller learning rate ε_C (ascent on the learning gain)");
+  v.Int("theta", p.theta, 1, 100000, "steps", "θ: the learning gain compares ⟨E⟩ now with ⟨E⟩ θ steps ago");
+  v.Real("tau", p.tau, 1, 1e6, "steps", "τ: time constant of the sliding average ⟨E⟩ of the prediction error");
+  v.Bool("explore", p.explore, "exploratory factor: scale the update by f = 1/(|D| + δ)");
+  v.Real("delta", p.delta, 1e-9, 1e3, "", "δ in the exploratory factor");
+  v.Real("c_init", p.c_init, -10, 10, "", "initial controller matrix C_0 = c_init·I (m×n)");
+  v.Real("h_init", p.h_init, -10, 10, "", "initial controller bias h_0 = h_init·1");
+  v.Real("clip", p.clip_c, 0, 100, "", "each element of ΔC and Δh is clipped to ±clip per step (0: off)");
+}
+
+template <class V>
 void VisitNoiseController(V& v, learners::ColouredNoiseParams& p) {
   v.Real("tau", p.tau, 1, 1e7, "steps",
          "colour τ: every element c of C and h follows c ← (1 − 1/τ)c + n/√τ (1: white noise)");
@@ -260,14 +272,16 @@ Schema BuildSchema() {
   Collect<robots::RoverParams>(robot.fields, "robot.", "rover", [](auto& v, auto& p) { VisitRover(v, p); });
   Collect<robots::SphereParams>(robot.fields, "robot.", "sphere", [](auto& v, auto& p) { VisitSphere(v, p); });
   Collect<robots::HexapodParams>(robot.fields, "robot.", "hexapod", [](auto& v, auto& p) { VisitHexapod(v, p); });
-  SectionDef controller{"controller", {"homeokinetic", "noise"}, "homeokinetic", {}, "the controller", "", {}};
+  SectionDef controller{"controller", {"homeokinetic", "noise", "curiosity"}, "homeokinetic", {}, "the controller", "", {}};
   Collect<learners::HomeokineticParams>(controller.fields, "controller.", "homeokinetic",
                                         [](auto& v, auto& p) { VisitHomeokineticController(v, p); });
   Collect<learners::ColouredNoiseParams>(controller.fields, "controller.", "noise",
                                          [](auto& v, auto& p) { VisitNoiseController(v, p); });
+  Collect<learners::CuriosityParams>(controller.fields, "controller.", "curiosity",
+                                     [](auto& v, auto& p) { VisitCuriosityController(v, p); });
   SectionDef model{"model", {"linear", "rls", "lwr", "esn", "rtrl"}, "linear", {},
-                   "the controller's internal forward model (only with controller.kind = \"homeokinetic\")",
-                   "controller", {"homeokinetic"}};
+                   "the controller's internal forward model (controller.kind \"homeokinetic\" and \"curiosity\")",
+                   "controller", {"homeokinetic", "curiosity"}};
   Collect<learners::HomeokineticParams>(model.fields, "model.", "linear",
                                         [](auto& v, auto& p) { VisitLinearModel(v, p); });
   Collect<learners::RlsModelParams>(model.fields, "model.", "rls", [](auto& v, auto& p) { VisitRlsModel(v, p); });
@@ -426,6 +440,15 @@ learners::RtrlModelParams BindRtrl(const ParamSet& p) {
   Binder b{"model.", &p};
   VisitRtrlModel(b, r);
   return r;
+}
+
+learners::CuriosityParams BindCuriosity(const ParamSet& p, int n, int m) {
+  learners::CuriosityParams c;
+  c.n = n;
+  c.m = m;
+  Binder b{"controller.", &p};
+  VisitCuriosityController(b, c);
+  return c;
 }
 
 learners::ColouredNoiseParams BindNoise(const ParamSet& p, int n, int m) {

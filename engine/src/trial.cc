@@ -29,21 +29,23 @@ const std::string& Str(const ParamSet& p, const std::string& path) {
 
 /// The trial's controller and model; their random numbers (an ESN's reservoir, the noise
 /// controller's noise) come from `rng`, a stream of the trial's own seed.
+std::unique_ptr<learners::ForwardModel> MakeModel(const ParamSet& p, int n, int m, Rng& rng) {
+  const std::string& model = Str(p, "model.kind");
+  if (model == "linear") return learners::MakeLinearModel(BindHomeokinetic(p, n, m).Linear(), n, m);
+  if (model == "rls") return learners::MakeRlsModel(BindRls(p), n, m);
+  if (model == "lwr") return learners::MakeLwrModel(BindLwr(p), n, m);
+  if (model == "esn") return learners::MakeEsnModel(BindEsn(p), n, m, rng);
+  if (model == "rtrl") return learners::MakeRtrlModel(BindRtrl(p), n, m, rng);
+  throw SpecError("model.kind \"" + model + "\" has no implementation");
+}
+
 std::unique_ptr<learners::Controller> MakeController(const ParamSet& p, int n, int m, Rng& rng) {
   const std::string& kind = Str(p, "controller.kind");
   if (kind == "noise") return std::make_unique<learners::ColouredNoiseController>(BindNoise(p, n, m), rng);
-  if (kind == "homeokinetic") {
-    const learners::HomeokineticParams hp = BindHomeokinetic(p, n, m);
-    const std::string& model = Str(p, "model.kind");
-    std::unique_ptr<learners::ForwardModel> fm;
-    if (model == "linear") fm = learners::MakeLinearModel(hp.Linear(), n, m);
-    if (model == "rls") fm = learners::MakeRlsModel(BindRls(p), n, m);
-    if (model == "lwr") fm = learners::MakeLwrModel(BindLwr(p), n, m);
-    if (model == "esn") fm = learners::MakeEsnModel(BindEsn(p), n, m, rng);
-    if (model == "rtrl") fm = learners::MakeRtrlModel(BindRtrl(p), n, m, rng);
-    if (!fm) throw SpecError("model.kind \"" + model + "\" has no implementation");
-    return std::make_unique<learners::HomeokineticController>(hp, std::move(fm));
-  }
+  if (kind == "homeokinetic")
+    return std::make_unique<learners::HomeokineticController>(BindHomeokinetic(p, n, m), MakeModel(p, n, m, rng));
+  if (kind == "curiosity")
+    return std::make_unique<learners::CuriosityController>(BindCuriosity(p, n, m), MakeModel(p, n, m, rng));
   throw SpecError("controller.kind \"" + kind + "\" has no implementation");
 }
 
@@ -214,6 +216,9 @@ TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* s
   for (const auto& g : groups)
     series.push_back({g.dataset, 0, static_cast<int>(g.columns.size()), g.unit,
                       g.columns.size() > 1 ? g.columns : std::vector<std::string>{}, cr});
+  const auto signals = ctrl->Signals();
+  const std::size_t signal_index = series.size();
+  for (const auto& sg : signals) series.push_back({"controller/" + sg.name, 0, 1, "", {}, cr});
   const std::size_t snap_t_index = series.size();
   series.push_back({"snapshot_t", 0, 1, "s", {}});
   const auto params = ctrl->Parameters();
@@ -274,6 +279,7 @@ TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* s
         chunk.data[3].insert(chunk.data[3].end(), xhat_prev.data(), xhat_prev.data() + n);
         for (std::size_t g = 0, k = 0; g < groups.size(); ++g)
           for (std::size_t c = 0; c < groups[g].columns.size(); ++c) chunk.data[4 + g].push_back(state[static_cast<Eigen::Index>(k++)]);
+        for (std::size_t i = 0; i < signals.size(); ++i) chunk.data[signal_index + i].push_back(*signals[i].value);
         ++rows_in_chunk;
       }
       if (step % st.snapshot_every == 0) {

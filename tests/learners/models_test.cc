@@ -11,6 +11,7 @@
 #include <string>
 
 #include "homeo/core/rng.h"
+#include "homeo/learners/curiosity.h"
 #include "homeo/learners/homeokinetic.h"
 #include "homeo/learners/model.h"
 #include "homeo/learners/noise.h"
@@ -427,4 +428,48 @@ TEST(ColouredNoise, Lag1AutocorrelationAndVarianceMatchTheFormula) {
     EXPECT_TRUE(std::isnan(c.PredictionError()));
     EXPECT_TRUE(std::isnan(c.Prediction()[0]));
   }
+}
+
+// Curiosity (ERRATA sign): with θ = 1, τ = 1, no exploratory factor and a frozen model, the
+// first controller update equals ε_C · ½ ∂D/∂C for D = E_1 − E_2, E_t = ‖x_t − M(x_{t−1},
+// tanh(C x_{t−1} + h))‖², by central differences: gradient ascent on the learning gain.
+TEST(Curiosity, UpdateAscendsTheLearningGain) {
+  const int n = 3, m = 2;
+  Rng rng(13);
+  LinearModelParams lp;
+  lp.eps_a = 0.0;
+  lp.a_init = 0.9;
+  CuriosityParams cp;
+  cp.n = n;
+  cp.m = m;
+  cp.eps_c = 0.2;
+  cp.theta = 1;
+  cp.tau = 1.0;
+  cp.explore = false;
+  cp.clip_c = 0.0;
+  cp.c_init = 0.8;
+  CuriosityController c(cp, MakeLinearModel(lp, n, m));
+  const VectorXd x0 = RandomV(rng, n, -0.8, 0.8), x1 = RandomV(rng, n, -0.8, 0.8), x2 = RandomV(rng, n, -0.8, 0.8);
+  VectorXd y(m);
+  const MatrixXd C0 = c.C();
+  c.Step(x0, y);
+  c.Step(x1, y);
+  EXPECT_EQ(c.C(), C0);  // θ + 1 errors are needed before the first update
+  c.Step(x2, y);
+  const MatrixXd dC = c.C() - C0;
+  const MatrixXd A = 0.9 * MatrixXd::Identity(n, m);
+  auto E = [&](const MatrixXd& C, const VectorXd& xp, const VectorXd& xt) {
+    return (xt - A * (C * xp).array().tanh().matrix()).squaredNorm();
+  };
+  MatrixXd dD(m, n);
+  const double e = 1e-6;
+  for (int i = 0; i < m; ++i)
+    for (int j = 0; j < n; ++j) {
+      MatrixXd Cp = C0, Cm = C0;
+      Cp(i, j) += e;
+      Cm(i, j) -= e;
+      dD(i, j) = ((E(Cp, x0, x1) - E(Cp, x1, x2)) - (E(Cm, x0, x1) - E(Cm, x1, x2))) / (2 * e);
+    }
+  EXPECT_LT(RelErr(dC, cp.eps_c * 0.5 * dD), 1e-6) << "dC\n" << dC << "\nascent\n" << cp.eps_c * 0.5 * dD;
+  EXPECT_DOUBLE_EQ(c.LearningGain(), E(C0, x0, x1) - E(C0, x1, x2));
 }

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "homeo/engine/spec.h"
+#include "homeo/learners/curiosity.h"
 #include "homeo/learners/homeokinetic.h"
 #include "homeo/learners/model.h"
 #include "homeo/learners/noise.h"
@@ -70,6 +71,7 @@ learners::LwrModelParams BindLwr(const ParamSet& p);
 learners::EsnModelParams BindEsn(const ParamSet& p);
 learners::RtrlModelParams BindRtrl(const ParamSet& p);
 learners::ColouredNoiseParams BindNoise(const ParamSet& p, int n, int m);
+learners::CuriosityParams BindCuriosity(const ParamSet& p, int n, int m);
 robots::HexapodParams BindHexapod(const ParamSet& p);
 robots::SphereParams BindSphere(const ParamSet& p);
 

@@ -15,6 +15,12 @@ struct NamedMatrix {
   const Eigen::MatrixXd* value;  ///< Points into the learner's state; valid while it lives.
 };
 
+/// A scalar signal of the controller recorded with every trajectory row ("learning_gain").
+struct SignalRef {
+  std::string name;     ///< dataset "controller/<name>"
+  const double* value;  ///< points into the controller's state
+};
+
 /// Base class of every controller. Parameters are immutable after construction; everything
 /// that changes during a trial lives in the object's state and is reset by its constructor.
 class Controller {
@@ -33,6 +39,9 @@ class Controller {
 
   /// Parameter matrices to snapshot into the trajectory file (pointers stay valid).
   virtual std::vector<NamedMatrix> Parameters() const = 0;
+
+  /// Scalar signals recorded per trajectory row (none by default).
+  virtual std::vector<SignalRef> Signals() const { return {}; }
 
   /// False once any parameter or internal signal is NaN/Inf.
   virtual bool Finite() const = 0;
