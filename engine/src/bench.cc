@@ -30,7 +30,7 @@ double Elapsed(Clock::time_point t0) { return std::chrono::duration<double>(Cloc
 
 /// Homeokinetic controller steps per second at m×n with the given model on a fixed table of
 /// bounded inputs (the model learns from them as on a robot).
-double ControllerRate(int n, int m, double seconds, const std::string& model = "linear") {
+double ControllerRate(int n, int m, double seconds, const std::string& model = "linear", int units = 0) {
   learners::HomeokineticParams p;
   p.n = n;
   p.m = m;
@@ -40,7 +40,11 @@ double ControllerRate(int n, int m, double seconds, const std::string& model = "
   if (model == "rls") fm = learners::MakeRlsModel({}, n, m);
   if (model == "lwr") fm = learners::MakeLwrModel({}, n, m);
   if (model == "esn") fm = learners::MakeEsnModel({}, n, m, model_rng);
-  if (model == "rtrl") fm = learners::MakeRtrlModel({}, n, m, model_rng);
+  if (model == "rtrl") {
+    learners::RtrlModelParams rp;
+    if (units > 0) rp.units = units;
+    fm = learners::MakeRtrlModel(rp, n, m, model_rng);
+  }
   learners::HomeokineticController c(p, std::move(fm));
   Rng rng(42);
   std::vector<Eigen::VectorXd> xs(1024, Eigen::VectorXd(n));
@@ -187,6 +191,10 @@ int RunBench(double seconds, const std::string& filter) {
     row(std::string("homeokinetic step 4x4, model ") + model, [&] { return ControllerRate(4, 4, seconds, model); }, 0);
     row(std::string("homeokinetic step 12x12, model ") + model, [&] { return ControllerRate(12, 12, seconds, model); }, 0);
   }
+  // How large can RTRL go at 100 Hz (thesis Sec 4.5.2: 15 units in real time)?
+  for (int q : {15, 30, 60, 80, 100})
+    row("homeokinetic step 4x4, model rtrl q=" + std::to_string(q),
+        [&] { return ControllerRate(4, 4, seconds, "rtrl", q); }, 0);
   const std::string all = std::to_string(cores) + " threads";
   row("trial toy1d, 1 thread", [&] { return TrialRate(kToy, 1, seconds, false); }, 0);
   row("trial toy1d + HDF5 every step, 1 thread", [&] { return TrialRate(kToy, 1, seconds, true); }, 0);
@@ -220,6 +228,9 @@ int RunBench(double seconds, const std::string& filter) {
   row("trial hexapod + HDF5 every step, 1 thread", [&] { return TrialRate(kHexapod, 1, seconds, true); }, 2100);
   row("trial hexapod, " + all, [&] { return TrialRate(kHexapod, cores, seconds, false); }, 0);
   row("trial hexapod + HDF5 every step, " + all, [&] { return TrialRate(kHexapod, cores, seconds, true); }, 0);
+  for (const char* model : {"rls", "lwr", "esn", "rtrl"})
+    row(std::string("trial hexapod, model ") + model + ", 1 thread",
+        [&] { return TrialRate(std::string(kHexapod) + "[model]\nkind = \"" + model + "\"\n", 1, seconds, false); }, 0);
   row("physics hexapod (2 ODE steps each), 1 thread", [&] { return PhysicsRate(kHexapod, 1, seconds); }, 0);
   row("physics hexapod (2 ODE steps each), " + all, [&] { return PhysicsRate(kHexapod, cores, seconds); }, 0);
   std::printf("(trial rows: control steps/s of whole trials, homeokinetic controller + linear model;\n"
