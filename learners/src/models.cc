@@ -254,6 +254,15 @@ class EsnModel final : public ForwardModel {
     My_ = Wyo_;
     Mx_ = Wxo_;
     tmp_ = MatrixXd::Zero(n, q);
+    if (p_.rls_readout) {
+      if (!(p_.forgetting > 0.0 && p_.forgetting <= 1.0)) throw std::invalid_argument("esn model: forgetting must be in (0, 1]");
+      if (!(p_.delta > 0.0)) throw std::invalid_argument("esn model: delta must be > 0");
+      const int f = n + m + q + 1;
+      P_ = MatrixXd::Identity(f, f) / p_.delta;
+      phi_ = VectorXd::Zero(f);
+      pphi_ = VectorXd::Zero(f);
+      k_ = VectorXd::Zero(f);
+    }
   }
   int n() const override { return n_; }
   int m() const override { return m_; }
@@ -294,6 +303,20 @@ class EsnModel final : public ForwardModel {
     s_prev_ = s_;  // the next map starts from this state; the linearisation stays at this point
   }
   void Learn(const VectorXd& x_prev, const VectorXd& y_prev, const VectorXd&, const VectorXd& xi) override {
+    if (p_.rls_readout) {
+      // RLS on the readout θ = [W^{xo} W^{yo} W^{so} b] with φ = [x; y; s; 1] (ERRATA "RLS" form)
+      phi_ << x_prev, y_prev, s_, 1.0;
+      pphi_.noalias() = P_ * phi_;
+      k_ = pphi_ / (p_.forgetting + phi_.dot(pphi_));
+      Wxo_.noalias() += xi * k_.head(n_).transpose();
+      Wyo_.noalias() += xi * k_.segment(n_, m_).transpose();
+      Wso_.noalias() += xi * k_.segment(n_ + m_, s_.size()).transpose();
+      b_.col(0) += xi * k_(k_.size() - 1);
+      P_.noalias() -= k_ * pphi_.transpose();
+      P_ /= p_.forgetting;
+      P_ = 0.5 * (P_ + P_.transpose()).eval();
+      return;
+    }
     if (p_.eps_a == 0.0) return;
     const double e = p_.eps_a, c = p_.clip;
     for (Eigen::Index j = 0; j < Wxo_.cols(); ++j)
@@ -308,7 +331,8 @@ class EsnModel final : public ForwardModel {
     return {{"model/Wxo", &Wxo_}, {"model/Wyo", &Wyo_}, {"model/Wso", &Wso_}, {"model/b", &b_}};
   }
   bool Finite() const override {
-    return Wxo_.allFinite() && Wyo_.allFinite() && Wso_.allFinite() && b_.allFinite() && s_.allFinite();
+    return Wxo_.allFinite() && Wyo_.allFinite() && Wso_.allFinite() && b_.allFinite() && s_.allFinite() &&
+           P_.allFinite();
   }
   std::vector<NamedMatrix> FixedParameters() const override {
     return {{"model/Wxs", &Wxs_}, {"model/Wys", &Wys_}, {"model/Wss", &Wss_}};
@@ -320,6 +344,8 @@ class EsnModel final : public ForwardModel {
   int n_, m_;
   MatrixXd Wxs_, Wys_, Wss_;       // fixed
   MatrixXd Wxo_, Wyo_, Wso_, b_;   // trained
+  MatrixXd P_;                     // RLS readout
+  VectorXd phi_, pphi_, k_;
   VectorXd s_, s_prev_;            // state after the last prediction, and the one it started from
   VectorXd a_, sl_, d1_, d2_;      // at the linearisation point
   mutable VectorXd u_, v_;

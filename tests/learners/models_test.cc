@@ -61,6 +61,14 @@ std::vector<Kind> Kinds() {
          p.eps_a = 0.05;
          return MakeEsnModel(p, n, m, rng);
        }},
+      {"esn-rls-readout",
+       [](int n, int m, Rng& rng) {
+         EsnModelParams p;
+         p.units = 30;
+         p.connectivity = 0.3;
+         p.rls_readout = true;
+         return MakeEsnModel(p, n, m, rng);
+       }},
       {"rtrl",
        [](int n, int m, Rng& rng) {
          RtrlModelParams p;

@@ -97,7 +97,10 @@ struct EsnModelParams {
   double input_scaling = 0.5;   ///< W^{xs}, W^{ys} uniform in ±input_scaling
   double eps_a = 0.01;          ///< output learning rate
   double a_init = 1.0;          ///< W^{yo}₀ = a_init · I
-  double clip = 0.1;            ///< per-element update clip (0: none)
+  double clip = 0.1;            ///< per-element update clip (0: none; gradient readout only)
+  bool rls_readout = false;     ///< learn the output weights by RLS instead of gradient descent
+  double forgetting = 0.9999;   ///< RLS readout: forgetting factor λ
+  double delta = 0.01;          ///< RLS readout: P₀ = I/δ
 };
 
 /// Fully connected recurrent network trained by real-time recurrent learning (thesis Sec 4.2.3
