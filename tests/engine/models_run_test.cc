@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include "util.h"
 
@@ -88,4 +89,52 @@ set = { "controller.kind" = "noise", "controller.tau" = 100.0 }
   // The noise controller has no model: its prediction error is NULL, every other one is a number.
   EXPECT_EQ(Count(db, "SELECT count(*) FROM results WHERE pred_error IS NULL AND \"controller.kind\" = 'noise'"), 1);
   EXPECT_EQ(Count(db, "SELECT count(*) FROM results WHERE pred_error IS NOT NULL"), kSanitized ? 4 : 5);
+}
+
+// Every model and controller draws its random numbers from its own trial's stream: the same
+// study on 1 and on 2 threads gives bit-identical metrics and trajectories.
+TEST(Models, EveryLearnerIsBitIdenticalOnOneAndTwoThreads) {
+  const fs::path d = TempDir("learners-threads");
+  Write(d / "s.toml", R"([study]
+name = "learners"
+seed = 9
+repetitions = 2
+duration = 20.0
+warmup = 2.0
+snapshot_every = 100
+[robot]
+kind = "pendulum"
+[[sweep.variants]]
+set = { "model.kind" = "rls" }
+[[sweep.variants]]
+set = { "model.kind" = "lwr", "model.window" = 100 }
+[[sweep.variants]]
+set = { "model.kind" = "esn", "model.units" = 20 }
+[[sweep.variants]]
+set = { "model.kind" = "rtrl", "model.units" = 6 }
+[[sweep.variants]]
+set = { "controller.kind" = "curiosity", "model.kind" = "esn", "model.units" = 20 }
+[[sweep.variants]]
+set = { "controller.kind" = "noise" }
+)");
+  for (const char* t : {"1", "2"}) {
+    const auto r = Homeo("run " + (d / "s.toml").string() + " --threads " + t + " --out " + (d / t).string() + " -q");
+    ASSERT_EQ(r.code, 0) << r.output;
+  }
+  const std::string q =
+      "SELECT t.key, t.status, m.name, m.value FROM trials t JOIN metrics m ON m.trial_key = t.key ORDER BY t.key, m.name";
+  const Rows a = Sql(d / "1" / "results.sqlite", q), b = Sql(d / "2" / "results.sqlite", q);
+  EXPECT_EQ(a.size(), 12u * 3u);
+  EXPECT_EQ(a, b);
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(d / "1" / "trajectories")) {
+    const auto da = AllDatasets(e.path()), db = AllDatasets(d / "2" / "trajectories" / e.path().filename());
+    ASSERT_EQ(da.size(), db.size()) << e.path();
+    for (const auto& [name, values] : da) {
+      ASSERT_EQ(values.size(), db.at(name).size()) << name;
+      EXPECT_EQ(0, std::memcmp(values.data(), db.at(name).data(), values.size() * sizeof(double))) << name;
+    }
+    ++files;
+  }
+  EXPECT_EQ(files, 12);
 }
