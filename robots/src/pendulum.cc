@@ -66,6 +66,10 @@ void PendulumWorld::Act(const Eigen::VectorXd& y) {
 void PendulumWorld::State(Eigen::VectorXd& s) const {
   s[0] = Theta();
   s[1] = Omega();
+  const dReal* pos = dBodyGetPosition(impl_->bob);
+  const dReal* q = dBodyGetQuaternion(impl_->bob);
+  for (int i = 0; i < 3; ++i) s[2 + i] = pos[i];
+  for (int i = 0; i < 4; ++i) s[5 + i] = q[i];
 }
 
 std::optional<WorldFault> PendulumWorld::Check() const {

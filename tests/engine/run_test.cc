@@ -392,3 +392,30 @@ TEST(EndToEnd, QueryJsonIsTypedByColumnAndRealsKeepAllDigits) {
   EXPECT_EQ(j.code, 0);
   EXPECT_EQ(j.output, "[{\"i\": 1, \"r\": 0.1, \"t\": \"5\", \"n\": null, \"third\": 0.3333333333333333}]\n");
 }
+
+// Every robot records its body pose: /pose with x, y, z and a unit quaternion per row.
+TEST(EndToEnd, EveryRobotRecordsItsPose) {
+  const fs::path d = TempDir("pose");
+  Write(d / "s.toml", R"([study]
+name = "pose"
+duration = 2.0
+warmup = 0.5
+[sweep.grid]
+"robot.kind" = ["pendulum", "rover", "sphere", "hexapod"]
+)");
+  const auto r = Homeo("run " + (d / "s.toml").string() + " --out " + (d / "out").string() + " -q");
+  ASSERT_EQ(r.code, 0) << r.output;
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(d / "out" / "trajectories")) {
+    const auto ds = AllDatasets(e.path());
+    ASSERT_TRUE(ds.count("pose")) << e.path();
+    const auto& pose = ds.at("pose");
+    ASSERT_EQ(pose.size(), 200u * 7u) << e.path();
+    for (std::size_t row = 0; row < 200; ++row) {
+      const double* q = &pose[row * 7 + 3];
+      EXPECT_NEAR(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3], 1.0, 1e-9);
+    }
+    ++files;
+  }
+  EXPECT_EQ(files, 4);
+}

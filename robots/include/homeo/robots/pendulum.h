@@ -49,7 +49,9 @@ class PendulumWorld final : public World {
   }
   std::vector<std::string> MotorNames() const override { return {"torque"}; }
   std::vector<StateGroup> StateGroups() const override {
-    return {{"world/theta", {"theta"}, "rad"}, {"world/omega", {"omega"}, "rad/s"}};
+    return {{"world/theta", {"theta"}, "rad"},
+            {"world/omega", {"omega"}, "rad/s"},
+            {"pose", {"x", "y", "z", "qw", "qx", "qy", "qz"}, "m; unit quaternion"}};  // the bob
   }
   void State(Eigen::VectorXd& s) const override;
   std::optional<WorldFault> Check() const override;
