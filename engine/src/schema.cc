@@ -417,78 +417,54 @@ learners::HomeokineticParams BindHomeokinetic(const ParamSet& p, int n, int m) {
   return hp;
 }
 
+namespace {
+/// The struct T with the resolved values of p under `prefix` written in by `visit`.
+template <class T, class F>
+T BindWith(const ParamSet& p, const char* prefix, F visit, T t = T{}) {
+  Binder b{prefix, &p};
+  visit(b, t);
+  return t;
+}
+template <class T>
+T WithShape(int n, int m) {
+  T t;
+  t.n = n;
+  t.m = m;
+  return t;
+}
+}  // namespace
+
 learners::RlsModelParams BindRls(const ParamSet& p) {
-  learners::RlsModelParams r;
-  Binder b{"model.", &p};
-  VisitRlsModel(b, r);
-  return r;
+  return BindWith<learners::RlsModelParams>(p, "model.", [](auto& v, auto& t) { VisitRlsModel(v, t); });
 }
-
 learners::LwrModelParams BindLwr(const ParamSet& p) {
-  learners::LwrModelParams l;
-  Binder b{"model.", &p};
-  VisitLwrModel(b, l);
-  return l;
+  return BindWith<learners::LwrModelParams>(p, "model.", [](auto& v, auto& t) { VisitLwrModel(v, t); });
 }
-
 learners::EsnModelParams BindEsn(const ParamSet& p) {
-  learners::EsnModelParams e;
-  Binder b{"model.", &p};
-  VisitEsnModel(b, e);
-  return e;
+  return BindWith<learners::EsnModelParams>(p, "model.", [](auto& v, auto& t) { VisitEsnModel(v, t); });
 }
-
 learners::RtrlModelParams BindRtrl(const ParamSet& p) {
-  learners::RtrlModelParams r;
-  Binder b{"model.", &p};
-  VisitRtrlModel(b, r);
-  return r;
+  return BindWith<learners::RtrlModelParams>(p, "model.", [](auto& v, auto& t) { VisitRtrlModel(v, t); });
 }
-
 learners::CuriosityParams BindCuriosity(const ParamSet& p, int n, int m) {
-  learners::CuriosityParams c;
-  c.n = n;
-  c.m = m;
-  Binder b{"controller.", &p};
-  VisitCuriosityController(b, c);
-  return c;
+  return BindWith(p, "controller.", [](auto& v, auto& t) { VisitCuriosityController(v, t); },
+                  WithShape<learners::CuriosityParams>(n, m));
 }
-
 learners::ColouredNoiseParams BindNoise(const ParamSet& p, int n, int m) {
-  learners::ColouredNoiseParams c;
-  c.n = n;
-  c.m = m;
-  Binder b{"controller.", &p};
-  VisitNoiseController(b, c);
-  return c;
+  return BindWith(p, "controller.", [](auto& v, auto& t) { VisitNoiseController(v, t); },
+                  WithShape<learners::ColouredNoiseParams>(n, m));
 }
-
 robots::Toy1dParams BindToy1d(const ParamSet& p) {
-  robots::Toy1dParams tp;
-  Binder b{"robot.", &p};
-  VisitToy1d(b, tp);
-  return tp;
+  return BindWith<robots::Toy1dParams>(p, "robot.", [](auto& v, auto& t) { VisitToy1d(v, t); });
 }
-
 robots::RoverParams BindRover(const ParamSet& p) {
-  robots::RoverParams rp;
-  Binder b{"robot.", &p};
-  VisitRover(b, rp);
-  return rp;
+  return BindWith<robots::RoverParams>(p, "robot.", [](auto& v, auto& t) { VisitRover(v, t); });
 }
-
 robots::SphereParams BindSphere(const ParamSet& p) {
-  robots::SphereParams sp;
-  Binder b{"robot.", &p};
-  VisitSphere(b, sp);
-  return sp;
+  return BindWith<robots::SphereParams>(p, "robot.", [](auto& v, auto& t) { VisitSphere(v, t); });
 }
-
 robots::HexapodParams BindHexapod(const ParamSet& p) {
-  robots::HexapodParams hp;
-  Binder b{"robot.", &p};
-  VisitHexapod(b, hp);
-  return hp;
+  return BindWith<robots::HexapodParams>(p, "robot.", [](auto& v, auto& t) { VisitHexapod(v, t); });
 }
 
 robots::PendulumParams BindPendulum(const ParamSet& p) {

@@ -84,6 +84,30 @@ void GradientInto(const MatrixXd& C, const Eigen::Ref<const VectorXd>& h, const 
   dh = eps_c * w.ym;
 }
 
+// GradientInto with freshly sized workspaces and outputs (tests and one-off callers; Step keeps
+// its own preallocated ones).
+void GradientAllocating(const MatrixXd& C, const VectorXd& h, const MatrixXd& My, const MatrixXd* Mx,
+                        const ForwardModel* curved, const VectorXd& x, const VectorXd& xi, double eps_c,
+                        double lambda, MatrixXd& dC, VectorXd& dh, HomeokineticSignals* sig) {
+  const Eigen::Index m = C.rows(), n = C.cols();
+  VectorXd ym(m), gp(m), tmp_n(n), tmp_m(m);
+  MatrixXd ag(n, m), gram(n, n);
+  Eigen::LDLT<MatrixXd> ldlt(n);
+  GradientWork w{ym, gp, ag, gram, tmp_n, tmp_m, ldlt};
+  HomeokineticSignals local;
+  HomeokineticSignals& s = sig != nullptr ? *sig : local;
+  s.L.resize(n, n);
+  s.xi.resize(n);
+  s.eta.resize(n);
+  s.chi.resize(n);
+  s.mu.resize(m);
+  s.zeta.resize(m);
+  s.tau.resize(m);
+  dC.resize(m, n);
+  dh.resize(m);
+  GradientInto(C, h, My, Mx, curved, x, xi, eps_c, lambda, w, s, dC, dh);
+}
+
 const HomeokineticParams& Validated(const HomeokineticParams& p) {
   if (p.n < 1 || p.m < 1) {
     throw std::invalid_argument("HomeokineticController: n and m must be >= 1 (got n=" +
@@ -161,22 +185,7 @@ void HomeokineticController::ControllerGradient(const MatrixXd& C, const VectorX
       (S != nullptr && (S->rows() != n || S->cols() != n))) {
     throw std::invalid_argument("HomeokineticController::ControllerGradient: size mismatch");
   }
-  VectorXd ym(m), gp(m), tmp_n(n), tmp_m(m);
-  MatrixXd ag(n, m), gram(n, n);
-  Eigen::LDLT<MatrixXd> ldlt(n);
-  GradientWork w{ym, gp, ag, gram, tmp_n, tmp_m, ldlt};
-  HomeokineticSignals local;
-  HomeokineticSignals& s = sig != nullptr ? *sig : local;
-  s.L.resize(n, n);
-  s.xi.resize(n);
-  s.eta.resize(n);
-  s.chi.resize(n);
-  s.mu.resize(m);
-  s.zeta.resize(m);
-  s.tau.resize(m);
-  dC.resize(m, n);
-  dh.resize(m);
-  GradientInto(C, h, A, S, nullptr, x, xi, eps_c, lambda, w, s, dC, dh);
+  GradientAllocating(C, h, A, S, nullptr, x, xi, eps_c, lambda, dC, dh, sig);
 }
 
 void HomeokineticController::ModelGradient(const MatrixXd& C, const VectorXd& h, ForwardModel& model,
@@ -187,23 +196,8 @@ void HomeokineticController::ModelGradient(const MatrixXd& C, const VectorXd& h,
     throw std::invalid_argument("HomeokineticController::ModelGradient: size mismatch");
   const VectorXd y = (C * x + h).array().tanh().matrix();
   model.Linearise(x, y);
-  VectorXd ym(m), gp(m), tmp_n(n), tmp_m(m);
-  MatrixXd ag(n, m), gram(n, n);
-  Eigen::LDLT<MatrixXd> ldlt(n);
-  GradientWork w{ym, gp, ag, gram, tmp_n, tmp_m, ldlt};
-  HomeokineticSignals local;
-  HomeokineticSignals& s = sig != nullptr ? *sig : local;
-  s.L.resize(n, n);
-  s.xi.resize(n);
-  s.eta.resize(n);
-  s.chi.resize(n);
-  s.mu.resize(m);
-  s.zeta.resize(m);
-  s.tau.resize(m);
-  dC.resize(m, n);
-  dh.resize(m);
-  GradientInto(C, h, model.My(), model.Mx(), model.Curved() ? &model : nullptr, x, xi, eps_c, lambda, w, s,
-               dC, dh);
+  GradientAllocating(C, h, model.My(), model.Mx(), model.Curved() ? &model : nullptr, x, xi, eps_c, lambda, dC, dh,
+                     sig);
 }
 
 void HomeokineticController::Step(const VectorXd& x, VectorXd& y) {

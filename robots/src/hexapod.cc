@@ -150,21 +150,18 @@ HexapodWorld::HexapodWorld(const HexapodParams& p, Rng& rng) : p_(p), rng_(rng),
     dJointSetUniversalParam(h, dParamHiStop2, p_.updown_limit + 0.15);
     m.hip[li] = h;
     // Knee: bends in the leg's plane. Ankle (tarsus): bends forwards/backwards.
-    const auto ka = dir(1, 0, 0), ta = dir(0, 1, 0);
-    dJointID k = dJointCreateHinge(w, nullptr);
-    dJointAttach(k, m.thigh[li], m.shin[li]);
-    dJointSetHingeAnchor(k, knee[0], knee[1], knee[2]);
-    dJointSetHingeAxis(k, ka[0], ka[1], ka[2]);
-    dJointSetHingeParam(k, dParamLoStop, -p_.knee_limit);
-    dJointSetHingeParam(k, dParamHiStop, p_.knee_limit);
-    m.knee[li] = k;
-    dJointID a = dJointCreateHinge(w, nullptr);
-    dJointAttach(a, m.shin[li], m.tarsus[li]);
-    dJointSetHingeAnchor(a, ankle[0], ankle[1], ankle[2]);
-    dJointSetHingeAxis(a, ta[0], ta[1], ta[2]);
-    dJointSetHingeParam(a, dParamLoStop, -p_.tarsus_limit);
-    dJointSetHingeParam(a, dParamHiStop, p_.tarsus_limit);
-    m.ankle[li] = a;
+    auto hinge = [&](dBodyID b1, dBodyID b2, const std::array<double, 3>& at, const std::array<double, 3>& axis,
+                     double limit) {
+      dJointID j = dJointCreateHinge(w, nullptr);
+      dJointAttach(j, b1, b2);
+      dJointSetHingeAnchor(j, at[0], at[1], at[2]);
+      dJointSetHingeAxis(j, axis[0], axis[1], axis[2]);
+      dJointSetHingeParam(j, dParamLoStop, -limit);
+      dJointSetHingeParam(j, dParamHiStop, limit);
+      return j;
+    };
+    m.knee[li] = hinge(m.thigh[li], m.shin[li], knee, dir(1, 0, 0), p_.knee_limit);
+    m.ankle[li] = hinge(m.shin[li], m.tarsus[li], ankle, dir(0, 1, 0), p_.tarsus_limit);
   }
 }
 
