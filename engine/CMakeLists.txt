@@ -4,6 +4,8 @@ add_library(homeo_engine
   src/trial.cc
   src/run.cc
   src/bench.cc
+  src/output.cc
+  src/pareto_cmd.cc
 )
 add_library(homeo::engine ALIAS homeo_engine)
 target_include_directories(homeo_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -2,6 +2,7 @@
 
 #include <sqlite3.h>
 
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -61,6 +62,22 @@ CREATE TABLE IF NOT EXISTS events(
   time    TEXT NOT NULL,
   kind    TEXT NOT NULL,
   message TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS pareto(
+  analysis    TEXT NOT NULL,
+  grp         TEXT NOT NULL,
+  point       TEXT NOT NULL,
+  objective   TEXT NOT NULL,
+  sense       TEXT NOT NULL CHECK (sense IN ('max', 'min')),
+  rank        INTEGER NOT NULL,
+  trials      INTEGER NOT NULL,
+  n           INTEGER NOT NULL,
+  mean        REAL,
+  sd          REAL,
+  ci95        REAL,
+  reference   REAL,
+  hypervolume REAL,
+  created_at  TEXT NOT NULL,
+  PRIMARY KEY (analysis, grp, point, objective)) WITHOUT ROWID;
 CREATE INDEX IF NOT EXISTS trials_status ON trials(active, status);
 )SQL";
 
@@ -68,9 +85,26 @@ CREATE INDEX IF NOT EXISTS trials_status ON trials(active, status);
 class Stmt {
  public:
   Stmt(sqlite3* db, const std::string& sql) : db_(db) {
-    if (sqlite3_prepare_v2(db, sql.c_str(), -1, &stmt_, nullptr) != SQLITE_OK)
-      throw StorageError("SQLite: " + std::string(sqlite3_errmsg(db)) + " in: " + sql);
+    const char* tail = nullptr;
+    if (sqlite3_prepare_v2(db, sql.c_str(), static_cast<int>(sql.size()), &stmt_, &tail) != SQLITE_OK)
+      throw QueryError("SQLite: " + std::string(sqlite3_errmsg(db)) + " in: " + sql);
+    // What follows the first statement, if it is more than white space, comments and semicolons.
+    if (tail) {
+      sqlite3_stmt* next = nullptr;
+      const char* rest = tail;
+      while (*rest && sqlite3_prepare_v2(db, rest, -1, &next, &rest) == SQLITE_OK && !next) {
+      }
+      if (next) {
+        sqlite3_finalize(next);
+        tail_ = tail;
+        while (!tail_.empty() && std::isspace(static_cast<unsigned char>(tail_.front()))) tail_.erase(0, 1);
+      } else if (*rest) {
+        tail_ = tail;  // does not even compile
+      }
+    }
   }
+  /// Text after the first statement that holds another statement (empty: none).
+  const std::string& tail() const { return tail_; }
   ~Stmt() { sqlite3_finalize(stmt_); }
   Stmt(const Stmt&) = delete;
   Stmt& operator=(const Stmt&) = delete;
@@ -125,6 +159,7 @@ class Stmt {
   }
   sqlite3* db_;
   sqlite3_stmt* stmt_ = nullptr;
+  std::string tail_;
 };
 
 std::string QuoteIdent(const std::string& s) {
@@ -381,9 +416,36 @@ std::optional<std::string> ResultsDb::StudyName() {
   return std::nullopt;
 }
 
+void ResultsDb::ReplacePareto(const std::string& name, const std::vector<ParetoRow>& rows) {
+  impl_->Exec("BEGIN IMMEDIATE;");
+  try {
+    Stmt del(impl_->db, "DELETE FROM pareto WHERE analysis = ?");
+    del.Bind(1, name).Run();
+    Stmt ins(impl_->db,
+             "INSERT INTO pareto(analysis, grp, point, objective, sense, rank, trials, n, mean, sd, ci95, "
+             "reference, hypervolume, created_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, "
+             "strftime('%Y-%m-%dT%H:%M:%SZ', 'now'))");
+    for (const auto& r : rows) {
+      ins.Bind(1, name).Bind(2, r.group).Bind(3, r.point).Bind(4, r.objective).Bind(5, r.sense)
+          .Bind(6, std::int64_t{r.rank}).Bind(7, r.trials).Bind(8, r.n).Bind(9, r.mean).Bind(10, r.sd)
+          .Bind(11, r.ci95).Bind(12, r.reference).Bind(13, r.hypervolume);
+      ins.Run();
+    }
+    impl_->Exec("COMMIT;");
+  } catch (...) {
+    sqlite3_exec(impl_->db, "ROLLBACK;", nullptr, nullptr, nullptr);
+    throw;
+  }
+}
+
 ResultsDb::Table ResultsDb::Query(const std::string& sql) {
   Table t;
   Stmt s(impl_->db, sql);
+  if (!s.get()) throw QueryError("no SQL statement in \"" + sql + "\"");
+  if (!s.tail().empty())
+    throw QueryError("one statement at a time: \"" + s.tail() + "\" follows the first");
+  if (!impl_->writer && !sqlite3_stmt_readonly(s.get()))
+    throw QueryError("the connection is read-only and this statement would write: " + sql);
   const int n = sqlite3_column_count(s.get());
   for (int i = 0; i < n; ++i) t.columns.emplace_back(sqlite3_column_name(s.get(), i));
   while (s.Step()) {

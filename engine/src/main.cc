@@ -1,8 +1,9 @@
-// The homeo command line: plan, run, status, query, bench, spec-doc.
+// The homeo command line: plan, run, resume, status, query, pareto, report, bench, spec-doc.
 
 #include <boost/program_options.hpp>
 
 #include <cctype>
+#include <cmath>
 #include <cstdlib>
 #include <csignal>
 #include <filesystem>
@@ -13,6 +14,7 @@
 #include "homeo/data/results_db.h"
 #include "homeo/data/trajectory_file.h"
 #include "homeo/engine/bench.h"
+#include "homeo/engine/pareto.h"
 #include "homeo/engine/run.h"
 #include "homeo/engine/schema.h"
 #include "homeo/robots/physics.h"
@@ -32,6 +34,8 @@ commands:
   resume DIR             continue the run in DIR with the spec stored there
   status DIR             counts by status and the last failures of a run directory
   query DIR "SQL"        run a read-only SQL query on DIR/results.sqlite
+  pareto DIR --max M --min M
+                         Pareto fronts and hypervolumes of the parameter points of DIR
   bench                  throughput of the controller step and of whole trials
   spec-doc               print the spec reference (docs/spec.md)
   version                print versions of homeo and its libraries
@@ -84,6 +88,38 @@ bool Parse(const std::vector<std::string>& args, po::options_description& desc,
     return false;
   }
   return true;
+}
+
+/// "a,b , c" → {"a", "b", "c"} (empty items dropped).
+std::vector<std::string> SplitList(const std::string& s) {
+  std::vector<std::string> out;
+  std::string cur;
+  auto flush = [&] {
+    const auto b = cur.find_first_not_of(" \t"), e = cur.find_last_not_of(" \t");
+    if (b != std::string::npos) out.push_back(cur.substr(b, e - b + 1));
+    cur.clear();
+  };
+  for (char c : s) {
+    if (c == ',') flush();
+    else cur += c;
+  }
+  flush();
+  return out;
+}
+
+/// The objectives of `homeo pareto` in the order they appear on the command line.
+std::vector<Objective> ObjectivesInOrder(const std::vector<std::string>& args) {
+  std::vector<Objective> out;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    for (const auto& [flag, sense] : {std::pair<std::string, int>{"--max", 1}, {"--min", -1}}) {
+      std::string value;
+      if (args[i] == flag && i + 1 < args.size()) value = args[i + 1];
+      else if (args[i].rfind(flag + "=", 0) == 0) value = args[i].substr(flag.size() + 1);
+      else continue;
+      for (const auto& name : SplitList(value)) out.push_back({name, sense});
+    }
+  }
+  return out;
 }
 
 }  // namespace
@@ -162,6 +198,45 @@ int main(int argc, char** argv) {
       pos.add("dir", 1).add("sql", 1);
       if (!Parse(args, d, pos, vm, "homeo query DIR \"SQL\" [--format table|csv|json]", code)) return code;
       return RunQuery(dir, sql, format);
+    }
+    if (cmd == "pareto") {
+      po::options_description d("pareto options");
+      ParetoCommand c;
+      std::vector<std::string> maxes, mins;
+      std::string by, over, ref;
+      d.add_options()("dir", po::value(&c.dir)->required(), "run directory")
+          ("max", po::value(&maxes)->composing(), "objective to maximise (a metric; repeat or comma-separate)")
+          ("min", po::value(&mins)->composing(), "objective to minimise")
+          ("by", po::value(&by), "parameters whose values split the points into groups, one front each (comma-separated)")
+          ("over", po::value(&over), "parameters that make a point (default: every parameter that varies, except --by)")
+          ("ref", po::value(&ref), "reference point for the hypervolume, one value per objective in the order given "
+                                   "(default: derived, 10 % of the range beyond the worst point)")
+          ("where", po::value(&c.request.where), "only trials for which this SQL condition on the results view holds")
+          ("format,f", po::value(&c.format)->default_value("table"), "table, csv or json")
+          ("name", po::value(&c.name), "name of this analysis in the pareto table (default: its description)")
+          ("no-store", "do not store the fronts in the pareto table (leaves results.sqlite untouched)");
+      pos.add("dir", 1);
+      if (!Parse(args, d, pos, vm,
+                 "homeo pareto DIR --max coverage --min pred_error [--by P,...] [--over P,...] [--ref A,B] "
+                 "[--format table|csv|json]",
+                 code))
+        return code;
+      c.request.objectives = ObjectivesInOrder(args);
+      if (c.request.objectives.empty()) return Usage("pareto needs at least one objective: --max NAME or --min NAME");
+      c.request.by = SplitList(by);
+      c.request.over = SplitList(over);
+      for (const auto& v : SplitList(ref)) {
+        std::size_t used = 0;
+        double x = 0;
+        try {
+          x = std::stod(v, &used);
+        } catch (const std::exception&) {
+        }
+        if (used != v.size() || !std::isfinite(x)) return Usage("--ref: \"" + v + "\" is not a number");
+        c.request.reference.push_back(x);
+      }
+      c.store = !vm.count("no-store");
+      return Finish(RunPareto(c));
     }
     if (cmd == "bench") {
       po::options_description d("bench options");

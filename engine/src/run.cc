@@ -31,6 +31,7 @@
 #include "homeo/engine/spec.h"
 #include "homeo/engine/trial.h"
 #include "homeo/robots/physics.h"
+#include "output.h"
 #include "writer.h"
 
 namespace fs = std::filesystem;
@@ -450,65 +451,20 @@ int PrintPlan(const std::string& spec_path, int rows, std::int64_t max_trials) {
 
 int RunQuery(const std::string& dir, const std::string& sql, const std::string& format) {
   if (!CheckRunDirectory(dir)) return kExitBadInput;
-  if (format != "table" && format != "csv" && format != "json") {
+  if (!IsOutputFormat(format)) {
     std::cerr << "error: --format must be table, csv or json, not \"" << format << "\"\n";
     return kExitBadInput;
   }
   try {
     auto db = data::ResultsDb::OpenReader((fs::path(dir) / "results.sqlite").string());
-    const auto t = db.Query(sql);
-    auto csv = [](const std::string& s) {
-      if (s.find_first_of(",\"\n") == std::string::npos) return s;
-      std::string o = "\"";
-      for (char c : s) o += c == '"' ? std::string("\"\"") : std::string(1, c);
-      return o + "\"";
-    };
-    if (format == "csv") {
-      for (std::size_t i = 0; i < t.columns.size(); ++i) std::cout << (i ? "," : "") << csv(t.columns[i]);
-      std::cout << "\n";
-      for (const auto& r : t.rows) {
-        for (std::size_t i = 0; i < r.size(); ++i) std::cout << (i ? "," : "") << (r[i] ? csv(*r[i]) : "");
-        std::cout << "\n";
-      }
-    } else if (format == "json") {
-      std::cout << "[";
-      for (std::size_t k = 0; k < t.rows.size(); ++k) {
-        std::cout << (k ? ",\n " : "") << "{";
-        for (std::size_t i = 0; i < t.columns.size(); ++i) {
-          std::cout << (i ? ", " : "") << ValueText(Value{t.columns[i]}) << ": ";
-          const auto& c = t.rows[k][i];
-          const char kind = t.kinds[k][i];
-          if (!c)
-            std::cout << "null";
-          else
-            std::cout << (kind == 'i' || kind == 'r' ? *c : ValueText(Value{*c}));
-        }
-        std::cout << "}";
-      }
-      std::cout << "]\n";
-    } else {
-      std::vector<std::size_t> w(t.columns.size());
-      for (std::size_t i = 0; i < w.size(); ++i) w[i] = t.columns[i].size();
-      for (const auto& r : t.rows)
-        for (std::size_t i = 0; i < r.size(); ++i) w[i] = std::max(w[i], r[i] ? r[i]->size() : 4);
-      auto line = [&](const std::vector<std::string>& cells) {
-        for (std::size_t i = 0; i < cells.size(); ++i) {
-          std::cout << (i ? "  " : "") << cells[i];
-          if (i + 1 < cells.size()) std::cout << std::string(w[i] - cells[i].size(), ' ');
-        }
-        std::cout << "\n";
-      };
-      line(t.columns);
-      for (const auto& r : t.rows) {
-        std::vector<std::string> cells;
-        for (const auto& c : r) cells.push_back(c ? *c : "NULL");
-        line(cells);
-      }
-    }
+    PrintTable(db.Query(sql), format, std::cout);
     return kExitOk;
-  } catch (const data::StorageError& e) {
+  } catch (const data::QueryError& e) {
     std::cerr << "error: query: " << e.what() << "\n";
     return kExitBadInput;
+  } catch (const data::StorageError& e) {
+    std::cerr << "error: storage: " << e.what() << "\n";
+    return kExitError;
   }
 }
 

@@ -47,6 +47,16 @@ struct FailureRow {
   std::int64_t step = -1;
 };
 
+/// One row of the pareto table: one objective's aggregate at one point of one group's ranking.
+struct ParetoRow {
+  std::string group, point;  ///< JSON objects of parameter path → value
+  std::string objective, sense;  ///< sense "max" or "min"
+  int rank = 0;
+  std::int64_t trials = 0, n = 0;  ///< done trials at the point; those with a value of the objective
+  double mean = 0, sd = 0, ci95 = 0;
+  double reference = 0, hypervolume = 0;  ///< the analysis's reference value; the group's hypervolume
+};
+
 /// One connection to results.sqlite. Writer: creates the schema. Reader: read-only.
 class ResultsDb {
  public:
@@ -89,6 +99,9 @@ class ResultsDb {
   StatusCounts Counts();
   std::vector<FailureRow> LastFailures(int limit);
   std::optional<std::string> StudyName();
+
+  /// Replaces the rows of analysis `name` in the pareto table by `rows`, in one transaction.
+  void ReplacePareto(const std::string& name, const std::vector<ParetoRow>& rows);
 
   /// Runs one SQL statement and returns header + rows as text (NULL as empty optional).
   struct Table {

@@ -10,4 +10,11 @@ class StorageError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// An SQL statement that cannot be run as given (syntax, unknown table, a write on a read-only
+/// connection, more than one statement): the caller's input, not the store, is at fault.
+class QueryError : public StorageError {
+ public:
+  using StorageError::StorageError;
+};
+
 }  // namespace homeo::data

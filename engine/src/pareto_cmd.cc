@@ -1,0 +1,425 @@
+#include "homeo/engine/pareto.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <numeric>
+#include <set>
+
+#include "homeo/data/storage_error.h"
+#include "homeo/engine/run.h"
+#include "output.h"
+
+namespace fs = std::filesystem;
+
+namespace homeo::engine {
+namespace {
+
+std::string QuoteIdent(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) out += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return out + "\"";
+}
+
+std::string Join(const std::vector<std::string>& v, const char* sep = ", ") {
+  std::string out;
+  for (std::size_t i = 0; i < v.size(); ++i) out += (i ? sep : "") + v[i];
+  return out;
+}
+
+/// Closest name by edit distance, for "did you mean".
+std::string Closest(const std::string& name, const std::vector<std::string>& names) {
+  std::string best;
+  std::size_t best_d = std::max<std::size_t>(3, name.size() / 3) + 1;
+  for (const auto& n : names) {
+    std::vector<std::size_t> prev(n.size() + 1), cur(n.size() + 1);
+    std::iota(prev.begin(), prev.end(), 0);
+    for (std::size_t i = 1; i <= name.size(); ++i) {
+      cur[0] = i;
+      for (std::size_t j = 1; j <= n.size(); ++j)
+        cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (name[i - 1] == n[j - 1] ? 0 : 1)});
+      std::swap(prev, cur);
+    }
+    if (prev[n.size()] < best_d) best_d = prev[n.size()], best = n;
+  }
+  return best;
+}
+
+std::string CellJson(const Cell& c) {
+  if (c.kind == 'n') return "null";
+  if (c.kind == 'i' || c.kind == 'r') return c.text;
+  return JsonString(c.text);
+}
+
+std::string ObjectJson(const std::vector<std::string>& names, const std::vector<Cell>& cells) {
+  std::string out = "{";
+  for (std::size_t i = 0; i < names.size(); ++i)
+    out += (i ? ", " : "") + JsonString(names[i]) + ": " + CellJson(cells[i]);
+  return out + "}";
+}
+
+std::string Short(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+const char* SenseName(int sense) { return sense > 0 ? "max" : "min"; }
+
+/// "model.kind = esn, robot.terrain.difficulty = 0.5" (or "all" without --by).
+std::string GroupLabel(const std::vector<std::string>& by, const std::vector<Cell>& cells) {
+  if (by.empty()) return "all points";
+  std::vector<std::string> parts;
+  for (std::size_t i = 0; i < by.size(); ++i) parts.push_back(by[i] + " = " + (cells[i].kind == 'n' ? "NULL" : cells[i].text));
+  return Join(parts);
+}
+
+}  // namespace
+
+ParetoResult ComputePareto(data::ResultsDb& db, const ParetoRequest& request) {
+  ParetoResult res;
+  res.request = request;
+  auto& req = res.request;
+  if (req.objectives.empty()) throw data::QueryError("give at least one objective (--max NAME or --min NAME)");
+  if (!req.reference.empty() && req.reference.size() != req.objectives.size())
+    throw data::QueryError("--ref has " + std::to_string(req.reference.size()) + " values for " +
+                           std::to_string(req.objectives.size()) + " objectives");
+
+  // What the run has: parameter paths and the other columns of the results view.
+  std::vector<std::string> params, columns;
+  for (const auto& r : db.Query("SELECT DISTINCT path FROM parameters ORDER BY path").rows) params.push_back(*r[0]);
+  columns = db.Query("SELECT * FROM results LIMIT 0").columns;
+  const std::set<std::string> param_set(params.begin(), params.end());
+  std::vector<std::string> numeric;  // candidates for objectives
+  for (const auto& c : columns)
+    if (!param_set.count(c) && c != "key" && c != "status" && c != "error" && c != "repetition" && c != "seed" &&
+        c != "error_step")
+      numeric.push_back(c);
+  auto check = [&](const std::string& name, const std::vector<std::string>& allowed, const char* what,
+                   const char* list) {
+    if (std::find(allowed.begin(), allowed.end(), name) != allowed.end()) return;
+    const std::string near = Closest(name, allowed);
+    throw data::QueryError("\"" + name + "\" is not " + what + " of this run" +
+                           (near.empty() ? "" : " (did you mean \"" + near + "\"?)") + "; " + list + ": " +
+                           Join(allowed));
+  };
+  std::set<std::string> seen;
+  for (const auto& o : req.objectives) {
+    check(o.name, numeric, "a metric", "metrics and other numeric columns");
+    if (!seen.insert(o.name).second) throw data::QueryError("objective \"" + o.name + "\" is given twice");
+  }
+  for (const auto* list : {&req.by, &req.over})
+    for (const auto& p : *list) {
+      check(p, params, "a parameter", "parameters");
+      if (!seen.insert(p).second) throw data::QueryError("\"" + p + "\" is given twice in --by, --over or the objectives");
+    }
+
+  // One query: every parameter (to find what varies), then the objectives.
+  std::string sql = "SELECT ";
+  for (const auto& p : params) sql += QuoteIdent(p) + ", ";
+  for (std::size_t k = 0; k < req.objectives.size(); ++k)
+    sql += QuoteIdent(req.objectives[k].name) + (k + 1 < req.objectives.size() ? ", " : "");
+  sql += " FROM results WHERE status = 'done'";
+  if (!req.where.empty()) sql += " AND (" + req.where + ")";
+  const auto t = db.Query(sql);
+  res.trials = t.rows.size();
+  auto col = [&](const std::string& p) {
+    return static_cast<std::size_t>(std::find(params.begin(), params.end(), p) - params.begin());
+  };
+  auto cell = [&](std::size_t row, std::size_t c) {
+    return Cell{t.rows[row][c].value_or(""), t.kinds[row][c]};
+  };
+  if (req.over.empty()) {
+    for (const auto& p : params) {
+      if (std::find(req.by.begin(), req.by.end(), p) != req.by.end()) continue;
+      // Two values, NULL aside: a path that only some kinds have (NULL elsewhere) is not swept.
+      std::set<std::pair<std::string, char>> values;
+      for (std::size_t r = 0; r < t.rows.size() && values.size() < 2; ++r) {
+        const Cell c = cell(r, col(p));
+        if (c.kind != 'n') values.insert({c.text, c.kind});
+      }
+      if (values.size() > 1) req.over.push_back(p);
+    }
+  }
+
+  // Group → point → the objectives' values, in the order the view lists the trials.
+  struct Acc {
+    std::vector<Cell> over;
+    std::size_t trials = 0;
+    std::vector<std::vector<double>> values;
+  };
+  struct GroupAcc {
+    std::vector<Cell> by;
+    std::vector<Acc> points;
+    std::map<std::string, std::size_t> index;
+  };
+  std::vector<GroupAcc> groups;
+  std::map<std::string, std::size_t> group_index;
+  auto key_of = [](const std::vector<Cell>& cells) {
+    std::string k;
+    for (const auto& c : cells) k += std::string(1, c.kind) + c.text + '\x1f';
+    return k;
+  };
+  const std::size_t nobj = req.objectives.size();
+  for (std::size_t r = 0; r < t.rows.size(); ++r) {
+    std::vector<Cell> by, over;
+    for (const auto& p : req.by) by.push_back(cell(r, col(p)));
+    for (const auto& p : req.over) over.push_back(cell(r, col(p)));
+    auto [git, gnew] = group_index.try_emplace(key_of(by), groups.size());
+    if (gnew) groups.push_back({by, {}, {}});
+    GroupAcc& g = groups[git->second];
+    auto [pit, pnew] = g.index.try_emplace(key_of(over), g.points.size());
+    if (pnew) g.points.push_back({over, 0, std::vector<std::vector<double>>(nobj)});
+    Acc& a = g.points[pit->second];
+    ++a.trials;
+    for (std::size_t k = 0; k < nobj; ++k) {
+      const std::size_t c = params.size() + k;
+      const char kind = t.kinds[r][c];
+      if (kind == 'n') continue;
+      if (kind == 't')
+        throw data::QueryError("objective \"" + req.objectives[k].name + "\" has the non-numeric value \"" +
+                               *t.rows[r][c] + "\" (trial row " + std::to_string(r + 1) + ")");
+      a.values[k].push_back(std::stod(*t.rows[r][c]));
+    }
+  }
+
+  // Aggregate; points lacking a value of some objective are not ranked.
+  analysis::Senses senses;
+  for (const auto& o : req.objectives) senses.push_back(o.sense);
+  std::vector<std::vector<double>> all_means;
+  for (auto& g : groups) {
+    ParetoGroup out;
+    out.by = g.by;
+    for (auto& a : g.points) {
+      ParetoPoint p;
+      p.over = a.over;
+      p.trials = a.trials;
+      bool complete = true;
+      for (std::size_t k = 0; k < nobj; ++k) {
+        p.objective.push_back(analysis::Summarise(a.values[k]));
+        complete = complete && p.objective.back().n > 0;
+      }
+      if (!complete) {
+        ++res.skipped_points;
+        continue;
+      }
+      out.points.push_back(std::move(p));
+    }
+    if (!out.points.empty()) res.groups.push_back(std::move(out));
+  }
+  for (const auto& g : res.groups)
+    for (const auto& p : g.points) {
+      std::vector<double> m;
+      for (const auto& s : p.objective) m.push_back(s.mean);
+      all_means.push_back(std::move(m));
+    }
+  if (req.reference.empty() && !all_means.empty()) {
+    req.reference = analysis::DerivedReference(all_means, senses);
+    res.derived_reference = true;
+  }
+  for (auto& g : res.groups) {
+    std::vector<std::vector<double>> means;
+    for (const auto& p : g.points) {
+      std::vector<double> m;
+      for (const auto& s : p.objective) m.push_back(s.mean);
+      means.push_back(std::move(m));
+    }
+    const auto ranks = analysis::ParetoRanks(means, senses);
+    for (std::size_t i = 0; i < ranks.size(); ++i) g.points[i].rank = ranks[i];
+    g.front = static_cast<std::size_t>(std::count(ranks.begin(), ranks.end(), 1));
+    g.hypervolume = analysis::Hypervolume(means, senses, req.reference);
+    std::stable_sort(g.points.begin(), g.points.end(), [&](const ParetoPoint& a, const ParetoPoint& b) {
+      if (a.rank != b.rank) return a.rank < b.rank;
+      return senses[0] * a.objective[0].mean > senses[0] * b.objective[0].mean;
+    });
+  }
+  return res;
+}
+
+std::string ParetoAnalysisName(const ParetoResult& r) {
+  std::vector<std::string> obj;
+  for (const auto& o : r.request.objectives) obj.push_back(std::string(SenseName(o.sense)) + " " + o.name);
+  std::string name = Join(obj);
+  if (!r.request.by.empty()) name += " by " + Join(r.request.by);
+  if (!r.request.over.empty()) name += " over " + Join(r.request.over);
+  if (!r.request.where.empty()) name += " where " + r.request.where;
+  return name;
+}
+
+std::vector<data::ParetoRow> ParetoRows(const ParetoResult& r) {
+  std::vector<data::ParetoRow> rows;
+  for (const auto& g : r.groups) {
+    const std::string group = ObjectJson(r.request.by, g.by);
+    for (const auto& p : g.points) {
+      const std::string point = ObjectJson(r.request.over, p.over);
+      for (std::size_t k = 0; k < r.request.objectives.size(); ++k) {
+        const auto& s = p.objective[k];
+        rows.push_back({group, point, r.request.objectives[k].name, SenseName(r.request.objectives[k].sense), p.rank,
+                        static_cast<std::int64_t>(p.trials), static_cast<std::int64_t>(s.n), s.mean, s.sd, s.ci95,
+                        r.request.reference[k], g.hypervolume});
+      }
+    }
+  }
+  return rows;
+}
+
+void PrintPareto(const ParetoResult& r, const std::string& format, std::ostream& out) {
+  const auto& req = r.request;
+  const std::size_t nobj = req.objectives.size();
+  if (format == "json") {
+    out << "{\"objectives\": [";
+    for (std::size_t k = 0; k < nobj; ++k)
+      out << (k ? ", " : "") << "{\"name\": " << JsonString(req.objectives[k].name) << ", \"sense\": \""
+          << SenseName(req.objectives[k].sense) << "\"}";
+    auto names = [&](const std::vector<std::string>& v) {
+      std::string s = "[";
+      for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + JsonString(v[i]);
+      return s + "]";
+    };
+    out << "],\n \"by\": " << names(req.by) << ", \"over\": " << names(req.over) << ",\n \"reference\": [";
+    for (std::size_t k = 0; k < req.reference.size(); ++k) out << (k ? ", " : "") << JsonNumber(req.reference[k]);
+    out << "], \"reference_derived\": " << (r.derived_reference ? "true" : "false") << ", \"trials\": " << r.trials
+        << ", \"skipped_points\": " << r.skipped_points << ",\n \"groups\": [";
+    for (std::size_t gi = 0; gi < r.groups.size(); ++gi) {
+      const auto& g = r.groups[gi];
+      out << (gi ? ",\n  " : "\n  ") << "{\"by\": " << ObjectJson(req.by, g.by) << ", \"front\": " << g.front
+          << ", \"hypervolume\": " << JsonNumber(g.hypervolume) << ", \"points\": [";
+      for (std::size_t pi = 0; pi < g.points.size(); ++pi) {
+        const auto& p = g.points[pi];
+        out << (pi ? ",\n   " : "\n   ") << "{\"over\": " << ObjectJson(req.over, p.over) << ", \"rank\": " << p.rank
+            << ", \"trials\": " << p.trials;
+        for (std::size_t k = 0; k < nobj; ++k) {
+          const auto& s = p.objective[k];
+          out << ", " << JsonString(req.objectives[k].name) << ": {\"mean\": " << JsonNumber(s.mean)
+              << ", \"sd\": " << JsonNumber(s.sd) << ", \"ci95\": " << JsonNumber(s.ci95) << ", \"n\": " << s.n << "}";
+        }
+        out << "}";
+      }
+      out << "]}";
+    }
+    out << "]}\n";
+    return;
+  }
+  // Table and CSV share the columns; the table shows fewer digits and one block per group.
+  data::ResultsDb::Table t;
+  const bool csv = format == "csv";
+  if (csv)
+    for (const auto& b : req.by) t.columns.push_back(b);
+  for (const auto& o : req.over) t.columns.push_back(o);
+  t.columns.push_back("rank");
+  t.columns.push_back("trials");
+  for (const auto& o : req.objectives) {
+    if (csv) {
+      for (const char* s : {"_mean", "_sd", "_ci95", "_n"}) t.columns.push_back(o.name + s);
+    } else {
+      t.columns.push_back(o.name + " mean");
+      t.columns.push_back("± ci95");
+      t.columns.push_back("n");
+    }
+  }
+  if (csv) t.columns.push_back("hypervolume");
+  auto add_rows = [&](const ParetoGroup& g, data::ResultsDb::Table& tab) {
+    for (const auto& p : g.points) {
+      std::vector<std::optional<std::string>> row;
+      auto push = [&](const Cell& c) { row.push_back(c.kind == 'n' ? std::nullopt : std::optional<std::string>(c.text)); };
+      if (csv)
+        for (const auto& c : g.by) push(c);
+      for (const auto& c : p.over) push(c);
+      row.push_back(std::to_string(p.rank));
+      row.push_back(std::to_string(p.trials));
+      for (const auto& s : p.objective) {
+        if (csv) {
+          row.push_back(JsonNumber(s.mean));
+          row.push_back(JsonNumber(s.sd));
+          row.push_back(JsonNumber(s.ci95));
+        } else {
+          row.push_back(Short(s.mean));
+          row.push_back(Short(s.ci95));
+        }
+        row.push_back(std::to_string(s.n));
+      }
+      if (csv) row.push_back(JsonNumber(g.hypervolume));
+      tab.kinds.emplace_back(row.size(), 't');
+      tab.rows.push_back(std::move(row));
+    }
+  };
+  std::string ref;
+  for (std::size_t k = 0; k < req.reference.size(); ++k)
+    ref += (k ? ", " : "") + req.objectives[k].name + " " + Short(req.reference[k]);
+  const std::string ref_note = r.derived_reference ? " (derived: 10 % of the range beyond the worst point; --ref sets it)" : "";
+  if (csv) {
+    for (const auto& g : r.groups) add_rows(g, t);
+    PrintTable(t, "csv", out);
+    return;
+  }
+  std::size_t points = 0;
+  for (const auto& g : r.groups) points += g.points.size();
+  std::vector<std::string> obj;
+  for (const auto& o : req.objectives) obj.push_back(std::string(SenseName(o.sense)) + " " + o.name);
+  out << "pareto: " << Join(obj) << "; " << r.trials << " done trials at " << points << " points in " << r.groups.size()
+      << (r.groups.size() == 1 ? " group" : " groups") << "\n";
+  out << "over: " << (req.over.empty() ? "(nothing varies)" : Join(req.over)) << "\n";
+  if (!req.by.empty()) out << "by: " << Join(req.by) << "\n";
+  if (r.skipped_points)
+    out << "left out: " << r.skipped_points << " points without a value of every objective\n";
+  if (!req.reference.empty()) out << "reference: " << ref << ref_note << "\n";
+  for (const auto& g : r.groups) {
+    out << "\n" << GroupLabel(req.by, g.by) << ": " << g.points.size() << " points, " << g.front
+        << " on the front, hypervolume " << Short(g.hypervolume) << "\n";
+    data::ResultsDb::Table tab;
+    tab.columns = t.columns;
+    add_rows(g, tab);
+    PrintTable(tab, "table", out);
+  }
+}
+
+int RunPareto(const ParetoCommand& cmd) {
+  if (!CheckRunDirectory(cmd.dir)) return kExitBadInput;
+  if (!IsOutputFormat(cmd.format)) {
+    std::cerr << "error: --format must be table, csv or json, not \"" << cmd.format << "\"\n";
+    return kExitBadInput;
+  }
+  const std::string path = (fs::path(cmd.dir) / "results.sqlite").string();
+  ParetoResult r;
+  try {
+    auto db = data::ResultsDb::OpenReader(path);
+    r = ComputePareto(db, cmd.request);
+  } catch (const data::QueryError& e) {
+    std::cerr << "error: pareto: " << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const data::StorageError& e) {
+    std::cerr << "error: storage: " << e.what() << "\n";
+    return kExitError;
+  }
+  if (r.groups.empty()) {
+    std::cerr << "error: pareto: no done trial has a value of every objective"
+              << (r.trials ? "" : " (no done trials" + std::string(cmd.request.where.empty() ? "" : " match --where") + ")")
+              << "\n";
+    return kExitBadInput;
+  }
+  PrintPareto(r, cmd.format, std::cout);
+  if (cmd.format == "csv" && !r.request.reference.empty()) {
+    std::cerr << "reference:";
+    for (std::size_t k = 0; k < r.request.reference.size(); ++k)
+      std::cerr << " " << r.request.objectives[k].name << " " << JsonNumber(r.request.reference[k]);
+    std::cerr << (r.derived_reference ? " (derived)\n" : "\n");
+  }
+  if (!cmd.store) return kExitOk;
+  const std::string name = cmd.name.empty() ? ParetoAnalysisName(r) : cmd.name;
+  try {
+    auto db = data::ResultsDb::OpenWriter(path);
+    const auto rows = ParetoRows(r);
+    db.ReplacePareto(name, rows);
+    if (cmd.format == "table")
+      std::cout << "\nstored in table pareto as analysis \"" << name << "\" (" << rows.size() << " rows)\n";
+  } catch (const data::StorageError& e) {
+    std::cerr << "error: storage: cannot store the fronts in " << path << ": " << e.what()
+              << " (--no-store leaves the run directory untouched)\n";
+    return kExitError;
+  }
+  return kExitOk;
+}
+
+}  // namespace homeo::engine
