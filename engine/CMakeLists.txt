@@ -6,6 +6,7 @@ add_library(homeo_engine
   src/bench.cc
   src/output.cc
   src/pareto_cmd.cc
+  src/report.cc
 )
 add_library(homeo::engine ALIAS homeo_engine)
 target_include_directories(homeo_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

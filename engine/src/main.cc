@@ -15,6 +15,7 @@
 #include "homeo/data/trajectory_file.h"
 #include "homeo/engine/bench.h"
 #include "homeo/engine/pareto.h"
+#include "homeo/engine/report.h"
 #include "homeo/engine/run.h"
 #include "homeo/engine/schema.h"
 #include "homeo/robots/physics.h"
@@ -36,6 +37,7 @@ commands:
   query DIR "SQL"        run a read-only SQL query on DIR/results.sqlite
   pareto DIR --max M --min M
                          Pareto fronts and hypervolumes of the parameter points of DIR
+  report DIR             write DIR/report/index.html and report.md with tables and plots
   bench                  throughput of the controller step and of whole trials
   spec-doc               print the spec reference (docs/spec.md)
   version                print versions of homeo and its libraries
@@ -237,6 +239,17 @@ int main(int argc, char** argv) {
       }
       c.store = !vm.count("no-store");
       return Finish(RunPareto(c));
+    }
+    if (cmd == "report") {
+      po::options_description d("report options");
+      ReportOptions o;
+      d.add_options()("dir", po::value(&o.dir)->required(), "run directory")
+          ("out,o", po::value(&o.out), "output directory (default DIR/report)")
+          ("gnuplot", po::value(&o.gnuplot)->default_value("gnuplot"), "the gnuplot program")
+          ("quiet,q", po::bool_switch(&o.quiet), "no progress output");
+      pos.add("dir", 1);
+      if (!Parse(args, d, pos, vm, "homeo report DIR [--out DIR/report]", code)) return code;
+      return Finish(RunReport(o));
     }
     if (cmd == "bench") {
       po::options_description d("bench options");

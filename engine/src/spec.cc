@@ -15,6 +15,7 @@
 
 #include "homeo/core/rng.h"
 #include "homeo/engine/schema.h"
+#include "homeo/engine/trial.h"
 
 namespace homeo::engine {
 
@@ -287,6 +288,147 @@ void ParseStudy(const toml::table& t, const std::string& file, StudySettings& s,
   }
 }
 
+/// A trajectory series reference: "t", "dataset" or "dataset[i]" / "dataset[i,j]" (snapshots).
+bool IsSeriesRef(const std::string& s) {
+  if (s.empty()) return false;
+  const auto open = s.find('[');
+  const std::string name = s.substr(0, open);
+  if (name.empty() || !std::all_of(name.begin(), name.end(), [](unsigned char c) {
+        return std::isalnum(c) || c == '_' || c == '/';
+      }))
+    return false;
+  if (open == std::string::npos) return true;
+  if (s.back() != ']') return false;
+  const std::string idx = s.substr(open + 1, s.size() - open - 2);
+  int commas = 0;
+  for (char c : idx) {
+    if (c == ',') ++commas;
+    else if (!std::isdigit(static_cast<unsigned char>(c))) return false;
+  }
+  return !idx.empty() && commas <= 1 && idx.front() != ',' && idx.back() != ',';
+}
+
+/// Names a plot may use outside path plots: parameters, metrics and numeric trial columns.
+std::vector<std::string> ResultColumns() {
+  std::vector<std::string> out = AllPaths();
+  for (const char* kind : {"toy1d", "pendulum", "rover", "sphere", "hexapod"})
+    for (const auto& m : MetricNames(kind))
+      if (std::find(out.begin(), out.end(), m) == out.end()) out.push_back(m);
+  for (const char* c : {"wall_time", "steps", "repetition"}) out.push_back(c);
+  return out;
+}
+
+PlotSpec ParsePlot(const toml::table& t, const std::string& file, std::size_t index);
+
+void ParseReport(const toml::table& t, const std::string& file, ReportSettings& r) {
+  bool defaults_set = false;
+  for (auto&& [k, node] : t) {
+    const std::string key(k.str());
+    const SourceLoc loc = Loc(file, k.source());
+    if (key == "defaults") {
+      auto b = node.as_boolean();
+      if (!b) Fail(Loc(file, node.source()), "report.defaults", "expected a boolean, found " + Found(node));
+      r.defaults = b->get();
+      defaults_set = true;
+    } else if (key == "plot") {
+      auto arr = node.as_array();
+      if (!arr || !arr->is_array_of_tables())
+        Fail(loc, "report.plot", "expected an array of tables ([[report.plot]]), found " + Found(node));
+      for (std::size_t i = 0; i < arr->size(); ++i) r.plots.push_back(ParsePlot(*arr->get(i)->as_table(), file, i));
+    } else {
+      Fail(loc, "report." + key, "unknown key" + Suggest(key, {"defaults", "plot"}));
+    }
+  }
+  if (!defaults_set) r.defaults = r.plots.empty();
+}
+
+PlotSpec ParsePlot(const toml::table& t, const std::string& file, std::size_t index) {
+  PlotSpec p;
+  p.loc = Loc(file, t.source());
+  const std::string where = "report.plot[" + std::to_string(index) + "]";
+  static const std::vector<std::string> keys = {"kind", "x", "y", "z", "group", "aggregate", "where", "trial",
+                                                "title", "x_sense", "y_sense", "log_x", "log_y", "cells"};
+  auto text = [&](const toml::node& n, const std::string& path) {
+    auto s = n.as_string();
+    if (!s) Fail(Loc(file, n.source()), path, "expected a string, found " + Found(n));
+    return s->get();
+  };
+  auto list = [&](const toml::node& n, const std::string& path) {
+    std::vector<std::string> out;
+    if (auto a = n.as_array()) {
+      if (a->empty()) Fail(Loc(file, n.source()), path, "expected at least one name, found an empty list");
+      for (const auto& e : *a) out.push_back(text(e, path));
+    } else {
+      out.push_back(text(n, path));
+    }
+    return out;
+  };
+  std::map<std::string, SourceLoc> at;
+  for (auto&& [k, node] : t) {
+    const std::string key(k.str());
+    const std::string path = where + "." + key;
+    at[key] = Loc(file, node.source());
+    if (std::find(keys.begin(), keys.end(), key) == keys.end())
+      Fail(Loc(file, k.source()), path, "unknown key" + Suggest(key, keys));
+    if (key == "y" || key == "group") {
+      (key == "y" ? p.y : p.group) = list(node, path);
+    } else if (key == "log_x" || key == "log_y" || key == "cells") {
+      auto b = node.as_boolean();
+      if (!b) Fail(at[key], path, "expected a boolean, found " + Found(node));
+      (key == "log_x" ? p.log_x : key == "log_y" ? p.log_y : p.cells) = b->get();
+    } else {
+      const std::string v = text(node, path);
+      if (key == "kind") p.kind = v;
+      else if (key == "x") p.x = v;
+      else if (key == "z") p.z = v;
+      else if (key == "aggregate") p.aggregate = v;
+      else if (key == "where") p.where = v;
+      else if (key == "trial") p.trial = v;
+      else if (key == "title") p.title = v;
+      else if (key == "x_sense") p.x_sense = v;
+      else if (key == "y_sense") p.y_sense = v;
+    }
+  }
+  static const std::vector<std::string> kinds = {"line", "scatter", "pareto", "heatmap", "path"};
+  if (p.kind.empty()) Fail(p.loc, where + ".kind", "required key is missing (one of line, scatter, pareto, heatmap, path)");
+  if (std::find(kinds.begin(), kinds.end(), p.kind) == kinds.end())
+    Fail(at["kind"], where + ".kind", "expected one of line, scatter, pareto, heatmap, path, found string \"" + p.kind + "\"" + Suggest(p.kind, kinds));
+  if (p.x.empty()) Fail(p.loc, where + ".x", "required key is missing");
+  if (p.y.empty()) Fail(p.loc, where + ".y", "required key is missing");
+  if (p.kind != "path" && p.y.size() > 1)
+    Fail(at["y"], where + ".y", "expected one name (several series are for path plots), found an array");
+  if (p.kind == "heatmap" && p.z.empty()) Fail(p.loc, where + ".z", "required key is missing for a heatmap");
+  if (p.kind != "heatmap" && !p.z.empty()) Fail(at["z"], where + ".z", "only heatmaps have z");
+  if (p.aggregate != "mean" && p.aggregate != "median" && p.aggregate != "none")
+    Fail(at["aggregate"], where + ".aggregate", "expected one of mean, median, none, found string \"" + p.aggregate + "\"");
+  for (const auto* s : {&p.x_sense, &p.y_sense})
+    if (*s != "min" && *s != "max")
+      Fail(at[s == &p.x_sense ? "x_sense" : "y_sense"], where + (s == &p.x_sense ? ".x_sense" : ".y_sense"),
+           "expected \"min\" or \"max\", found string \"" + *s + "\"");
+  if (p.kind != "path" && (!p.trial.empty() || p.cells))
+    Fail(at[p.cells ? "cells" : "trial"], where + (p.cells ? ".cells" : ".trial"), "only path plots have this key");
+  const auto columns = ResultColumns();
+  auto check_column = [&](const std::string& name, const std::string& key) {
+    if (std::find(columns.begin(), columns.end(), name) == columns.end())
+      Fail(at[key], where + "." + key, "expected a parameter path or metric, found string \"" + name + "\"" + Suggest(name, columns));
+  };
+  if (p.kind == "path") {
+    for (const auto& s : p.y)
+      if (!IsSeriesRef(s)) Fail(at["y"], where + ".y", "expected a trajectory series like \"x[0]\", \"world/theta\" or \"controller/C[0,0]\", found string \"" + s + "\"");
+    if (!IsSeriesRef(p.x)) Fail(at["x"], where + ".x", "expected \"t\" or a trajectory series like \"pose[0]\", found string \"" + p.x + "\"");
+  } else {
+    check_column(p.x, "x");
+    check_column(p.y[0], "y");
+    if (!p.z.empty()) check_column(p.z, "z");
+  }
+  for (const auto& g : p.group) {
+    const auto all = AllPaths();
+    if (std::find(all.begin(), all.end(), g) == all.end())
+      Fail(at["group"], where + ".group", "expected a parameter path, found string \"" + g + "\"" + Suggest(g, all));
+  }
+  return p;
+}
+
 /// Best-effort key path of a line that failed to parse: the last [table] header above it and the
 /// bare key at the start of the line ("study.seed"), or "" when neither can be told.
 std::string SyntaxErrorKeyPath(const std::string& text, int line) {
@@ -422,8 +564,12 @@ Spec ParseSpecText(const std::string& text, const std::string& file) {
           Fail(sloc, "sweep." + skey, "unknown key" + Suggest(skey, {"grid", "zip", "variants"}));
         }
       }
+    } else if (key == "report") {
+      auto t = node.as_table();
+      if (!t) Fail(loc, "report", "expected a table, found " + Found(node));
+      ParseReport(*t, file, spec.report);
     } else {
-      Fail(loc, key, "unknown section" + Suggest(key, {"study", "robot", "controller", "model", "sweep"}));
+      Fail(loc, key, "unknown section" + Suggest(key, {"study", "robot", "controller", "model", "sweep", "report"}));
     }
   }
   if (!has_name) Fail({file, 1, 1}, "study.name", has_study ? "required key is missing" : "required section [study] with a name is missing");

@@ -174,6 +174,26 @@ std::unique_ptr<robots::World> MakeWorld(const ParamSet& p, Rng& rng) {
   throw SpecError("robot.kind \"" + kind + "\" has no world");  // unreachable after validation
 }
 
+std::optional<CoverageGrid> CoverageGridOf(const ParamSet& p) {
+  const std::string& kind = Str(p, "robot.kind");
+  auto grid = [](const robots::TerrainParams& t, double diameter) {
+    return CoverageGrid{t.arena_size / 2, robots::CoverageCells(t, diameter)};
+  };
+  if (kind == "rover") {
+    const auto rp = BindRover(p);
+    return grid(rp.terrain, robots::RoverWorld::Diameter(rp));
+  }
+  if (kind == "sphere") {
+    const auto sp = BindSphere(p);
+    return grid(sp.terrain, robots::SphereWorld::Diameter(sp));
+  }
+  if (kind == "hexapod") {
+    const auto hp = BindHexapod(p);
+    return grid(hp.terrain, robots::HexapodWorld::Diameter(hp));
+  }
+  return std::nullopt;
+}
+
 std::vector<std::string> MetricNames(const std::string& robot_kind) {
   if (robot_kind == "toy1d") return {"pred_error", "sign_changes"};
   if (robot_kind == "pendulum") return {"pred_error", "full_turns", "state_coverage"};

@@ -63,6 +63,29 @@ struct StudySettings {
   std::string description;
 };
 
+/// One plot of `homeo report` ([[report.plot]]).
+struct PlotSpec {
+  std::string kind;                ///< line, scatter, pareto, heatmap or path
+  std::string x;                   ///< parameter or metric; path plots: a trajectory series or "t"
+  std::vector<std::string> y;      ///< one name (path plots: one or more series)
+  std::string z;                   ///< heatmap: the metric coloured
+  std::vector<std::string> group;  ///< parameters whose values split the data into curves / panels
+  std::string aggregate = "mean";  ///< mean or median of the repetitions (line, heatmap); "none": every trial
+  std::string where;               ///< SQL condition on the results view
+  std::string trial;               ///< path plots: this trial's key (default: the first done one per group)
+  std::string title;
+  std::string x_sense = "min", y_sense = "max";  ///< pareto plots: the objectives' directions
+  bool log_x = false, log_y = false;
+  bool cells = false;              ///< path plots: shade the coverage cells the robot visited
+  SourceLoc loc;
+};
+
+/// [report]: what `homeo report` draws.
+struct ReportSettings {
+  std::vector<PlotSpec> plots;
+  bool defaults = true;  ///< also draw the default plots (default: only if no plot is declared)
+};
+
 /// A parsed, validated spec.
 struct Spec {
   std::string file;  ///< path as given
@@ -74,6 +97,7 @@ struct Spec {
   std::vector<SweepAxis> zip;
   std::vector<Variant> variants;
   SourceLoc sweep_loc;  ///< the [sweep] table (size errors point here)
+  ReportSettings report;
 };
 
 /// A fully resolved parameter set: every applicable field with its value, sorted by path.

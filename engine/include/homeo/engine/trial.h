@@ -4,6 +4,7 @@
 #include <atomic>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -46,6 +47,14 @@ struct TrialRun {
 
 /// The world of a trial's parameters (robot.*), drawing its noise from rng.
 std::unique_ptr<robots::World> MakeWorld(const ParamSet& p, Rng& rng);
+
+/// The coverage grid of a mobile robot's arena: n × n cells over [−half, half]².
+struct CoverageGrid {
+  double half = 0;
+  int cells = 0;
+};
+/// The grid the coverage metric of these parameters uses (none for toy1d and pendulum).
+std::optional<CoverageGrid> CoverageGridOf(const ParamSet& p);
 
 /// Metric names a world kind reports (all kinds report pred_error).
 std::vector<std::string> MetricNames(const std::string& robot_kind);
