@@ -12,6 +12,7 @@ function(homeo_test_dir dir)
   target_link_libraries(${exe} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${exe} PRIVATE
     HOMEO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    HOMEO_BUILD_DIR="${CMAKE_BINARY_DIR}"
     HOMEO_BINARY="$<TARGET_FILE:homeo>")
   gtest_discover_tests(${exe} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()

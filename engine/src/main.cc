@@ -192,13 +192,19 @@ int main(int argc, char** argv) {
       return PrintStatus(dir);
     }
     if (cmd == "query") {
+      // SQL that starts with a comment ("-- ...") is not an option: a leading space keeps the
+      // parser from reading it as one, and is taken off again below.
+      std::vector<std::string> qargs = args;
+      for (auto& a : qargs)
+        if (a.rfind("--", 0) == 0 && a.find_first_of(" \t\n") != std::string::npos) a = " " + a;
       po::options_description d("query options");
       std::string dir, sql, format = "table";
       d.add_options()("dir", po::value(&dir)->required(), "run directory")
           ("sql", po::value(&sql)->required(), "one SQL statement (read-only)")
           ("format,f", po::value(&format)->default_value("table"), "table, csv or json");
       pos.add("dir", 1).add("sql", 1);
-      if (!Parse(args, d, pos, vm, "homeo query DIR \"SQL\" [--format table|csv|json]", code)) return code;
+      if (!Parse(qargs, d, pos, vm, "homeo query DIR \"SQL\" [--format table|csv|json]", code)) return code;
+      if (sql.rfind(" --", 0) == 0) sql.erase(0, 1);
       return RunQuery(dir, sql, format);
     }
     if (cmd == "pareto") {

@@ -137,6 +137,9 @@ ParetoResult ComputePareto(data::ResultsDb& db, const ParetoRequest& request) {
       // Two values, NULL aside: a path that only some kinds have (NULL elsewhere) is not swept.
       std::set<std::pair<std::string, char>> values;
       for (std::size_t r = 0; r < t.rows.size() && values.size() < 2; ++r) {
+        bool complete = true;  // only trials that have every objective decide what varies
+        for (std::size_t k = 0; k < req.objectives.size(); ++k) complete = complete && t.kinds[r][params.size() + k] != 'n';
+        if (!complete) continue;
         const Cell c = cell(r, col(p));
         if (c.kind != 'n') values.insert({c.text, c.kind});
       }

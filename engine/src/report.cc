@@ -70,11 +70,15 @@ std::string Join(const std::vector<std::string>& v, const std::string& sep) {
   return out;
 }
 
-/// Markdown table cell: pipes escaped, no newlines.
+/// Markdown text: HTML's special characters as entities (Markdown passes raw HTML through),
+/// pipes and brackets escaped, no newlines.
 std::string Md(const std::string& s) {
   std::string o;
   for (char c : s) {
-    if (c == '|') o += "\\|";
+    if (c == '|' || c == '[' || c == ']' || c == '*' || c == '_' || c == '`') o += std::string("\\") + c;
+    else if (c == '&') o += "&amp;";
+    else if (c == '<') o += "&lt;";
+    else if (c == '>') o += "&gt;";
     else if (c == '\n') o += ' ';
     else o += c;
   }
@@ -216,7 +220,7 @@ class Drawer {
     std::string s = "set terminal svg size " + std::to_string(w) + "," + std::to_string(h) +
                     " dynamic noenhanced font 'sans,11' background rgb 'white'\n";
     s += "set output " + Gp(svg) + "\nset datafile separator '\\t'\nset datafile missing 'NaN'\nset grid\n";
-    s += "set key outside right top\nset title " + Gp(title) + "\n";
+    s += "set key below\nset format x '%.3g'\nset format y '%.3g'\nset title " + Gp(title) + "\n";
     s += "set xlabel " + Gp(p.x) + "\nset ylabel " + Gp(p.y.size() == 1 ? p.y[0] : "") + "\n";
     if (p.log_x) s += "set logscale x\n";
     if (p.log_y) s += "set logscale y\n";
@@ -403,7 +407,7 @@ class Drawer {
       s += Tics(cx, "x") + Tics(cy, "y") + "set xrange [-0.5:" + std::to_string(ax.labels.size() - 0.5) + "]\nset yrange [-0.5:" +
            std::to_string(ay.labels.size() - 0.5) + "]\nunset grid\nset cblabel " + Gp(p.z) +
            "\nset palette defined (0 '#fde725', 0.5 '#21918c', 1 '#440154')\nplot " + Gp(f.data) + " index " +
-           std::to_string(f.panels.size()) + " using 1:2:3 with image notitle, '' index " + std::to_string(f.panels.size()) +
+           std::to_string(f.panels.size()) + " using 1:2:(0.5):(0.5):3 with boxxyerror fs solid 1.0 noborder lc palette notitle, '' index " + std::to_string(f.panels.size()) +
            " using 1:2:(sprintf('%.3g', $3)) with labels textcolor rgb 'white' notitle\n";
       const std::string script = base_ + (groups.labels.size() > 1 ? "-" + std::to_string(f.panels.size() + 1) : "") + ".gp";
       Write(script, s);
@@ -446,6 +450,7 @@ class Drawer {
     const std::size_t rows = dims.empty() ? 0 : dims[0];
     std::size_t stride = 1, offset = 0;
     const std::size_t want = dims.size() == 3 ? 2 : dims.size() == 2 ? 1 : 0;
+    if (want == 2 && idx.size() == 1 && dims[2] == 1) idx.push_back(0);  // a column vector: "h[i]"
     if (idx.size() > want || (idx.size() < want && !(want == 1 && dims[1] == 1)))
       throw std::runtime_error("\"" + ref + "\": dataset " + name + " has " + std::to_string(dims.size()) +
                                " dimensions; give " + (want == 2 ? "[row,column]" : want == 1 ? "[column]" : "no index"));
@@ -702,7 +707,7 @@ std::vector<PlotSpec> DefaultPlots(const std::vector<std::string>& varying, cons
   }
   if (robot("toy1d")) {
     PlotSpec p;
-    p.kind = "path", p.x = "t", p.y = {"x[0]", "controller/C[0,0]", "controller/h[0]"}, p.where = "\"robot.kind\" = 'toy1d'";
+    p.kind = "path", p.x = "t", p.y = {"x[0]", "controller/C[0,0]", "controller/h[0,0]"}, p.where = "\"robot.kind\" = 'toy1d'";
     p.title = "Toy system: sensor x, controller c and h over time (thesis Fig 3.2)";
     out.push_back(p);
   }
@@ -741,9 +746,14 @@ int RunReport(const ReportOptions& opt) {
     // What the done trials vary, which robots they hold and which metrics have values.
     std::vector<std::string> params, varying, kinds, metrics;
     for (const auto& r : db.Query("SELECT DISTINCT path FROM parameters ORDER BY path").rows) params.push_back(*r[0]);
+    // The paths the spec sweeps (as `homeo plan` shows them) that take two values among the done
+    // trials: not paths that merely differ between robot kinds' defaults.
+    std::set<std::string> swept;
+    for (const auto& t : Expand(spec, 10000000))
+      for (const auto& p : t.swept) swept.insert(p);
     for (const auto& p : params) {
       const int c = Col(all, p);
-      if (c >= 0 && Varies(all, c)) varying.push_back(p);
+      if (c >= 0 && swept.count(p) && Varies(all, c)) varying.push_back(p);
     }
     if (const int c = Col(all, "robot.kind"); c >= 0)
       for (std::size_t r = 0; r < all.rows.size(); ++r)
@@ -858,7 +868,7 @@ int RunReport(const ReportOptions& opt) {
     // report.md
     std::ostringstream md;
     md << "# " << Md(spec.study.name) << "\n\n";
-    if (!spec.study.description.empty()) md << spec.study.description << "\n\n";
+    if (!spec.study.description.empty()) md << Md(spec.study.description) << "\n\n";
     md << "## Trials\n\n| trials | done | failed | pending |\n|---|---|---|---|\n| " << counts.total() << " | " << counts.done
        << " | " << counts.failed << " | " << counts.pending << " |\n\n";
     md << "Each trial: " << spec.study.duration << " s simulated, the first " << spec.study.warmup
@@ -866,14 +876,14 @@ int RunReport(const ReportOptions& opt) {
     md << "## Plots\n\n";
     for (std::size_t i = 0; i < figures.size(); ++i) {
       const auto& f = figures[i];
-      md << "### " << i + 1 << ". " << f.title << "\n\n";
+      md << "### " << i + 1 << ". " << Md(f.title) << "\n\n";
       if (!f.error.empty()) {
-        md << "Not drawn: " << f.error << "\n\n";
+        md << "Not drawn: " << Md(f.error) << "\n\n";
         continue;
       }
       for (std::size_t k = 0; k < f.panels.size(); ++k)
-        md << "![" << (k < f.panel_titles.size() ? f.panel_titles[k] : f.title) << "](plots/" << f.panels[k] << ")\n";
-      md << "\n" << f.caption << " Data: [" << f.data << "](plots/" << f.data << ").\n\n";
+        md << "![" << Md(k < f.panel_titles.size() ? f.panel_titles[k] : f.title) << "](plots/" << f.panels[k] << ")\n";
+      md << "\n" << Md(f.caption) << " Data: [" << Md(f.data) << "](plots/" << f.data << ").\n\n";
       for (const auto& l : f.table_md) md << l << "\n";
       if (!f.table_md.empty()) md << "\n";
     }

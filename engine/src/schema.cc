@@ -402,6 +402,47 @@ A trial's **key** is a hash of its canonical resolved parameters (every key of i
 defaults filled in), the `study` settings seed, duration, warmup, record_every and
 snapshot_every, its repetition index and the model version; its **seed** derives from the
 study seed and the key. Editing a study never changes the numbers of a trial whose key stays.
+
+## [report]
+
+What `homeo report DIR` draws. Without `[[report.plot]]` it draws the defaults: for the
+parameters the study sweeps, prediction error, coverage and path length against
+`robot.terrain.difficulty` (thesis Figs 4.4-4.6); Pareto fronts of coverage and of path length
+against prediction error when learning rates are swept (Figs 4.7-4.8); heatmaps over
+`controller.eps_c` × `model.eps_a`, or lines against the one swept (Fig 4.9); coverage against
+`controller.tau` for the noise controller (Fig 4.10); x, c and h over time of a toy1d trial
+(Fig 3.2); the pendulum's visited (θ, ω) (Fig 3.6); the path of a mobile robot with its visited
+coverage cells (Fig 4.3). Curves are split by `robot.kind`, `model.kind` and `controller.kind`
+where they vary. Changing `[report]` does not change any trial's key.
+
+```toml
+[report]
+defaults = true          # also draw the defaults (default: only when no plot is declared)
+
+[[report.plot]]
+kind = "pareto"          # line, scatter, pareto, heatmap or path
+x = "pred_error"         # parameter path or metric (path plots: a trajectory series or "t")
+y = "coverage"
+group = ["model.kind"]   # one curve (heatmaps, path plots: one panel) per value
+where = "\"robot.terrain.difficulty\" = 0.5"   # SQL condition on the results view
+x_sense = "min"          # pareto: directions of the objectives
+y_sense = "max"
+title = "Fronts at α = 0.5"
+```
+
+| key | kinds | meaning |
+|---|---|---|
+| `kind` | all | `line` (aggregate of y per x value, 95 % CI bars), `scatter` (a point per parameter point, or per trial with `aggregate = "none"`), `pareto` (means per parameter point; the non-dominated ones joined; hypervolume in the legend), `heatmap` (aggregate of `z` per (x, y) cell), `path` (series of one trial's trajectory) |
+| `x`, `y` | all | parameter paths or metrics; path plots: trajectory series `"dataset"`, `"dataset[column]"` or `"dataset[row,column]"` for snapshots (e.g. `"pose[0]"`, `"world/theta"`, `"controller/C[0,0]"`), x may be `"t"`, and y a list |
+| `z` | heatmap | the metric coloured |
+| `group` | all | parameter path or list of them |
+| `aggregate` | line, scatter, heatmap | `mean` (default), `median`, `none` |
+| `where` | all | SQL condition on the `results` view (docs/schema.md) |
+| `trial` | path | the key of the trial to draw (default: the first done trial of each group) |
+| `cells` | path | shade the coverage cells visited after the warm-up (mobile robots) |
+| `x_sense`, `y_sense` | pareto | `min` or `max` (default: minimise x, maximise y) |
+| `log_x`, `log_y` | all | logarithmic axes |
+| `title` | all | the figure's title (text, escaped in HTML) |
 )";
   return o.str();
 }

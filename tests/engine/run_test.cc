@@ -218,7 +218,7 @@ TEST(EndToEnd, QueryIsReadOnly) {
   ASSERT_EQ(Homeo("run " + (d / "s.toml").string() + " -q --out " + (d / "q").string()).code, 0);
   const auto w = Homeo("query " + (d / "q").string() + " \"DELETE FROM trials\"");
   EXPECT_EQ(w.code, 2);
-  EXPECT_NE(w.output.find("readonly"), std::string::npos) << w.output;
+  EXPECT_EQ(w.output, "error: query: the connection is read-only and this statement would write: DELETE FROM trials\n");
   EXPECT_EQ(Sql(d / "q" / "results.sqlite", "SELECT count(*) FROM trials")[0][0], "1");
   const auto c = Homeo("query " + (d / "q").string() + " \"SELECT status, \\\"robot.kind\\\" FROM results\" --format csv");
   EXPECT_EQ(c.code, 0);

@@ -22,7 +22,7 @@ struct ParetoRequest {
   std::vector<Objective> objectives;
   std::vector<std::string> by;    ///< parameter paths: one front per combination of their values
   /// Parameter paths that make a point; empty: every one with two or more values (NULL aside)
-  /// among the trials read, except those in `by`.
+  /// among the trials read that have every objective, except those in `by`.
   std::vector<std::string> over;
   std::vector<double> reference;  ///< one per objective; empty: derived from the points
   std::string where;              ///< optional SQL condition on the results view
