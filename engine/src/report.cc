@@ -42,10 +42,17 @@ struct Figure {
   std::string data, script;         ///< file names in the plots directory
   std::string error;                ///< why it could not be drawn (then no panels)
   bool declared = false;            ///< from the spec (its failure is the user's input)
+  bool no_data = false;             ///< the error is only that there is nothing to draw yet
   std::vector<std::string> table_md, table_html;  ///< an optional table under the figure
 };
 
 std::string Num(double v) { return JsonNumber(v); }
+
+/// A plot with nothing to draw yet (no done trial, no value): a note, not the spec's fault.
+class NoData : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 std::string Short(double v) {
   char buf[32];
@@ -201,6 +208,10 @@ class Drawer {
       else if (p.kind == "pareto") Pareto(p, f);
       else if (p.kind == "heatmap") Heatmap(p, f);
       else Path(p, f);
+    } catch (const NoData& e) {
+      f.error = e.what();
+      f.no_data = true;
+      f.panels.clear();
     } catch (const std::exception& e) {
       f.error = e.what();
       f.panels.clear();
@@ -234,7 +245,7 @@ class Drawer {
   }
 
   static Table Need(Table t, const std::string& what) {
-    if (t.rows.empty()) throw std::runtime_error("no done trials" + (what.empty() ? "" : " match " + what));
+    if (t.rows.empty()) throw NoData("no done trials" + (what.empty() ? "" : " match " + what));
     return t;
   }
 
@@ -303,7 +314,7 @@ class Drawer {
               " title " + Gp(title);
       ++blocks;
     }
-    if (!values) throw std::runtime_error("no done trial has a value of " + p.y[0] + (scatter ? " and " + p.x : ""));
+    if (!values) throw NoData("no done trial has a value of " + p.y[0] + (scatter ? " and " + p.x : ""));
     Write(f.data, dat.str());
     const std::string svg = base_ + ".svg";
     Write(f.script, Header(p, svg, f.title) + Tics(ax, "x") + (ax.numeric ? "" : "set xrange [-0.5:" + std::to_string(ax.labels.size() - 0.5) + "]\n") + plot + "\n");
@@ -319,7 +330,7 @@ class Drawer {
     req.by = p.group;
     req.where = p.where;
     const ParetoResult r = ComputePareto(db_, req);
-    if (r.groups.empty()) throw std::runtime_error("no done trial has values of both " + p.x + " and " + p.y[0]);
+    if (r.groups.empty()) throw NoData("no done trial has values of both " + p.x + " and " + p.y[0]);
     std::ostringstream dat;
     dat << "# " << p.x << "\t" << p.y[0] << "\trank\n";
     std::string plot;
@@ -415,7 +426,7 @@ class Drawer {
       f.panels.push_back(svg);
       f.panel_titles.push_back(title);
     }
-    if (f.panels.empty()) throw std::runtime_error("no done trial has a value of " + p.z);
+    if (f.panels.empty()) throw NoData("no done trial has a value of " + p.z);
     Write(f.data, dat.str());
     f.script = Join(scripts_, " ");
     scripts_.clear();
@@ -794,8 +805,9 @@ int RunReport(const ReportOptions& opt) {
       if (!gnuplot_error.empty() && f.error.empty()) f.error = "not drawn: " + gnuplot_error;
       if (!f.error.empty()) {
         f.panels.clear();
-        std::cerr << (f.declared ? "error" : "note") << ": report: plot " << i + 1 << " (" << f.title << "): " << f.error << "\n";
-        if (f.declared) ++bad;
+        const bool fatal = f.declared && !f.no_data;
+        std::cerr << (fatal ? "error" : "note") << ": report: plot " << i + 1 << " (" << f.title << "): " << f.error << "\n";
+        if (fatal) ++bad;
       }
       figures.push_back(std::move(f));
     }
@@ -804,10 +816,12 @@ int RunReport(const ReportOptions& opt) {
     std::map<std::string, std::size_t> point_index;
     std::vector<std::size_t> point_first;
     std::vector<std::vector<std::vector<double>>> point_values;
+    std::vector<std::size_t> point_trials;
     const int pc = Col(all, "__point");
     for (std::size_t r = 0; r < all.rows.size(); ++r) {
       auto [it, added] = point_index.try_emplace(TextAt(all, r, pc), point_first.size());
-      if (added) point_first.push_back(r), point_values.emplace_back(metrics.size());
+      if (added) point_first.push_back(r), point_values.emplace_back(metrics.size()), point_trials.push_back(0);
+      ++point_trials[it->second];
       for (std::size_t m = 0; m < metrics.size(); ++m)
         if (auto v = NumberAt(all, r, Col(all, metrics[m]))) point_values[it->second][m].push_back(*v);
     }
@@ -822,9 +836,7 @@ int RunReport(const ReportOptions& opt) {
     for (std::size_t i = 0; i < point_first.size(); ++i) {
       std::vector<std::string> row;
       for (const auto& p : varying) row.push_back(TextAt(all, point_first[i], Col(all, p)));
-      std::size_t trials = 0;
-      for (std::size_t r = 0; r < all.rows.size(); ++r) trials += TextAt(all, r, pc) == TextAt(all, point_first[i], pc);
-      row.push_back(std::to_string(trials));
+      row.push_back(std::to_string(point_trials[i]));
       std::vector<std::string> cis;
       for (std::size_t m = 0; m < metrics.size(); ++m) {
         const auto s = analysis::Summarise(point_values[i][m]);

@@ -286,6 +286,25 @@ TEST_F(Golden, ReportOfADeclaredPlotThatCannotBeDrawnSaysWhyAndExitsTwo) {
   EXPECT_TRUE(fs::exists(copy / "report/plots/03-line-pred-error.svg"));
 }
 
+TEST_F(Golden, ReportOfARunWithNothingDoneYetIsWrittenWithNotes) {
+  const fs::path copy = *root_ / "not-done";
+  fs::remove_all(copy);
+  fs::copy(Run(), copy, fs::copy_options::recursive);
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open((copy / "results.sqlite").c_str(), &db), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(db, "UPDATE trials SET status = 'pending'", nullptr, nullptr, nullptr), SQLITE_OK);
+  sqlite3_close(db);
+  const auto r = Homeo("report " + copy.string() + " -q");
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("note: report: plot 1 (<i>coverage</i> & path length: 'every' \"rover\" point): no done trials match "
+                          "\"robot.kind\" = 'rover'\n"),
+            std::string::npos)
+      << r.output;
+  const std::string html = ReadFile(copy / "report/index.html");
+  EXPECT_NE(html.find("<tr><td>36</td><td>0</td><td>0</td><td>36</td></tr>"), std::string::npos);
+  EXPECT_EQ(html.find("<img "), std::string::npos);
+}
+
 TEST_F(Golden, ReportWithoutGnuplotKeepsItsDataAndSaysWhatIsMissing) {
   const fs::path out = *root_ / "nognuplot";
   const auto r = Homeo("report " + Run().string() + " --out " + out.string() + " -q --gnuplot /nonexistent/gnuplot");
