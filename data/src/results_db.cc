@@ -86,22 +86,32 @@ class Stmt {
  public:
   Stmt(sqlite3* db, const std::string& sql) : db_(db) {
     const char* tail = nullptr;
-    if (sqlite3_prepare_v2(db, sql.c_str(), static_cast<int>(sql.size()), &stmt_, &tail) != SQLITE_OK)
-      throw QueryError("SQLite: " + std::string(sqlite3_errmsg(db)) + " in: " + sql);
-    // What follows the first statement, if it is more than white space, comments and semicolons.
+    const int rc = sqlite3_prepare_v2(db, sql.c_str(), static_cast<int>(sql.size()), &stmt_, &tail);
+    if (rc != SQLITE_OK) Throw(rc, "SQLite: " + std::string(sqlite3_errmsg(db)) + " in: " + sql);
+    // What follows the first statement, if it is more than white space, comments and semicolons
+    // (a following statement that does not even compile counts too).
     if (tail) {
-      sqlite3_stmt* next = nullptr;
       const char* rest = tail;
-      while (*rest && sqlite3_prepare_v2(db, rest, -1, &next, &rest) == SQLITE_OK && !next) {
-      }
-      if (next) {
-        sqlite3_finalize(next);
-        tail_ = tail;
-        while (!tail_.empty() && std::isspace(static_cast<unsigned char>(tail_.front()))) tail_.erase(0, 1);
-      } else if (*rest) {
-        tail_ = tail;  // does not even compile
+      while (*rest) {
+        sqlite3_stmt* next = nullptr;
+        const char* after = nullptr;
+        const int rc2 = sqlite3_prepare_v2(db, rest, -1, &next, &after);
+        if (next) sqlite3_finalize(next);
+        if (rc2 != SQLITE_OK || next) {
+          tail_ = tail;
+          while (!tail_.empty() && std::isspace(static_cast<unsigned char>(tail_.front()))) tail_.erase(0, 1);
+          break;
+        }
+        if (!after || after == rest) break;
+        rest = after;
       }
     }
+  }
+  /// The user's SQL is at fault (SQLITE_ERROR: syntax, unknown name, bad argument; AUTH); the
+  /// file or the machine otherwise (not a database, corrupt, I/O, busy, full, ...).
+  [[noreturn]] static void Throw(int rc, const std::string& msg) {
+    if (rc == SQLITE_ERROR || rc == SQLITE_AUTH || rc == SQLITE_RANGE || rc == SQLITE_MISMATCH) throw QueryError(msg);
+    throw StorageError(msg);
   }
   /// Text after the first statement that holds another statement (empty: none).
   const std::string& tail() const { return tail_; }
@@ -134,7 +144,7 @@ class Stmt {
     const int rc = sqlite3_step(stmt_);
     if (rc == SQLITE_ROW) return true;
     if (rc == SQLITE_DONE) return false;
-    throw StorageError("SQLite: " + std::string(sqlite3_errmsg(db_)));
+    Throw(sqlite3_errcode(db_), "SQLite: " + std::string(sqlite3_errmsg(db_)));
   }
   void Run() {
     while (Step()) {

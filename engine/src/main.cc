@@ -70,7 +70,9 @@ bool Parse(const std::vector<std::string>& args, po::options_description& desc,
            int& code) {
   desc.add_options()("help,h", "show this help");
   try {
-    po::store(po::command_line_parser(args).options(desc).positional(pos).run(), vm);
+    // No abbreviations: "--ma" is an error, not a guess (pareto reads --max/--min in order).
+    const int style = po::command_line_style::default_style & ~po::command_line_style::allow_guessing;
+    po::store(po::command_line_parser(args).options(desc).positional(pos).style(style).run(), vm);
     if (vm.count("help")) {
       std::cout << "usage: " << usage << "\n\n" << desc << "\n";
       code = kExitOk;

@@ -10,6 +10,7 @@
 
 #include "homeo/data/storage_error.h"
 #include "homeo/engine/run.h"
+#include "homeo/engine/spec.h"
 #include "output.h"
 
 namespace fs = std::filesystem;
@@ -78,11 +79,36 @@ std::string GroupLabel(const std::vector<std::string>& by, const std::vector<Cel
 
 }  // namespace
 
+void CheckSqlCondition(const std::string& where) {
+  int depth = 0;
+  for (std::size_t i = 0; i < where.size(); ++i) {
+    const char c = where[i];
+    if (c == '\'' || c == '"' || c == '`' || c == '[') {
+      const char close = c == '[' ? ']' : c;
+      const std::size_t end = where.find(close, i + 1);  // '' and "" inside just reopen
+      if (end == std::string::npos) throw data::QueryError("condition \"" + where + "\": unterminated " + std::string(1, c));
+      i = end;
+    } else if (c == '-' && i + 1 < where.size() && where[i + 1] == '-') {
+      throw data::QueryError("condition \"" + where + "\": no comments in a condition");
+    } else if (c == '/' && i + 1 < where.size() && where[i + 1] == '*') {
+      throw data::QueryError("condition \"" + where + "\": no comments in a condition");
+    } else if (c == ';') {
+      throw data::QueryError("condition \"" + where + "\": a condition, not statements (no ;)");
+    } else if (c == '(') {
+      ++depth;
+    } else if (c == ')' && --depth < 0) {
+      throw data::QueryError("condition \"" + where + "\": unbalanced parentheses");
+    }
+  }
+  if (depth != 0) throw data::QueryError("condition \"" + where + "\": unbalanced parentheses");
+}
+
 ParetoResult ComputePareto(data::ResultsDb& db, const ParetoRequest& request) {
   ParetoResult res;
   res.request = request;
   auto& req = res.request;
   if (req.objectives.empty()) throw data::QueryError("give at least one objective (--max NAME or --min NAME)");
+  if (!req.where.empty()) CheckSqlCondition(req.where);
   if (!req.reference.empty() && req.reference.size() != req.objectives.size())
     throw data::QueryError("--ref has " + std::to_string(req.reference.size()) + " values for " +
                            std::to_string(req.objectives.size()) + " objectives");
@@ -131,16 +157,30 @@ ParetoResult ComputePareto(data::ResultsDb& db, const ParetoRequest& request) {
   auto cell = [&](std::size_t row, std::size_t c) {
     return Cell{t.rows[row][c].value_or(""), t.kinds[row][c]};
   };
+  // Only trials with a value of every objective enter the analysis; the others are counted.
+  const std::size_t nobj = req.objectives.size();
+  std::vector<std::size_t> rows;
+  for (std::size_t r = 0; r < t.rows.size(); ++r) {
+    bool complete = true;
+    for (std::size_t k = 0; k < nobj; ++k) {
+      const std::size_t c = params.size() + k;
+      if (t.kinds[r][c] == 't')
+        throw data::QueryError("objective \"" + req.objectives[k].name + "\" has the non-numeric value \"" +
+                               *t.rows[r][c] + "\" (trial row " + std::to_string(r + 1) + ")");
+      complete = complete && t.kinds[r][c] != 'n';
+    }
+    if (complete) rows.push_back(r);
+    else ++res.left_out_trials;
+  }
   if (req.over.empty()) {
     for (const auto& p : params) {
       if (std::find(req.by.begin(), req.by.end(), p) != req.by.end()) continue;
+      if (!req.candidates.empty() && std::find(req.candidates.begin(), req.candidates.end(), p) == req.candidates.end())
+        continue;
       // Two values, NULL aside: a path that only some kinds have (NULL elsewhere) is not swept.
       std::set<std::pair<std::string, char>> values;
-      for (std::size_t r = 0; r < t.rows.size() && values.size() < 2; ++r) {
-        bool complete = true;  // only trials that have every objective decide what varies
-        for (std::size_t k = 0; k < req.objectives.size(); ++k) complete = complete && t.kinds[r][params.size() + k] != 'n';
-        if (!complete) continue;
-        const Cell c = cell(r, col(p));
+      for (std::size_t i = 0; i < rows.size() && values.size() < 2; ++i) {
+        const Cell c = cell(rows[i], col(p));
         if (c.kind != 'n') values.insert({c.text, c.kind});
       }
       if (values.size() > 1) req.over.push_back(p);
@@ -165,8 +205,7 @@ ParetoResult ComputePareto(data::ResultsDb& db, const ParetoRequest& request) {
     for (const auto& c : cells) k += std::string(1, c.kind) + c.text + '\x1f';
     return k;
   };
-  const std::size_t nobj = req.objectives.size();
-  for (std::size_t r = 0; r < t.rows.size(); ++r) {
+  for (const std::size_t r : rows) {
     std::vector<Cell> by, over;
     for (const auto& p : req.by) by.push_back(cell(r, col(p)));
     for (const auto& p : req.over) over.push_back(cell(r, col(p)));
@@ -177,18 +216,10 @@ ParetoResult ComputePareto(data::ResultsDb& db, const ParetoRequest& request) {
     if (pnew) g.points.push_back({over, 0, std::vector<std::vector<double>>(nobj)});
     Acc& a = g.points[pit->second];
     ++a.trials;
-    for (std::size_t k = 0; k < nobj; ++k) {
-      const std::size_t c = params.size() + k;
-      const char kind = t.kinds[r][c];
-      if (kind == 'n') continue;
-      if (kind == 't')
-        throw data::QueryError("objective \"" + req.objectives[k].name + "\" has the non-numeric value \"" +
-                               *t.rows[r][c] + "\" (trial row " + std::to_string(r + 1) + ")");
-      a.values[k].push_back(std::stod(*t.rows[r][c]));
-    }
+    for (std::size_t k = 0; k < nobj; ++k) a.values[k].push_back(std::stod(*t.rows[r][params.size() + k]));
   }
 
-  // Aggregate; points lacking a value of some objective are not ranked.
+  // Aggregate.
   analysis::Senses senses;
   for (const auto& o : req.objectives) senses.push_back(o.sense);
   std::vector<std::vector<double>> all_means;
@@ -199,18 +230,10 @@ ParetoResult ComputePareto(data::ResultsDb& db, const ParetoRequest& request) {
       ParetoPoint p;
       p.over = a.over;
       p.trials = a.trials;
-      bool complete = true;
-      for (std::size_t k = 0; k < nobj; ++k) {
-        p.objective.push_back(analysis::Summarise(a.values[k]));
-        complete = complete && p.objective.back().n > 0;
-      }
-      if (!complete) {
-        ++res.skipped_points;
-        continue;
-      }
+      for (std::size_t k = 0; k < nobj; ++k) p.objective.push_back(analysis::Summarise(a.values[k]));
       out.points.push_back(std::move(p));
     }
-    if (!out.points.empty()) res.groups.push_back(std::move(out));
+    res.groups.push_back(std::move(out));
   }
   for (const auto& g : res.groups)
     for (const auto& p : g.points) {
@@ -229,6 +252,12 @@ ParetoResult ComputePareto(data::ResultsDb& db, const ParetoRequest& request) {
       for (const auto& s : p.objective) m.push_back(s.mean);
       means.push_back(std::move(m));
     }
+    for (const auto& m : means)
+      for (std::size_t k = 0; k < nobj; ++k)
+        if (!(senses[k] * (m[k] - req.reference[k]) > 0)) {
+          ++res.beyond_reference;
+          break;
+        }
     const auto ranks = analysis::ParetoRanks(means, senses);
     for (std::size_t i = 0; i < ranks.size(); ++i) g.points[i].rank = ranks[i];
     g.front = static_cast<std::size_t>(std::count(ranks.begin(), ranks.end(), 1));
@@ -284,7 +313,8 @@ void PrintPareto(const ParetoResult& r, const std::string& format, std::ostream&
     out << "],\n \"by\": " << names(req.by) << ", \"over\": " << names(req.over) << ",\n \"reference\": [";
     for (std::size_t k = 0; k < req.reference.size(); ++k) out << (k ? ", " : "") << JsonNumber(req.reference[k]);
     out << "], \"reference_derived\": " << (r.derived_reference ? "true" : "false") << ", \"trials\": " << r.trials
-        << ", \"skipped_points\": " << r.skipped_points << ",\n \"groups\": [";
+        << ", \"left_out_trials\": " << r.left_out_trials << ", \"beyond_reference\": " << r.beyond_reference
+        << ",\n \"groups\": [";
     for (std::size_t gi = 0; gi < r.groups.size(); ++gi) {
       const auto& g = r.groups[gi];
       out << (gi ? ",\n  " : "\n  ") << "{\"by\": " << ObjectJson(req.by, g.by) << ", \"front\": " << g.front
@@ -361,15 +391,18 @@ void PrintPareto(const ParetoResult& r, const std::string& format, std::ostream&
   for (const auto& g : r.groups) points += g.points.size();
   std::vector<std::string> obj;
   for (const auto& o : req.objectives) obj.push_back(std::string(SenseName(o.sense)) + " " + o.name);
-  out << "pareto: " << Join(obj) << "; " << r.trials << " done trials at " << points << " points in " << r.groups.size()
-      << (r.groups.size() == 1 ? " group" : " groups") << "\n";
+  out << "pareto: " << Join(obj) << "; " << r.trials - r.left_out_trials << " done trials at " << points << (points == 1 ? " point" : " points")
+      << " in " << r.groups.size() << (r.groups.size() == 1 ? " group" : " groups") << "\n";
   out << "over: " << (req.over.empty() ? "(nothing varies)" : Join(req.over)) << "\n";
   if (!req.by.empty()) out << "by: " << Join(req.by) << "\n";
-  if (r.skipped_points)
-    out << "left out: " << r.skipped_points << " points without a value of every objective\n";
+  if (r.left_out_trials)
+    out << "left out: " << r.left_out_trials << " done trials without a value of every objective\n";
   if (!req.reference.empty()) out << "reference: " << ref << ref_note << "\n";
+  if (r.beyond_reference)
+    out << "note: " << r.beyond_reference << " of " << points << " points are not better than the reference in every "
+        << "objective and add no hypervolume\n";
   for (const auto& g : r.groups) {
-    out << "\n" << GroupLabel(req.by, g.by) << ": " << g.points.size() << " points, " << g.front
+    out << "\n" << GroupLabel(req.by, g.by) << ": " << g.points.size() << (g.points.size() == 1 ? " point, " : " points, ") << g.front
         << " on the front, hypervolume " << Short(g.hypervolume) << "\n";
     data::ResultsDb::Table tab;
     tab.columns = t.columns;
@@ -386,9 +419,16 @@ int RunPareto(const ParetoCommand& cmd) {
   }
   const std::string path = (fs::path(cmd.dir) / "results.sqlite").string();
   ParetoResult r;
+  ParetoRequest request = cmd.request;
+  try {
+    // A default --over comes from what the run's spec sweeps (not from per-kind defaults).
+    if (request.over.empty()) request.candidates = SweptPaths(ParseSpecFile((fs::path(cmd.dir) / "study.toml").string()));
+  } catch (const SpecError&) {
+    // An unreadable stored spec: fall back to every parameter that varies.
+  }
   try {
     auto db = data::ResultsDb::OpenReader(path);
-    r = ComputePareto(db, cmd.request);
+    r = ComputePareto(db, request);
   } catch (const data::QueryError& e) {
     std::cerr << "error: pareto: " << e.what() << "\n";
     return kExitBadInput;

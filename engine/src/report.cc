@@ -108,7 +108,10 @@ Table ReadTrials(data::ResultsDb& db, const std::string& where) {
       "SELECT (SELECT point FROM trials WHERE trials.key = results.key) AS \"__point\", "
       "(SELECT trajectory FROM trials WHERE trials.key = results.key) AS \"__trajectory\", * "
       "FROM results WHERE status = 'done'";
-  if (!where.empty()) sql += " AND (" + where + ")";
+  if (!where.empty()) {
+    CheckSqlCondition(where);
+    sql += " AND (" + where + ")";
+  }
   return db.Query(sql);
 }
 
@@ -170,6 +173,7 @@ Axis MakeAxis(const Table& t, int c, bool sort_numeric = false) {
   std::vector<std::pair<double, std::string>> seen;
   std::set<std::string> have;
   for (std::size_t r = 0; r < t.rows.size(); ++r) {
+    if (t.kinds[r][static_cast<std::size_t>(c)] == 'n') continue;  // rows without an x are not drawn
     const std::string s = TextAt(t, r, c);
     if (!have.insert(s).second) continue;
     const auto v = NumberAt(t, r, c);
@@ -269,7 +273,7 @@ class Drawer {
       const auto y = NumberAt(t, r, yc);
       const std::size_t g = groups.Of(GroupOf(t, r, p.group));
       if (byx.size() <= g) byx.resize(g + 1), bypoint.resize(g + 1);
-      if (!y) continue;
+      if (!y || t.kinds[r][static_cast<std::size_t>(xc)] == 'n') continue;
       if (scatter) {
         const auto x = NumberAt(t, r, xc);
         if (!x) continue;
@@ -288,7 +292,7 @@ class Drawer {
       std::vector<std::pair<double, std::string>> rows;
       if (scatter) {
         for (const auto& [key, xy] : bypoint[g])
-          rows.push_back({Aggregate(xy.first, "mean"), Num(Aggregate(xy.second, "mean"))});
+          rows.push_back({Aggregate(xy.first, p.aggregate), Num(Aggregate(xy.second, p.aggregate))});
       } else {
         for (const auto& [label, ys] : byx[g]) {
           const double x = ax.position.at(label);
@@ -306,7 +310,7 @@ class Drawer {
       for (const auto& [x, rest] : rows) dat << Num(x) << "\t" << rest << "\n";
       dat << "\n\n";
       values += rows.size();
-      const std::string title = groups.labels[g].empty() ? (scatter ? "trials" : p.aggregate + " ± 95 % CI") : groups.labels[g];
+      const std::string title = groups.labels[g].empty() ? (scatter ? "trials" : p.aggregate) : groups.labels[g];
       const std::string style = scatter ? "using 1:2 with points pt 7 ps 0.7"
                                 : p.aggregate == "none" ? "using 1:2 with points pt 7 ps 0.6"
                                                         : "using 1:2:3 with yerrorlines pt 7 ps 0.6";
@@ -317,9 +321,10 @@ class Drawer {
     if (!values) throw NoData("no done trial has a value of " + p.y[0] + (scatter ? " and " + p.x : ""));
     Write(f.data, dat.str());
     const std::string svg = base_ + ".svg";
-    Write(f.script, Header(p, svg, f.title) + Tics(ax, "x") + (ax.numeric ? "" : "set xrange [-0.5:" + std::to_string(ax.labels.size() - 0.5) + "]\n") + plot + "\n");
+    const bool categorical = !scatter && !ax.numeric;
+    Write(f.script, Header(p, svg, f.title) + (categorical ? Tics(ax, "x") + "set xrange [-0.5:" + std::to_string(ax.labels.size() - 0.5) + "]\n" : "") + plot + "\n");
     f.panels.push_back(svg);
-    f.caption = std::string(scatter ? (p.aggregate == "none" ? "one point per trial" : "one point per parameter point (mean of its repetitions)")
+    f.caption = std::string(scatter ? (p.aggregate == "none" ? "one point per trial" : "one point per parameter point (" + p.aggregate + " of its repetitions)")
                                     : p.aggregate == "none" ? "every trial" : p.aggregate + " over the done trials at each x (error bars: 95 % confidence interval of the mean)") +
                 "; " + std::to_string(t.rows.size()) + " done trials" + (p.where.empty() ? "" : " where " + p.where) + ".";
   }
@@ -496,7 +501,8 @@ class Drawer {
       const std::size_t g = groups.Of(GroupOf(t, r, p.group));
       if (g == first.size()) first.push_back(r);
     }
-    if (first.size() > 6) first.resize(6);
+    const std::size_t all_groups = first.size();
+    if (first.size() > 6) first.resize(6);  // panels, not a wall of them
     std::ostringstream dat;
     std::size_t block = 0;
     std::vector<std::string> scripts, keys;
@@ -518,7 +524,7 @@ class Drawer {
         if (p.x == "t") throw std::runtime_error("cells: x and y must be the robot's position (e.g. pose[0], pose[1])");
         const Series xs = ReadSeries(file, p.x), ys = ReadSeries(file, p.y[0]);
         analysis::GridCoverage cov(-grid->half, grid->half, grid->cells, -grid->half, grid->half, grid->cells);
-        for (std::size_t i = 0; i < xs.v.size() && i < ys.v.size(); ++i)
+        for (std::size_t i = 0; i < xs.v.size() && i < ys.v.size() && i < xs.t.size(); ++i)
           if (xs.t[i] >= spec_.study.warmup - 1e-9) cov.Add(xs.v[i], ys.v[i]);
         const double w = 2 * grid->half / grid->cells;
         dat << "# " << label << ": visited coverage cells (centre x, centre y, half width)\n";
@@ -560,6 +566,7 @@ class Drawer {
     f.script = Join(scripts, " ");
     f.caption = "Trajector" + std::string(keys.size() > 1 ? "ies of trials " : "y of trial ") + Join(keys, ", ") +
                 (p.group.empty() ? "" : " (the first done trial of each " + Join(p.group, ", ") + ")") +
+                (all_groups > first.size() ? "; the first " + std::to_string(first.size()) + " of " + std::to_string(all_groups) + " groups" : "") +
                 (p.cells ? "; shaded: the coverage cells its recorded positions visited after the warm-up" : "") + ".";
   }
 
@@ -607,15 +614,30 @@ std::string RunGnuplot(const std::string& gnuplot, const fs::path& dir, const st
   return "";
 }
 
+/// The first line `gnuplot --version` prints ("not found" if it does not run).
 std::string CaptureVersion(const std::string& gnuplot) {
-  std::string cmd = "'" + gnuplot + "' --version 2>/dev/null";
-  FILE* f = popen(cmd.c_str(), "r");
-  if (!f) return "unknown";
-  char buf[256] = {0};
-  const bool got = std::fgets(buf, sizeof buf, f) != nullptr;
-  pclose(f);
-  std::string s = got ? buf : "not found";
-  while (!s.empty() && (s.back() == '\n' || s.back() == '\r')) s.pop_back();
+  int fd[2];
+  if (pipe(fd) != 0) return "unknown";
+  const pid_t pid = fork();
+  if (pid < 0) return "unknown";
+  if (pid == 0) {
+    dup2(fd[1], STDOUT_FILENO);
+    close(fd[0]);
+    close(fd[1]);
+    if (!std::freopen("/dev/null", "w", stderr)) _exit(126);
+    execlp(gnuplot.c_str(), gnuplot.c_str(), "--version", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  close(fd[1]);
+  std::string s;
+  char buf[256];
+  ssize_t n;
+  while ((n = read(fd[0], buf, sizeof buf)) > 0) s.append(buf, static_cast<std::size_t>(n));
+  close(fd[0]);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0 || s.empty()) return "not found";
+  s = s.substr(0, s.find('\n'));
   return s;
 }
 
@@ -759,9 +781,8 @@ int RunReport(const ReportOptions& opt) {
     for (const auto& r : db.Query("SELECT DISTINCT path FROM parameters ORDER BY path").rows) params.push_back(*r[0]);
     // The paths the spec sweeps (as `homeo plan` shows them) that take two values among the done
     // trials: not paths that merely differ between robot kinds' defaults.
-    std::set<std::string> swept;
-    for (const auto& t : Expand(spec, 10000000))
-      for (const auto& p : t.swept) swept.insert(p);
+    const auto swept_list = SweptPaths(spec);
+    const std::set<std::string> swept(swept_list.begin(), swept_list.end());
     for (const auto& p : params) {
       const int c = Col(all, p);
       if (c >= 0 && swept.count(p) && Varies(all, c)) varying.push_back(p);
@@ -844,7 +865,7 @@ int RunReport(const ReportOptions& opt) {
         cis.push_back(s.n ? Num(s.ci95) : "");
       }
       for (std::size_t c = 0; c < row.size(); ++c) {
-        std::string cell = c < varying.size() + 1 ? row[c] : (point_values[i][c - varying.size() - 1].empty() ? "" : Num(analysis::Summarise(point_values[i][c - varying.size() - 1]).mean));
+        std::string cell = c < varying.size() + 1 ? (row[c] == "NULL" ? std::string() : row[c]) : (point_values[i][c - varying.size() - 1].empty() ? "" : Num(analysis::Summarise(point_values[i][c - varying.size() - 1]).mean));
         if (cell.find_first_of(",\"") != std::string::npos) {
           std::string q = "\"";
           for (char ch : cell) q += ch == '"' ? std::string("\"\"") : std::string(1, ch);

@@ -436,7 +436,7 @@ title = "Fronts at α = 0.5"
 | `x`, `y` | all | parameter paths or metrics; path plots: trajectory series `"dataset"`, `"dataset[column]"` or `"dataset[row,column]"` for snapshots (e.g. `"pose[0]"`, `"world/theta"`, `"controller/C[0,0]"`), x may be `"t"`, and y a list |
 | `z` | heatmap | the metric coloured |
 | `group` | all | parameter path or list of them |
-| `aggregate` | line, scatter, heatmap | `mean` (default), `median`, `none` |
+| `aggregate` | line, scatter, heatmap | `mean` (default), `median`, `none` (every trial; not for heatmaps) |
 | `where` | all | SQL condition on the `results` view (docs/schema.md) |
 | `trial` | path | the key of the trial to draw (default: the first done trial of each group) |
 | `cells` | path | shade the coverage cells visited after the warm-up (mobile robots) |

@@ -10,6 +10,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <set>
 #include <sstream>
 
@@ -301,9 +302,10 @@ bool IsSeriesRef(const std::string& s) {
   if (s.back() != ']') return false;
   const std::string idx = s.substr(open + 1, s.size() - open - 2);
   int commas = 0;
+  std::size_t digits = 0;
   for (char c : idx) {
-    if (c == ',') ++commas;
-    else if (!std::isdigit(static_cast<unsigned char>(c))) return false;
+    if (c == ',') ++commas, digits = 0;
+    else if (!std::isdigit(static_cast<unsigned char>(c)) || ++digits > 6) return false;
   }
   return !idx.empty() && commas <= 1 && idx.front() != ',' && idx.back() != ',';
 }
@@ -405,6 +407,8 @@ PlotSpec ParsePlot(const toml::table& t, const std::string& file, std::size_t in
     if (*s != "min" && *s != "max")
       Fail(at[s == &p.x_sense ? "x_sense" : "y_sense"], where + (s == &p.x_sense ? ".x_sense" : ".y_sense"),
            "expected \"min\" or \"max\", found string \"" + *s + "\"");
+  if (p.kind == "heatmap" && p.aggregate == "none")
+    Fail(at["aggregate"], where + ".aggregate", "expected mean or median for a heatmap (one value per cell), found string \"none\"");
   if (p.kind != "path" && (!p.trial.empty() || p.cells))
     Fail(at[p.cells ? "cells" : "trial"], where + (p.cells ? ".cells" : ".trial"), "only path plots have this key");
   const auto columns = ResultColumns();
@@ -743,6 +747,13 @@ std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials) {
     }
   }
   return trials;
+}
+
+std::vector<std::string> SweptPaths(const Spec& spec) {
+  std::set<std::string> out;
+  for (const auto& t : Expand(spec, std::numeric_limits<std::int64_t>::max()))
+    out.insert(t.swept.begin(), t.swept.end());
+  return {out.begin(), out.end()};
 }
 
 }  // namespace homeo::engine

@@ -63,6 +63,14 @@ TEST_F(Golden, QueryRefusesEveryWriteBeforeRunningItAndChangesNothing) {
     EXPECT_EQ(r.code, 2) << sql;
     EXPECT_EQ(r.output, "error: query: the connection is read-only and this statement would write: " + sql + "\n");
   }
+  // A following statement counts even when it does not compile.
+  const auto garbage = Homeo("query " + Run().string() + " \"SELECT 1; garbage\"");
+  EXPECT_EQ(garbage.code, 2);
+  EXPECT_EQ(garbage.output, "error: query: one statement at a time: \"garbage\" follows the first\n");
+  // An error while the statement runs is the statement's fault too (exit 2, not a storage error).
+  const auto json = Homeo("query " + Run().string() + " \"SELECT json('x')\"");
+  EXPECT_EQ(json.code, 2);
+  EXPECT_EQ(json.output, "error: query: SQLite: malformed JSON\n");
   const auto multi = Homeo("query " + Run().string() + " \"SELECT 1; DELETE FROM trials\"");
   EXPECT_EQ(multi.code, 2);
   EXPECT_EQ(multi.output, "error: query: one statement at a time: \"DELETE FROM trials\" follows the first\n");
@@ -143,6 +151,47 @@ TEST_F(Golden, ParetoRanksMatchDominanceComputedFromSqlAndAreStored) {
             std::to_string(2 * means.size()));
 }
 
+// Trials without a value of every objective stay out: the pendulum's state_coverage points hold
+// only pendulum trials, not the toy system's or the rover's at the same learning rates.
+TEST_F(Golden, ParetoUsesOnlyTrialsWithEveryObjective) {
+  const auto r = Homeo("pareto " + Run().string() + " --max state_coverage --min pred_error --format csv --no-store");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto sql = Sql(Run() / "results.sqlite",
+                       "SELECT \"controller.eps_c\", \"model.eps_a\", avg(pred_error), count(*) FROM results WHERE status = 'done' "
+                       "AND \"robot.kind\" = 'pendulum' GROUP BY 1, 2");
+  ASSERT_EQ(sql.size(), 4u);
+  std::istringstream in(r.output);
+  std::string header, line;
+  std::getline(in, header);
+  EXPECT_EQ(header, "controller.eps_c,model.eps_a,rank,trials,state_coverage_mean,state_coverage_sd,state_coverage_ci95,"
+                    "state_coverage_n,pred_error_mean,pred_error_sd,pred_error_ci95,pred_error_n,hypervolume");
+  int rows = 0;
+  while (std::getline(in, line)) {
+    if (line.rfind("reference:", 0) == 0) continue;  // stderr, merged by Homeo()
+    std::vector<std::string> c;
+    std::stringstream ss(line);
+    for (std::string x; std::getline(ss, x, ',');) c.push_back(x);
+    ASSERT_EQ(c.size(), 13u) << line;
+    EXPECT_EQ(c[3], "2");
+    EXPECT_EQ(c[11], "2");
+    bool found = false;
+    for (const auto& q : sql)
+      if (std::stod(q[0]) == std::stod(c[0]) && std::stod(q[1]) == std::stod(c[1])) {
+        found = true;
+        EXPECT_NEAR(std::stod(c[8]), std::stod(q[2]), 1e-15 * std::abs(std::stod(q[2])));
+      }
+    EXPECT_TRUE(found) << line;
+    ++rows;
+  }
+  EXPECT_EQ(rows, 4);
+  const auto t = Homeo("pareto " + Run().string() + " --max state_coverage --min pred_error --no-store");
+  EXPECT_NE(t.output.find("pareto: max state_coverage, min pred_error; 8 done trials at 4 points in 1 group\n"
+                          "over: controller.eps_c, model.eps_a\n"
+                          "left out: 28 done trials without a value of every objective\n"),
+            std::string::npos)
+      << t.output;
+}
+
 TEST_F(Golden, ParetoGroupsCarryHypervolumeAgainstTheGivenReference) {
   const auto r = Homeo("pareto " + Run().string() +
                        " --max coverage --min pred_error --by robot.terrain.difficulty --ref 0,1 --format json --no-store");
@@ -193,11 +242,23 @@ TEST_F(Golden, ParetoBadInputExitsTwoWithItsReason) {
       {"--min pred_error --where \"\\\"robot.kind\\\" = 'hexapod'\"",
        "error: pareto: no done trial has a value of every objective (no done trials match --where)\n"},
       {"", "error: pareto needs at least one objective: --max NAME or --min NAME\n(see 'homeo --help')\n"},
+      {"--ma coverage --min pred_error", "error: unrecognised option '--ma'\n"},
+      {"--max coverage --min pred_error --where \"1) OR (1\"", "error: pareto: condition \"1) OR (1\": unbalanced parentheses\n"},
+      {"--max coverage --min pred_error --where \"1 -- x\"", "error: pareto: condition \"1 -- x\": no comments in a condition\n"},
   };
   for (const auto& c : cases) {
     const auto r = Homeo("pareto " + d + " " + c.args);
     EXPECT_EQ(r.code, 2) << c.args << "\n" << r.output;
     EXPECT_EQ(r.output.substr(0, c.message.size()), c.message) << c.args;
+  }
+  // A damaged database is a storage error (exit 1), not bad input.
+  const fs::path broken = *root_ / "broken";
+  fs::create_directories(broken);
+  std::ofstream(broken / "results.sqlite") << std::string(4096, 'x');
+  for (const std::string cmd : {"pareto " + broken.string() + " --max coverage", "query " + broken.string() + " \"SELECT count(*) FROM trials\""}) {
+    const auto b = Homeo(cmd);
+    EXPECT_EQ(b.code, 1) << cmd;
+    EXPECT_EQ(b.output.substr(0, 16), "error: storage: ") << b.output;
   }
   const auto nodir = Homeo("pareto /nonexistent --max coverage");
   EXPECT_EQ(nodir.code, 2);

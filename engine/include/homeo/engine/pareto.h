@@ -26,6 +26,7 @@ struct ParetoRequest {
   std::vector<std::string> over;
   std::vector<double> reference;  ///< one per objective; empty: derived from the points
   std::string where;              ///< optional SQL condition on the results view
+  std::vector<std::string> candidates;  ///< the paths a default `over` is chosen from (empty: all)
 };
 
 /// One cell of the results view as text with its kind ('i', 'r', 't', 'n' as in ResultsDb::Table).
@@ -36,7 +37,7 @@ struct Cell {
 
 struct ParetoPoint {
   std::vector<Cell> over;                   ///< values of the request's `over` paths
-  std::size_t trials = 0;                   ///< done trials at this point
+  std::size_t trials = 0;                   ///< done trials at this point (each has every objective)
   std::vector<analysis::Summary> objective; ///< per objective, over the trials that have a value
   int rank = 0;                             ///< 1: on the front
 };
@@ -52,13 +53,18 @@ struct ParetoResult {
   ParetoRequest request;            ///< with `over` and `reference` resolved
   bool derived_reference = false;
   std::size_t trials = 0;           ///< done trials read
-  std::size_t skipped_points = 0;   ///< points without a value of some objective (not ranked)
+  std::size_t left_out_trials = 0;  ///< done trials without a value of every objective (not used)
+  std::size_t beyond_reference = 0; ///< points not strictly better than the reference in every objective
   std::vector<ParetoGroup> groups;  ///< in the order of the results view
 };
 
 /// Reads the done trials of `db` and computes the fronts. Throws data::QueryError for a request
 /// that does not fit the run (unknown or non-numeric column, wrong reference size, bad --where).
 ParetoResult ComputePareto(data::ResultsDb& db, const ParetoRequest& request);
+
+/// Throws data::QueryError unless `where` is a condition that stays inside its parentheses
+/// ("1) OR (1" would widen the query it is put into), outside quotes and comments.
+void CheckSqlCondition(const std::string& where);
 
 /// "max coverage, min pred_error by model.kind over controller.eps_c, model.eps_a": the default
 /// name of an analysis in the pareto table.

@@ -123,6 +123,9 @@ Spec ParseSpecText(const std::string& text, const std::string& file);
 /// max_trials.
 std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials = 100000);
 
+/// Every path some trial of the spec sweeps (the union of the trials' `swept`), sorted.
+std::vector<std::string> SweptPaths(const Spec& spec);
+
 /// Canonical text of a value (used for keys, JSON and display).
 std::string ValueText(const Value& v);
 /// The parameters of a trial as a JSON object.
