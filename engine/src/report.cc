@@ -392,23 +392,29 @@ class Drawer {
     for (const auto& c : {p.x, p.y[0], p.z}) RequireColumn(t, c);
     for (const auto& g : p.group) RequireColumn(t, g);
     const int xc = Col(t, p.x), yc = Col(t, p.y[0]), zc = Col(t, p.z);
-    const Axis ax = MakeAxis(t, xc, true), ay = MakeAxis(t, yc, true);
+    // Per group: its trials with an x, a y and a z; each panel's axes hold that group's values only.
     Groups groups;
+    std::vector<Table> sub;
     std::vector<std::map<std::pair<std::string, std::string>, std::vector<double>>> cells;
     for (std::size_t r = 0; r < t.rows.size(); ++r) {
       const std::size_t g = groups.Of(GroupOf(t, r, p.group));
-      if (cells.size() <= g) cells.resize(g + 1);
-      if (const auto z = NumberAt(t, r, zc)) cells[g][{TextAt(t, r, xc), TextAt(t, r, yc)}].push_back(*z);
+      if (cells.size() <= g) cells.resize(g + 1), sub.resize(g + 1);
+      const auto z = NumberAt(t, r, zc);
+      if (!z || t.kinds[r][static_cast<std::size_t>(xc)] == 'n' || t.kinds[r][static_cast<std::size_t>(yc)] == 'n') continue;
+      cells[g][{TextAt(t, r, xc), TextAt(t, r, yc)}].push_back(*z);
+      sub[g].rows.push_back(t.rows[r]);
+      sub[g].kinds.push_back(t.kinds[r]);
     }
     std::ostringstream dat;
     dat << "# column index of " << p.x << "\trow index of " << p.y[0] << "\t" << p.aggregate << " " << p.z << "\n";
     for (std::size_t g = 0; g < groups.labels.size(); ++g) {
       if (cells[g].empty()) continue;
+      const Axis ax = MakeAxis(sub[g], xc, true), ay = MakeAxis(sub[g], yc, true);
       dat << "# " << (groups.labels[g].empty() ? "all" : groups.labels[g]) << "\n";
       for (std::size_t i = 0; i < ax.labels.size(); ++i) {
         for (std::size_t j = 0; j < ay.labels.size(); ++j) {
           auto it = cells[g].find({ax.labels[i], ay.labels[j]});
-          dat << i << "\t" << j << "\t" << (it == cells[g].end() ? "NaN" : Num(Aggregate(it->second, p.aggregate == "none" ? "mean" : p.aggregate))) << "\n";
+          dat << i << "\t" << j << "\t" << (it == cells[g].end() ? "NaN" : Num(Aggregate(it->second, p.aggregate))) << "\n";
         }
         dat << "\n";
       }
