@@ -218,7 +218,8 @@ int main(int argc, char** argv) {
           ("max", po::value(&maxes)->composing(), "objective to maximise (a metric; repeat or comma-separate)")
           ("min", po::value(&mins)->composing(), "objective to minimise")
           ("by", po::value(&by), "parameters whose values split the points into groups, one front each (comma-separated)")
-          ("over", po::value(&over), "parameters that make a point (default: every parameter that varies, except --by)")
+          ("over", po::value(&over), "parameters that make a point (default: every parameter the spec sweeps that takes "
+                                     "two values among the trials with every objective, except --by)")
           ("ref", po::value(&ref), "reference point for the hypervolume, one value per objective in the order given "
                                    "(default: derived, 10 % of the range beyond the worst point)")
           ("where", po::value(&c.request.where), "only trials for which this SQL condition on the results view holds")
@@ -256,7 +257,12 @@ int main(int argc, char** argv) {
           ("gnuplot", po::value(&o.gnuplot)->default_value("gnuplot"), "the gnuplot program")
           ("quiet,q", po::bool_switch(&o.quiet), "no progress output");
       pos.add("dir", 1);
-      if (!Parse(args, d, pos, vm, "homeo report DIR [--out DIR/report]", code)) return code;
+      if (!Parse(args, d, pos, vm,
+                 "homeo report DIR [--out DIR/report]\n\n"
+                 "Writes index.html and report.md with the plots the spec declares ([[report.plot]], docs/spec.md)\n"
+                 "or the defaults after the thesis's figures; each plot's .dat, .gp and .svg go to OUT/plots.",
+                 code))
+        return code;
       return Finish(RunReport(o));
     }
     if (cmd == "bench") {
