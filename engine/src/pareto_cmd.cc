@@ -18,35 +18,8 @@ namespace fs = std::filesystem;
 namespace homeo::engine {
 namespace {
 
-std::string QuoteIdent(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) out += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return out + "\"";
-}
 
-std::string Join(const std::vector<std::string>& v, const char* sep = ", ") {
-  std::string out;
-  for (std::size_t i = 0; i < v.size(); ++i) out += (i ? sep : "") + v[i];
-  return out;
-}
 
-/// Closest name by edit distance, for "did you mean".
-std::string Closest(const std::string& name, const std::vector<std::string>& names) {
-  std::string best;
-  std::size_t best_d = std::max<std::size_t>(3, name.size() / 3) + 1;
-  for (const auto& n : names) {
-    std::vector<std::size_t> prev(n.size() + 1), cur(n.size() + 1);
-    std::iota(prev.begin(), prev.end(), 0);
-    for (std::size_t i = 1; i <= name.size(); ++i) {
-      cur[0] = i;
-      for (std::size_t j = 1; j <= n.size(); ++j)
-        cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (name[i - 1] == n[j - 1] ? 0 : 1)});
-      std::swap(prev, cur);
-    }
-    if (prev[n.size()] < best_d) best_d = prev[n.size()], best = n;
-  }
-  return best;
-}
 
 std::string CellJson(const Cell& c) {
   if (c.kind == 'n') return "null";
@@ -61,11 +34,6 @@ std::string ObjectJson(const std::vector<std::string>& names, const std::vector<
   return out + "}";
 }
 
-std::string Short(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
 
 const char* SenseName(int sense) { return sense > 0 ? "max" : "min"; }
 
@@ -126,10 +94,8 @@ ParetoResult ComputePareto(data::ResultsDb& db, const ParetoRequest& request) {
   auto check = [&](const std::string& name, const std::vector<std::string>& allowed, const char* what,
                    const char* list) {
     if (std::find(allowed.begin(), allowed.end(), name) != allowed.end()) return;
-    const std::string near = Closest(name, allowed);
-    throw data::QueryError("\"" + name + "\" is not " + what + " of this run" +
-                           (near.empty() ? "" : " (did you mean \"" + near + "\"?)") + "; " + list + ": " +
-                           Join(allowed));
+    throw data::QueryError("\"" + name + "\" is not " + what + " of this run" + Suggest(name, allowed) + "; " + list +
+                           ": " + Join(allowed));
   };
   std::set<std::string> seen;
   for (const auto& o : req.objectives) {
@@ -368,8 +334,8 @@ void PrintPareto(const ParetoResult& r, const std::string& format, std::ostream&
           row.push_back(JsonNumber(s.sd));
           row.push_back(JsonNumber(s.ci95));
         } else {
-          row.push_back(Short(s.mean));
-          row.push_back(Short(s.ci95));
+          row.push_back(ShortNumber(s.mean, 6));
+          row.push_back(ShortNumber(s.ci95, 6));
         }
         row.push_back(std::to_string(s.n));
       }
@@ -380,7 +346,7 @@ void PrintPareto(const ParetoResult& r, const std::string& format, std::ostream&
   };
   std::string ref;
   for (std::size_t k = 0; k < req.reference.size(); ++k)
-    ref += (k ? ", " : "") + req.objectives[k].name + " " + Short(req.reference[k]);
+    ref += (k ? ", " : "") + req.objectives[k].name + " " + ShortNumber(req.reference[k], 6);
   const std::string ref_note = r.derived_reference ? " (derived: 10 % of the range beyond the worst point; --ref sets it)" : "";
   if (csv) {
     for (const auto& g : r.groups) add_rows(g, t);
@@ -403,7 +369,7 @@ void PrintPareto(const ParetoResult& r, const std::string& format, std::ostream&
         << "objective and add no hypervolume\n";
   for (const auto& g : r.groups) {
     out << "\n" << GroupLabel(req.by, g.by) << ": " << g.points.size() << (g.points.size() == 1 ? " point, " : " points, ") << g.front
-        << " on the front, hypervolume " << Short(g.hypervolume) << "\n";
+        << " on the front, hypervolume " << ShortNumber(g.hypervolume, 6) << "\n";
     data::ResultsDb::Table tab;
     tab.columns = t.columns;
     add_rows(g, tab);

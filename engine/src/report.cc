@@ -54,11 +54,6 @@ class NoData : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-std::string Short(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.4g", v);
-  return buf;
-}
 
 /// A single-quoted gnuplot string (its only escape is '' for ').
 std::string Gp(const std::string& s) {
@@ -71,11 +66,6 @@ std::string Gp(const std::string& s) {
   return o + "'";
 }
 
-std::string Join(const std::vector<std::string>& v, const std::string& sep) {
-  std::string out;
-  for (std::size_t i = 0; i < v.size(); ++i) out += (i ? sep : "") + v[i];
-  return out;
-}
 
 /// Markdown text: HTML's special characters as entities (Markdown passes raw HTML through),
 /// pipes and brackets escaped, no newlines.
@@ -358,8 +348,8 @@ class Drawer {
         front.push_back({pt.objective[0].mean, pt.objective[1].mean});
         std::vector<std::string> over;
         for (std::size_t i = 0; i < r.request.over.size(); ++i) over.push_back(pt.over[i].kind == 'n' ? "-" : pt.over[i].text);
-        const std::string xs = Short(pt.objective[0].mean) + " ± " + Short(pt.objective[0].ci95);
-        const std::string ys = Short(pt.objective[1].mean) + " ± " + Short(pt.objective[1].ci95);
+        const std::string xs = ShortNumber(pt.objective[0].mean, 4) + " ± " + ShortNumber(pt.objective[0].ci95, 4);
+        const std::string ys = ShortNumber(pt.objective[1].mean, 4) + " ± " + ShortNumber(pt.objective[1].ci95, 4);
         f.table_md.push_back("| " + Md(label) + " | " + Md(Join(over, ", ")) + " | " + xs + " | " + ys + " | " +
                              std::to_string(pt.trials) + " |");
         f.table_html.push_back("<tr><td>" + HtmlEscape(label) + "</td><td>" + HtmlEscape(Join(over, ", ")) + "</td><td>" +
@@ -374,13 +364,13 @@ class Drawer {
       plot += (plot.empty() ? "plot " : ", \\\n     ") + Gp(f.data) + " index " + std::to_string(2 * g) +
               " using 1:2 with points pt 6 ps 0.6" + lc + " notitle, \\\n     " + Gp(f.data) + " index " +
               std::to_string(2 * g + 1) + " using 1:2 with linespoints pt 7 ps 0.8" + lc + " title " +
-              Gp(label + " (HV " + Short(grp.hypervolume) + ")");
+              Gp(label + " (HV " + ShortNumber(grp.hypervolume, 4) + ")");
     }
     Write(f.data, dat.str());
     const std::string svg = base_ + ".svg";
     Write(f.script, Header(p, svg, f.title) + plot + "\n");
     f.panels.push_back(svg);
-    std::string ref = p.x + " " + Short(r.request.reference[0]) + ", " + p.y[0] + " " + Short(r.request.reference[1]);
+    std::string ref = p.x + " " + ShortNumber(r.request.reference[0], 4) + ", " + p.y[0] + " " + ShortNumber(r.request.reference[1], 4);
     f.caption = "Each point: the mean of a parameter point's repetitions (over " + (hdr_over.empty() ? "nothing" : hdr_over) +
                 "); lines join each group's non-dominated points (" + p.x_sense + " " + p.x + ", " + p.y_sense + " " + p.y[0] +
                 "). HV: hypervolume against the reference point (" + ref + (r.derived_reference ? ", derived" : "") + "); " +
@@ -867,7 +857,7 @@ int RunReport(const ReportOptions& opt) {
       std::vector<std::string> cis;
       for (std::size_t m = 0; m < metrics.size(); ++m) {
         const auto s = analysis::Summarise(point_values[i][m]);
-        row.push_back(s.n ? Short(s.mean) + (s.n > 1 ? " ± " + Short(s.ci95) : "") : "-");
+        row.push_back(s.n ? ShortNumber(s.mean, 4) + (s.n > 1 ? " ± " + ShortNumber(s.ci95, 4) : "") : "-");
         cis.push_back(s.n ? Num(s.ci95) : "");
       }
       for (std::size_t c = 0; c < row.size(); ++c) {

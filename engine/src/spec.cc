@@ -48,19 +48,6 @@ std::size_t Levenshtein(const std::string& a, const std::string& b) {
   return prev[b.size()];
 }
 
-/// " (did you mean "x"?)" for the closest candidate, or "".
-std::string Suggest(const std::string& word, const std::vector<std::string>& candidates) {
-  std::string best;
-  std::size_t best_d = std::string::npos;
-  for (const auto& c : candidates) {
-    const std::size_t d = Levenshtein(word, c);
-    if (d < best_d) best_d = d, best = c;
-  }
-  const std::size_t dot = word.rfind('.');
-  const std::size_t last = dot == std::string::npos ? word.size() : word.size() - dot - 1;
-  if (best.empty() || best_d > std::max<std::size_t>(2, last / 3)) return "";
-  return " (did you mean \"" + best + "\"?)";
-}
 
 std::string Found(const toml::node& n) {
   switch (n.type()) {
@@ -469,6 +456,19 @@ std::uint64_t Hash64(const std::string& s) {
 }
 
 }  // namespace
+
+std::string Suggest(const std::string& word, const std::vector<std::string>& candidates) {
+  std::string best;
+  std::size_t best_d = std::string::npos;
+  for (const auto& c : candidates) {
+    const std::size_t d = Levenshtein(word, c);
+    if (d < best_d) best_d = d, best = c;
+  }
+  const std::size_t dot = word.rfind('.');
+  const std::size_t last = dot == std::string::npos ? word.size() : word.size() - dot - 1;
+  if (best.empty() || best_d > std::max<std::size_t>(2, last / 3)) return "";
+  return " (did you mean \"" + best + "\"?)";
+}
 
 std::string ValueText(const Value& v) {
   if (auto b = std::get_if<bool>(&v)) return *b ? "true" : "false";

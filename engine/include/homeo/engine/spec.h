@@ -123,6 +123,9 @@ Spec ParseSpecText(const std::string& text, const std::string& file);
 /// max_trials.
 std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials = 100000);
 
+/// " (did you mean "x"?)" for the closest of `candidates` by edit distance, or "" if none is close.
+std::string Suggest(const std::string& word, const std::vector<std::string>& candidates);
+
 /// Every path some trial of the spec sweeps (the union of the trials' `swept`), sorted.
 std::vector<std::string> SweptPaths(const Spec& spec);
 
