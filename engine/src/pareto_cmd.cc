@@ -188,46 +188,44 @@ ParetoResult ComputePareto(data::ResultsDb& db, const ParetoRequest& request) {
   // Aggregate.
   analysis::Senses senses;
   for (const auto& o : req.objectives) senses.push_back(o.sense);
+  std::vector<std::vector<std::vector<double>>> means;  // per group, per point: the objectives' means
   std::vector<std::vector<double>> all_means;
   for (auto& g : groups) {
     ParetoGroup out;
     out.by = g.by;
+    means.emplace_back();
     for (auto& a : g.points) {
       ParetoPoint p;
       p.over = a.over;
       p.trials = a.trials;
-      for (std::size_t k = 0; k < nobj; ++k) p.objective.push_back(analysis::Summarise(a.values[k]));
+      std::vector<double> m;
+      for (std::size_t k = 0; k < nobj; ++k) {
+        p.objective.push_back(analysis::Summarise(a.values[k]));
+        m.push_back(p.objective.back().mean);
+      }
+      means.back().push_back(m);
+      all_means.push_back(std::move(m));
       out.points.push_back(std::move(p));
     }
     res.groups.push_back(std::move(out));
   }
-  for (const auto& g : res.groups)
-    for (const auto& p : g.points) {
-      std::vector<double> m;
-      for (const auto& s : p.objective) m.push_back(s.mean);
-      all_means.push_back(std::move(m));
-    }
   if (req.reference.empty() && !all_means.empty()) {
     req.reference = analysis::DerivedReference(all_means, senses);
     res.derived_reference = true;
   }
-  for (auto& g : res.groups) {
-    std::vector<std::vector<double>> means;
-    for (const auto& p : g.points) {
-      std::vector<double> m;
-      for (const auto& s : p.objective) m.push_back(s.mean);
-      means.push_back(std::move(m));
-    }
-    for (const auto& m : means)
+  for (std::size_t gi = 0; gi < res.groups.size(); ++gi) {
+    ParetoGroup& g = res.groups[gi];
+    const auto& gm = means[gi];
+    for (const auto& m : gm)
       for (std::size_t k = 0; k < nobj; ++k)
         if (!(senses[k] * (m[k] - req.reference[k]) > 0)) {
           ++res.beyond_reference;
           break;
         }
-    const auto ranks = analysis::ParetoRanks(means, senses);
+    const auto ranks = analysis::ParetoRanks(gm, senses);
     for (std::size_t i = 0; i < ranks.size(); ++i) g.points[i].rank = ranks[i];
     g.front = static_cast<std::size_t>(std::count(ranks.begin(), ranks.end(), 1));
-    g.hypervolume = analysis::Hypervolume(means, senses, req.reference);
+    g.hypervolume = analysis::Hypervolume(gm, senses, req.reference);
     std::stable_sort(g.points.begin(), g.points.end(), [&](const ParetoPoint& a, const ParetoPoint& b) {
       if (a.rank != b.rank) return a.rank < b.rank;
       return senses[0] * a.objective[0].mean > senses[0] * b.objective[0].mean;

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <optional>
 #include <set>
@@ -187,8 +188,17 @@ std::string Tics(const Axis& a, const char* axis) {
 
 class Drawer {
  public:
-  Drawer(data::ResultsDb& db, fs::path plots, std::string run_dir, const Spec& spec)
-      : db_(db), plots_(std::move(plots)), run_dir_(std::move(run_dir)), spec_(spec) {}
+  /// `trials`: the run's plan by key (for the parameters behind a path plot's coverage cells).
+  Drawer(data::ResultsDb& db, fs::path plots, std::string run_dir, const Spec& spec,
+         const std::map<std::string, Trial>& trials)
+      : db_(db), plots_(std::move(plots)), run_dir_(std::move(run_dir)), spec_(spec), trials_(trials) {}
+
+  /// The done trials under `where`, read once per distinct condition.
+  const Table& Trials(const std::string& where) {
+    auto it = tables_.find(where);
+    if (it == tables_.end()) it = tables_.emplace(where, ReadTrials(db_, where)).first;
+    return it->second;
+  }
 
   Figure Draw(const PlotSpec& p, int number) {
     Figure f;
@@ -238,7 +248,7 @@ class Drawer {
     if (!out) throw data::StorageError("cannot write " + (plots_ / name).string());
   }
 
-  static Table Need(Table t, const std::string& what) {
+  static const Table& Need(const Table& t, const std::string& what) {
     if (t.rows.empty()) throw NoData("no done trials" + (what.empty() ? "" : " match " + what));
     return t;
   }
@@ -248,7 +258,7 @@ class Drawer {
   }
 
   void Line(const PlotSpec& p, Figure& f) {
-    const Table t = Need(ReadTrials(db_, p.where), p.where);
+    const Table& t = Need(Trials(p.where), p.where);
     RequireColumn(t, p.x);
     RequireColumn(t, p.y[0]);
     for (const auto& g : p.group) RequireColumn(t, g);
@@ -378,7 +388,7 @@ class Drawer {
   }
 
   void Heatmap(const PlotSpec& p, Figure& f) {
-    const Table t = Need(ReadTrials(db_, p.where), p.where);
+    const Table& t = Need(Trials(p.where), p.where);
     for (const auto& c : {p.x, p.y[0], p.z}) RequireColumn(t, c);
     for (const auto& g : p.group) RequireColumn(t, g);
     const int xc = Col(t, p.x), yc = Col(t, p.y[0]), zc = Col(t, p.z);
@@ -489,7 +499,7 @@ class Drawer {
       key += "'";
       where = where.empty() ? key : "(" + where + ") AND " + key;
     }
-    const Table t = Need(ReadTrials(db_, where), where);
+    const Table& t = Need(Trials(where), where);
     for (const auto& g : p.group) RequireColumn(t, g);
     Groups groups;
     std::vector<std::size_t> first;  // first trial row of each group
@@ -566,13 +576,7 @@ class Drawer {
                 (p.cells ? "; shaded: the coverage cells its recorded positions visited after the warm-up" : "") + ".";
   }
 
-  const Trial* FindTrial(const std::string& key) {
-    if (trials_.empty()) {
-      for (auto& t : Expand(spec_, 10000000)) {
-        const std::string k = t.key;
-        trials_.emplace(k, std::move(t));
-      }
-    }
+  const Trial* FindTrial(const std::string& key) const {
     auto it = trials_.find(key);
     return it == trials_.end() ? nullptr : &it->second;
   }
@@ -583,58 +587,65 @@ class Drawer {
   const Spec& spec_;
   std::string base_;
   std::vector<std::string> scripts_;
-  std::map<std::string, Trial> trials_;
+  const std::map<std::string, Trial>& trials_;
+  std::map<std::string, Table> tables_;
 };
 
-/// Runs gnuplot on `script` in `dir`; returns its stderr (empty) or why it failed.
-std::string RunGnuplot(const std::string& gnuplot, const fs::path& dir, const std::string& script) {
-  const fs::path err = fs::absolute(dir) / (script + ".log");
-  const fs::path cwd = fs::absolute(dir);
+/// Runs `program args...` in `cwd` (empty: here) and returns its exit code (127: not found,
+/// 128: killed). Its stdout goes to `*out` (discarded if null), its stderr to `err` (discarded if
+/// empty).
+int RunProgram(const std::string& program, const std::vector<std::string>& args, const fs::path& cwd,
+               std::string* out, const fs::path& err) {
+  int fd[2] = {-1, -1};
+  if (out && pipe(fd) != 0) return 126;
+  std::vector<char*> argv{const_cast<char*>(program.c_str())};
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
   const pid_t pid = fork();
-  if (pid < 0) return "cannot start gnuplot";
+  if (pid < 0) return 126;
   if (pid == 0) {
-    if (chdir(cwd.c_str()) != 0) _exit(126);
-    if (!std::freopen(err.c_str(), "w", stderr)) _exit(126);
-    if (!std::freopen("/dev/null", "w", stdout)) _exit(126);
-    execlp(gnuplot.c_str(), gnuplot.c_str(), script.c_str(), static_cast<char*>(nullptr));
+    if (!cwd.empty() && chdir(cwd.c_str()) != 0) _exit(126);
+    if (!std::freopen(err.empty() ? "/dev/null" : err.c_str(), "w", stderr)) _exit(126);
+    if (out) {
+      dup2(fd[1], STDOUT_FILENO);
+      close(fd[0]);
+      close(fd[1]);
+    } else if (!std::freopen("/dev/null", "w", stdout)) {
+      _exit(126);
+    }
+    execvp(program.c_str(), argv.data());
     _exit(127);
+  }
+  if (out) {
+    close(fd[1]);
+    char buf[4096];
+    ssize_t n;
+    while ((n = read(fd[0], buf, sizeof buf)) > 0) out->append(buf, static_cast<std::size_t>(n));
+    close(fd[0]);
   }
   int status = 0;
   waitpid(pid, &status, 0);
-  std::ifstream in(err);
-  std::string log((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 128;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128;
+}
+
+/// Runs gnuplot on `script` in `dir`; returns "" or why it failed (with gnuplot's messages).
+std::string RunGnuplot(const std::string& gnuplot, const fs::path& dir, const std::string& script) {
+  const fs::path cwd = fs::absolute(dir), err = cwd / (script + ".log");
+  const int code = RunProgram(gnuplot, {script}, cwd, nullptr, err);
   if (code == 127) return "gnuplot not found (\"" + gnuplot + "\"; Debian package gnuplot-nox, installed by scripts/setup)";
-  if (code != 0) return "gnuplot failed on " + script + ": " + log;
+  if (code != 0) {
+    std::ifstream in(err);
+    return "gnuplot failed on " + script + ": " + std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  }
   fs::remove(err);
   return "";
 }
 
 /// The first line `gnuplot --version` prints ("not found" if it does not run).
 std::string CaptureVersion(const std::string& gnuplot) {
-  int fd[2];
-  if (pipe(fd) != 0) return "unknown";
-  const pid_t pid = fork();
-  if (pid < 0) return "unknown";
-  if (pid == 0) {
-    dup2(fd[1], STDOUT_FILENO);
-    close(fd[0]);
-    close(fd[1]);
-    if (!std::freopen("/dev/null", "w", stderr)) _exit(126);
-    execlp(gnuplot.c_str(), gnuplot.c_str(), "--version", static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  close(fd[1]);
   std::string s;
-  char buf[256];
-  ssize_t n;
-  while ((n = read(fd[0], buf, sizeof buf)) > 0) s.append(buf, static_cast<std::size_t>(n));
-  close(fd[0]);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0 || s.empty()) return "not found";
-  s = s.substr(0, s.find('\n'));
-  return s;
+  if (RunProgram(gnuplot, {"--version"}, {}, &s, {}) != 0 || s.empty()) return "not found";
+  return s.substr(0, s.find('\n'));
 }
 
 std::string NowUtc() {
@@ -771,14 +782,21 @@ int RunReport(const ReportOptions& opt) {
   try {
     auto db = data::ResultsDb::OpenReader((dir / "results.sqlite").string());
     const auto counts = db.Counts();
-    const Table all = ReadTrials(db, "");
+    // The plan once: its swept paths, and each trial's parameters for path plots' cells.
+    std::map<std::string, Trial> plan;
+    std::set<std::string> swept;
+    for (auto& t : Expand(spec, std::numeric_limits<std::int64_t>::max())) {
+      swept.insert(t.swept.begin(), t.swept.end());
+      const std::string key = t.key;
+      plan.emplace(key, std::move(t));
+    }
+    Drawer drawer(db, out / "plots", dir.string(), spec, plan);
+    const Table& all = drawer.Trials("");
     // What the done trials vary, which robots they hold and which metrics have values.
     std::vector<std::string> params, varying, kinds, metrics;
     for (const auto& r : db.Query("SELECT DISTINCT path FROM parameters ORDER BY path").rows) params.push_back(*r[0]);
     // The paths the spec sweeps (as `homeo plan` shows them) that take two values among the done
     // trials: not paths that merely differ between robot kinds' defaults.
-    const auto swept_list = SweptPaths(spec);
-    const std::set<std::string> swept(swept_list.begin(), swept_list.end());
     for (const auto& p : params) {
       const int c = Col(all, p);
       if (c >= 0 && swept.count(p) && Varies(all, c)) varying.push_back(p);
@@ -802,7 +820,6 @@ int RunReport(const ReportOptions& opt) {
 
     fs::create_directories(out / "plots");
     for (const auto& e : fs::directory_iterator(out / "plots")) fs::remove(e.path());  // no stale plots
-    Drawer drawer(db, out / "plots", dir.string(), spec);
     std::vector<Figure> figures;
     int bad = 0;
     std::string gnuplot_error;
@@ -845,35 +862,35 @@ int RunReport(const ReportOptions& opt) {
     std::vector<std::string> header = varying;
     header.push_back("trials");
     for (const auto& m : metrics) header.push_back(m);
-    std::vector<std::vector<std::string>> rows;
-    std::ofstream csv(out / "points.csv");
-    for (std::size_t i = 0; i < header.size(); ++i) csv << (i ? "," : "") << header[i];
-    for (const auto& m : metrics) csv << "," << m << "_ci95";
-    csv << "\n";
+    std::vector<std::vector<std::string>> rows;  // shown: mean ± CI as text
+    Table csv;                                   // points.csv: numbers in full, NULL empty
+    csv.columns = header;
+    for (const auto& m : metrics) csv.columns.push_back(m + "_ci95");
     for (std::size_t i = 0; i < point_first.size(); ++i) {
       std::vector<std::string> row;
-      for (const auto& p : varying) row.push_back(TextAt(all, point_first[i], Col(all, p)));
+      std::vector<std::optional<std::string>> cells, cis;
+      for (const auto& p : varying) {
+        row.push_back(TextAt(all, point_first[i], Col(all, p)));
+        cells.push_back(all.rows[point_first[i]][static_cast<std::size_t>(Col(all, p))]);
+      }
       row.push_back(std::to_string(point_trials[i]));
-      std::vector<std::string> cis;
+      cells.push_back(row.back());
       for (std::size_t m = 0; m < metrics.size(); ++m) {
         const auto s = analysis::Summarise(point_values[i][m]);
         row.push_back(s.n ? ShortNumber(s.mean, 4) + (s.n > 1 ? " ± " + ShortNumber(s.ci95, 4) : "") : "-");
-        cis.push_back(s.n ? Num(s.ci95) : "");
+        cells.push_back(s.n ? std::optional<std::string>(Num(s.mean)) : std::nullopt);
+        cis.push_back(s.n ? std::optional<std::string>(Num(s.ci95)) : std::nullopt);
       }
-      for (std::size_t c = 0; c < row.size(); ++c) {
-        std::string cell = c < varying.size() + 1 ? (row[c] == "NULL" ? std::string() : row[c]) : (point_values[i][c - varying.size() - 1].empty() ? "" : Num(analysis::Summarise(point_values[i][c - varying.size() - 1]).mean));
-        if (cell.find_first_of(",\"") != std::string::npos) {
-          std::string q = "\"";
-          for (char ch : cell) q += ch == '"' ? std::string("\"\"") : std::string(1, ch);
-          cell = q + "\"";
-        }
-        csv << (c ? "," : "") << cell;
-      }
-      for (const auto& c : cis) csv << "," << c;
-      csv << "\n";
+      cells.insert(cells.end(), cis.begin(), cis.end());
+      csv.kinds.emplace_back(cells.size(), 't');
+      csv.rows.push_back(std::move(cells));
       rows.push_back(std::move(row));
     }
-    csv.close();
+    {
+      std::ofstream f(out / "points.csv", std::ios::binary);
+      PrintTable(csv, "csv", f);
+      if (!f) throw data::StorageError("cannot write " + (out / "points.csv").string());
+    }
     const std::size_t shown = std::min<std::size_t>(rows.size(), 200);
 
     // Provenance.
