@@ -40,11 +40,6 @@ find_package(ZLIB REQUIRED)
 
 # Version string stamped into every trial key: change it when physics or learner semantics change.
 set(HOMEO_MODEL_VERSION "homeo-model-2")  # 2: shared arena, sphere contact and KI, simple space
-execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                OUTPUT_VARIABLE HOMEO_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT HOMEO_GIT_COMMIT)
-  set(HOMEO_GIT_COMMIT "unknown")
-endif()
 
 add_subdirectory(core)
 add_subdirectory(robots)

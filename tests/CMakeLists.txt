@@ -21,7 +21,7 @@ homeo_test_dir(learners homeo::learners homeo::core)
 homeo_test_dir(robots homeo::robots homeo::core)
 homeo_test_dir(analysis homeo::analysis homeo::core)
 homeo_test_dir(data homeo::data)
-homeo_test_dir(engine homeo::engine PkgConfig::HDF5 SQLite::SQLite3)
+homeo_test_dir(engine homeo::report homeo::run PkgConfig::HDF5 SQLite::SQLite3)
 add_dependencies(homeo_engine_tests homeo)
 
 find_package(benchmark QUIET)

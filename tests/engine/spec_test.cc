@@ -6,8 +6,8 @@
 #include <set>
 #include <sstream>
 
-#include "homeo/engine/schema.h"
-#include "homeo/engine/spec.h"
+#include "homeo/spec/schema.h"
+#include "homeo/spec/spec.h"
 
 using namespace homeo::engine;
 

@@ -5,8 +5,8 @@
 
 #include <iostream>
 
-#include "homeo/engine/spec.h"
-#include "homeo/engine/trial.h"
+#include "homeo/spec/spec.h"
+#include "homeo/run/trial.h"
 
 using namespace homeo::engine;
 

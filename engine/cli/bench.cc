@@ -1,0 +1,196 @@
+#include "bench.h"
+
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <cstdio>
+#include <iostream>
+#include <map>
+#include <thread>
+
+#include "homeo/core/rng.h"
+#include "homeo/kinds/registry.h"
+#include "homeo/learners/homeokinetic.h"
+#include "homeo/robots/physics.h"
+#include "homeo/run/trial.h"
+#include "homeo/run/writer.h"
+#include "homeo/spec/spec.h"
+
+namespace fs = std::filesystem;
+
+namespace homeo::engine {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Elapsed(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+/// Homeokinetic controller steps per second at m×n with the given model on a fixed table of
+/// bounded inputs (the model learns from them as on a robot).
+double ControllerRate(int n, int m, double seconds, const std::string& model = "linear", int units = 0) {
+  learners::HomeokineticParams p;
+  p.n = n;
+  p.m = m;
+  Rng model_rng(7);
+  ParamSet params;
+  if (units > 0) params["model.units"] = Value{std::int64_t{units}};
+  learners::HomeokineticController c(p, FindModelKind(model)->bind(params)->MakeModel(n, m, model_rng));
+  Rng rng(42);
+  std::vector<Eigen::VectorXd> xs(1024, Eigen::VectorXd(n));
+  for (auto& x : xs)
+    for (int i = 0; i < n; ++i) x[i] = rng.Uniform(-0.8, 0.8);
+  Eigen::VectorXd y(m);
+  std::int64_t steps = 0;
+  const auto t0 = Clock::now();
+  double el = 0;
+  do {
+    for (int k = 0; k < 4096; ++k) c.Step(xs[static_cast<std::size_t>(steps++ & 1023)], y);
+    el = Elapsed(t0);
+  } while (el < seconds);
+  if (!c.Finite()) std::cerr << "warning: controller diverged during the benchmark\n";
+  return static_cast<double>(steps) / el;
+}
+
+/// Whole-trial control steps per second on `threads` threads, each running trials back to back.
+/// With `record`, every step is recorded and written to HDF5 by the single writer (files go to a
+/// temporary directory that is removed afterwards); the time includes the writer's last flush.
+double TrialRate(const std::string& spec_text, int threads, double seconds, bool record) {
+  const Spec spec = ParseSpecText(spec_text, "<bench>");
+  const Trial trial = Expand(spec).front();
+  std::atomic<std::int64_t> steps{0}, counter{0};
+  const fs::path dir = fs::temp_directory_path() / ("homeo-bench-" + std::to_string(::getpid()));
+  std::unique_ptr<Writer> writer;
+  if (record) {
+    fs::create_directories(dir);
+    writer = std::make_unique<Writer>([dir](const std::string& key) { return (dir / (key + ".h5")).string(); }, nullptr);
+  }
+  const auto t0 = Clock::now();
+  tbb::task_arena arena(threads);
+  arena.execute([&] {
+    tbb::parallel_for(0, threads, [&](int) {
+      robots::PrepareThreadForPhysics();
+      TrialOptions o;
+      o.study = &spec.study;
+      o.record = record;
+      Trial t = trial;
+      while (Elapsed(t0) < seconds) {
+        t.key = trial.key + "-" + std::to_string(counter++);
+        steps += RunTrial(t, o, writer.get()).steps;
+      }
+    }, tbb::static_partitioner());
+  });
+  if (writer) {
+    writer->Stop();
+    if (writer->failed()) std::cerr << "warning: bench writer: " << writer->error() << "\n";
+  }
+  const double rate = static_cast<double>(steps.load()) / Elapsed(t0);
+  if (record) fs::remove_all(dir);
+  return rate;
+}
+
+/// Bare physics: control periods per second of the trial's world with zero motor commands and
+/// no controller, on `threads` threads, each stepping its own world.
+double PhysicsRate(const std::string& spec_text, int threads, double seconds) {
+  const Spec spec = ParseSpecText(spec_text, "<bench>");
+  const Trial trial = Expand(spec).front();
+  std::atomic<std::int64_t> steps{0};
+  const auto t0 = Clock::now();
+  tbb::task_arena arena(threads);
+  arena.execute([&] {
+    tbb::parallel_for(0, threads, [&](int i) {
+      robots::PrepareThreadForPhysics();
+      Rng rng(static_cast<std::uint64_t>(i) + 1);
+      auto world = trial.config.robot->MakeWorld(rng);
+      Eigen::VectorXd x(world->SensorCount());
+      const Eigen::VectorXd y = Eigen::VectorXd::Zero(world->MotorCount());
+      std::int64_t n = 0;
+      while (Elapsed(t0) < seconds) {
+        for (int k = 0; k < 64; ++k) {
+          world->Sense(x);
+          world->Act(y);
+        }
+        n += 64;
+      }
+      steps += n;
+    }, tbb::static_partitioner());
+  });
+  return static_cast<double>(steps.load()) / Elapsed(t0);
+}
+
+/// A bench study of one robot kind (defaults), optionally with other sections appended.
+std::string BenchSpec(const std::string& robot, const std::string& extra = "") {
+  return "[study]\nname = \"bench\"\nduration = 100.0\n[robot]\nkind = \"" + robot + "\"\n" + extra;
+}
+
+}  // namespace
+
+int RunBench(double seconds, const std::string& filter) {
+  robots::PrepareThreadForPhysics();
+  const int cores = static_cast<int>(std::thread::hardware_concurrency());
+  std::printf("%-44s %14s %10s\n", "benchmark", "steps/s", "reference");
+  auto row = [&](const std::string& name, auto fn, double reference) {
+    if (!filter.empty() && name.find(filter) == std::string::npos) return;
+    const double r = fn();
+    if (reference > 0)
+      std::printf("%-44s %14.0f %10.0f  (%.2fx)\n", name.c_str(), r, reference, r / reference);
+    else
+      std::printf("%-44s %14.0f %10s\n", name.c_str(), r, "-");
+    std::fflush(stdout);
+  };
+  // Reference: LpzRobots' homeokinetic step on this machine kind (ROBOTS.md).
+  row("homeokinetic step 1x1", [&] { return ControllerRate(1, 1, seconds); }, 0);
+  row("homeokinetic step 4x4", [&] { return ControllerRate(4, 4, seconds); }, 470000);
+  row("homeokinetic step 12x12", [&] { return ControllerRate(12, 12, seconds); }, 75000);
+  for (const auto& model : ModelKinds()) {
+    if (model->name == "linear") continue;
+    const std::string mk = model->name;
+    row("homeokinetic step 4x4, model " + mk, [&] { return ControllerRate(4, 4, seconds, mk); }, 0);
+    row("homeokinetic step 12x12, model " + mk, [&] { return ControllerRate(12, 12, seconds, mk); }, 0);
+  }
+  // How large can RTRL go at 100 Hz (thesis Sec 4.5.2: 15 units in real time)?
+  for (int q : {15, 30, 60, 80, 100})
+    row("homeokinetic step 4x4, model rtrl q=" + std::to_string(q),
+        [&] { return ControllerRate(4, 4, seconds, "rtrl", q); }, 0);
+  const std::string all = std::to_string(cores) + " threads";
+  // Reference: ROBOTS.md, LpzRobots' trial with the homeokinetic controller, one core (0: none).
+  const std::map<std::string, double> trial_reference = {{"rover", 69000}, {"sphere", 164000}, {"hexapod", 2100}};
+  // Reference: a bare ODE four-wheel car on a heightfield with dWorldStep, one core.
+  const std::map<std::string, double> physics_reference = {{"rover", 99000}};
+  auto ref = [](const std::map<std::string, double>& m, const std::string& k) {
+    auto it = m.find(k);
+    return it == m.end() ? 0.0 : it->second;
+  };
+  // Every robot kind of the table: whole trials with and without recording, then the world alone.
+  for (const auto& kind : RobotKinds()) {
+    const std::string k = kind->name, spec = BenchSpec(k);
+    const double tref = ref(trial_reference, k);
+    row("trial " + k + ", 1 thread", [&] { return TrialRate(spec, 1, seconds, false); }, tref);
+    row("trial " + k + " + HDF5 every step, 1 thread", [&] { return TrialRate(spec, 1, seconds, true); }, tref);
+    row("trial " + k + ", " + all, [&] { return TrialRate(spec, cores, seconds, false); }, 0);
+    row("trial " + k + " + HDF5 every step, " + all, [&] { return TrialRate(spec, cores, seconds, true); }, 0);
+    if (k == "rover" || k == "hexapod") {
+      for (const auto& model : ModelKinds())
+        if (model->name != "linear")
+          row("trial " + k + ", model " + model->name + ", 1 thread",
+              [&] { return TrialRate(BenchSpec(k, "[model]\nkind = \"" + model->name + "\"\n"), 1, seconds, false); }, 0);
+      for (const auto& ctrl : ControllerKinds())
+        if (ctrl->name != "homeokinetic")
+          row("trial " + k + ", " + ctrl->name + " controller, 1 thread",
+              [&] { return TrialRate(BenchSpec(k, "[controller]\nkind = \"" + ctrl->name + "\"\n"), 1, seconds, false); }, 0);
+    }
+    row("physics " + k + ", 1 thread", [&] { return PhysicsRate(spec, 1, seconds); }, ref(physics_reference, k));
+    row("physics " + k + ", " + all, [&] { return PhysicsRate(spec, cores, seconds); }, 0);
+  }
+  std::printf("(trial rows: control steps/s of whole trials, homeokinetic controller + linear model;\n"
+              " physics rows: control periods/s of the world alone, zero motor commands, no controller;\n"
+              " reference: ROBOTS.md, this machine kind: LpzRobots' homeokinetic step alone, its rover (Sox),\n"
+              " sphere and hexapod trials with the homeokinetic controller, one core, no logging, and a bare\n"
+              " ODE four-wheel car on a heightfield)\n");
+  return 0;
+}
+
+}  // namespace homeo::engine

@@ -1,0 +1,514 @@
+// The homeo command line: plan, run, resume, status, query, pareto, report, bench, spec-doc.
+// It owns everything the user sees: options and --help, progress, signals, output formats, and
+// the one mapping from engine errors to exit codes (exit_codes.h). The engine libraries print
+// nothing.
+
+#include <boost/program_options.hpp>
+#include <unistd.h>
+
+#include <atomic>
+#include <cctype>
+#include <cmath>
+#include <csignal>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "bench.h"
+#include "exit_codes.h"
+#include "homeo/core/build_info.h"
+#include "homeo/data/results_db.h"
+#include "homeo/data/trajectory_file.h"
+#include "homeo/report/pareto.h"
+#include "homeo/report/report.h"
+#include "homeo/report/table_format.h"
+#include "homeo/robots/physics.h"
+#include "homeo/run/run_dir.h"
+#include "homeo/run/study.h"
+#include "homeo/spec/schema.h"
+#include "progress.h"
+
+namespace po = boost::program_options;
+using namespace homeo::engine;
+using namespace homeo::cli;
+
+namespace {
+
+const char* kUsage = R"(homeo — batch experiments with self-organising robot controllers
+
+usage: homeo <command> [options]
+
+commands:
+  plan SPEC              expand a study spec and print its trials (runs nothing)
+  run SPEC               run every trial not yet done (resumes an earlier run)
+  resume DIR             continue the run in DIR with the spec stored there
+  status DIR             counts by status and the last failures of a run directory
+  query DIR "SQL"        run a read-only SQL query on DIR/results.sqlite
+  pareto DIR --max M --min M
+                         Pareto fronts and hypervolumes of the parameter points of DIR
+  report DIR             write DIR/report/index.html and report.md with tables and plots
+  bench                  throughput of the controller step and of whole trials
+  spec-doc               print the spec reference (docs/spec.md)
+  version                print versions of homeo and its libraries
+
+'homeo <command> --help' shows the options of a command.
+exit codes: 0 all done; 1 storage or internal error; 2 bad input (spec or command line);
+            3 finished but some trials failed; 130 interrupted.
+)";
+
+
+int Usage(const std::string& error) {
+  std::cerr << "error: " << error << "\n(see 'homeo --help')\n";
+  return kExitBadInput;
+}
+
+/// Parses a sub-command's options; returns false and sets `code` on --help or error.
+bool Parse(const std::vector<std::string>& args, po::options_description& desc,
+           po::positional_options_description& pos, po::variables_map& vm, const char* usage,
+           int& code) {
+  desc.add_options()("help,h", "show this help");
+  try {
+    // No abbreviations: "--ma" is an error, not a guess (pareto reads --max/--min in order).
+    const int style = po::command_line_style::default_style & ~po::command_line_style::allow_guessing;
+    po::store(po::command_line_parser(args).options(desc).positional(pos).style(style).run(), vm);
+    if (vm.count("help")) {
+      std::cout << "usage: " << usage << "\n\n" << desc << "\n";
+      code = kExitOk;
+      return false;
+    }
+    po::notify(vm);
+  } catch (const po::required_option& e) {
+    std::string name = e.get_option_name();
+    while (!name.empty() && name[0] == '-') name.erase(0, 1);
+    for (auto& c : name) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+    std::cerr << "error: missing argument " << name << "\nusage: " << usage << " (see --help)\n";
+    code = kExitBadInput;
+    return false;
+  } catch (const po::error& e) {
+    std::cerr << "error: " << e.what() << "\nusage: " << usage << " (see --help)\n";
+    code = kExitBadInput;
+    return false;
+  }
+  return true;
+}
+
+/// "a,b , c" → {"a", "b", "c"} (empty items dropped).
+std::vector<std::string> SplitList(const std::string& s) {
+  std::vector<std::string> out;
+  std::string cur;
+  auto flush = [&] {
+    const auto b = cur.find_first_not_of(" \t"), e = cur.find_last_not_of(" \t");
+    if (b != std::string::npos) out.push_back(cur.substr(b, e - b + 1));
+    cur.clear();
+  };
+  for (char c : s) {
+    if (c == ',') flush();
+    else cur += c;
+  }
+  flush();
+  return out;
+}
+
+/// The objectives of `homeo pareto` in the order they appear on the command line.
+std::vector<Objective> ObjectivesInOrder(const std::vector<std::string>& args) {
+  std::vector<Objective> out;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    for (const auto& [flag, sense] : {std::pair<std::string, int>{"--max", 1}, {"--min", -1}}) {
+      std::string value;
+      if (args[i] == flag && i + 1 < args.size()) value = args[i + 1];
+      else if (args[i].rfind(flag + "=", 0) == 0) value = args[i].substr(flag.size() + 1);
+      else continue;
+      for (const auto& name : SplitList(value)) out.push_back({name, sense});
+    }
+  }
+  return out;
+}
+
+
+/// Leaves with `code`. After a storage error HDF5 may hold a file it can no longer flush, and its
+/// at-exit shutdown would retry (and was seen to crash); by then every store of ours is closed and
+/// every uncommitted trajectory file deleted, so we leave without running at-exit handlers.
+int Finish(int code) {
+  if (code == kExitError) {
+    std::cout.flush();
+    std::cerr.flush();
+    std::_Exit(code);
+  }
+  return code;
+}
+
+/// Prints the current exception's error line and returns its exit code (leaving at once on an error).
+int Fail(const std::string& context = "", bool context_for_other = false) {
+  const std::exception_ptr e = std::current_exception();
+  std::cerr << ErrorLine(e, context, context_for_other) << "\n";
+  return Finish(ExitCodeFor(e));
+}
+
+std::atomic<int> g_signals{0};
+
+extern "C" void OnSignal(int) {
+  if (g_signals.fetch_add(1) >= 1) _exit(kExitInterrupted);  // second signal: leave at once
+}
+
+/// Installs the SIGINT/SIGTERM handlers of a run for its lifetime; restores the previous ones.
+class SignalScope {
+ public:
+  SignalScope() {
+    g_signals = 0;
+    struct sigaction sa{};
+    sa.sa_handler = OnSignal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, &old_int_);
+    sigaction(SIGTERM, &sa, &old_term_);
+  }
+  ~SignalScope() {
+    sigaction(SIGINT, &old_int_, nullptr);
+    sigaction(SIGTERM, &old_term_, nullptr);
+  }
+  SignalScope(const SignalScope&) = delete;
+  SignalScope& operator=(const SignalScope&) = delete;
+
+ private:
+  struct sigaction old_int_{}, old_term_{};
+};
+
+int RunCommand(const RunRequest& request, const std::string& program, bool quiet) {
+  try {
+    SignalScope signals;
+    ProgressPrinter printer(quiet, isatty(STDERR_FILENO) != 0);
+    const RunSummary s = RunStudy(request, printer, StopToken{&g_signals});
+    const auto& c = s.counts;
+    const std::string dir = s.dir.string();
+    if (!quiet) {
+      std::cerr << "homeo: " << c.done << " done, " << c.failed << " failed, " << c.pending << " pending\n";
+      if (c.failed > 0) std::cerr << "homeo: see failures with: " << program << " status " << dir << "\n";
+    }
+    if (s.interrupted) {
+      if (!quiet) std::cerr << "homeo: resume with: " << program << " resume " << dir << "\n";
+      return kExitInterrupted;
+    }
+    if (!quiet) {
+      const RunDir rd = RunDir::OpenReadOnly(s.dir);
+      std::cout << "results: " << rd.Results().string() << "\n"
+                << "trajectories: " << rd.Trajectories().string() << "/<key>.h5\n"
+                << "example query:\n  " << program << " query " << dir
+                << " \"SELECT \\\"robot.kind\\\", avg(pred_error), count(*) FROM results GROUP BY 1\"\n";
+    }
+    return c.failed > 0 ? kExitTrialsFailed : kExitOk;
+  } catch (...) {
+    return Fail();
+  }
+}
+
+int PlanCommand(const std::string& spec_path, int rows, std::int64_t max_trials) {
+  try {
+    const Plan plan = PlanStudy(spec_path, max_trials);
+    const Spec& spec = plan.spec;
+    const auto& trials = plan.trials;
+    int points = trials.empty() ? 0 : trials.back().point + 1;
+    std::cout << "study \"" << spec.study.name << "\": " << trials.size() << " trials (" << points
+              << " parameter points x " << spec.study.repetitions << " repetitions), "
+              << spec.study.duration << " s simulated each\n";
+    if (trials.empty()) return kExitOk;
+    // Columns: key, repetition, seed, robot.kind, then every swept path; widths fit the rows shown.
+    std::vector<std::string> header = {"key", "rep", "seed", "robot.kind"};
+    for (const auto& p : trials.front().swept)
+      if (p != "robot.kind") header.push_back(p);
+    std::vector<std::vector<std::string>> table;
+    for (int i = 0; i < rows && i < static_cast<int>(trials.size()); ++i) {
+      const auto& t = trials[static_cast<std::size_t>(i)];
+      std::vector<std::string> row = {t.key, std::to_string(t.repetition), std::to_string(t.seed),
+                                      t.config.robot_kind->name};
+      for (std::size_t c = 4; c < header.size(); ++c) {
+        auto it = t.params.find(header[c]);
+        row.push_back(it == t.params.end() ? "-" : ValueText(it->second));
+      }
+      table.push_back(std::move(row));
+    }
+    std::vector<std::size_t> width(header.size());
+    for (std::size_t c = 0; c < header.size(); ++c) {
+      width[c] = header[c].size();
+      for (const auto& r : table) width[c] = std::max(width[c], r[c].size());
+    }
+    auto print = [&](const std::vector<std::string>& r) {
+      for (std::size_t c = 0; c < r.size(); ++c)
+        std::cout << r[c] << (c + 1 < r.size() ? std::string(width[c] - r[c].size() + 2, ' ') : "\n");
+    };
+    print(header);
+    for (const auto& r : table) print(r);
+    if (static_cast<int>(trials.size()) > rows)
+      std::cout << "... " << trials.size() - static_cast<std::size_t>(rows) << " more (--rows N shows more)\n";
+    return kExitOk;
+  } catch (...) {
+    return Fail();
+  }
+}
+
+int StatusCommand(const std::string& dir) {
+  try {
+    const StatusReport s = ReadStatus(dir);
+    const auto& c = s.counts;
+    std::cout << "study: " << s.study << "\n"
+              << "trials: " << c.total() << "\n  done: " << c.done << "\n  failed: " << c.failed
+              << "\n  pending: " << c.pending << "\n";
+    if (!s.last_failures.empty()) {
+      std::cout << "last failures:\n";
+      for (const auto& f : s.last_failures)
+        std::cout << "  " << f.key << " at step " << f.step << ": " << f.error << "\n";
+    }
+    return kExitOk;
+  } catch (...) {
+    return Fail();
+  }
+}
+
+void CheckFormat(const std::string& format) {
+  if (!IsOutputFormat(format)) throw BadInput("--format must be table, csv or json, not \"" + format + "\"");
+}
+
+int QueryCommand(const std::string& dir, const std::string& sql, const std::string& format) {
+  try {
+    RunDir::OpenReadOnly(dir);
+    CheckFormat(format);
+    PrintTable(QueryRun(dir, sql), format, std::cout);
+    return kExitOk;
+  } catch (...) {
+    return Fail("query: ");
+  }
+}
+
+struct ParetoCommand {
+  std::string dir;
+  ParetoRequest request;
+  std::string format = "table";
+  std::string name;   ///< analysis name in the pareto table (empty: ParetoAnalysisName)
+  bool store = true;  ///< replace this analysis's rows in the pareto table
+};
+
+int ParetoCommandRun(const ParetoCommand& cmd) {
+  try {
+    RunDir dir = RunDir::OpenReadOnly(cmd.dir);
+    CheckFormat(cmd.format);
+    const ParetoResult r = ComputeParetoOf(dir, cmd.request);
+    PrintPareto(r, cmd.format, std::cout);
+    if (cmd.format == "csv" && !r.request.reference.empty()) {
+      std::cerr << "reference:";
+      for (std::size_t k = 0; k < r.request.reference.size(); ++k)
+        std::cerr << " " << r.request.objectives[k].name << " " << JsonNumber(r.request.reference[k]);
+      std::cerr << (r.derived_reference ? " (derived)\n" : "\n");
+    }
+    if (!cmd.store) return kExitOk;
+    const std::string name = cmd.name.empty() ? ParetoAnalysisName(r) : cmd.name;
+    const std::size_t rows = StorePareto(dir, r, name);
+    if (cmd.format == "table")
+      std::cout << "\nstored in table pareto as analysis \"" << name << "\" (" << rows << " rows)\n";
+    return kExitOk;
+  } catch (...) {
+    return Fail("pareto: ");
+  }
+}
+
+class ReportPrinter final : public ReportObserver {
+ public:
+  explicit ReportPrinter(bool quiet) : quiet_(quiet) {}
+  void Plot(int index, int count, const PlotSpec& p) override {
+    if (!quiet_) std::cerr << "report: plot " << index << "/" << count << ": " << p.kind << " " << p.y[0] << "\n";
+  }
+  void Problem(int index, const std::string& title, const std::string& why, bool fatal) override {
+    std::cerr << (fatal ? "error" : "note") << ": report: plot " << index << " (" << title << "): " << why << "\n";
+  }
+
+ private:
+  bool quiet_;
+};
+
+int ReportCommand(const ReportOptions& opt, bool quiet) {
+  try {
+    ReportPrinter printer(quiet);
+    const ReportSummary s = WriteReport(opt, printer);
+    if (!quiet) std::cerr << "report: " << s.drawn << " of " << s.figures << " plots drawn\n";
+    std::cout << s.index.string() << "\n" << s.markdown.string() << "\n";
+    if (!s.gnuplot_error.empty()) {
+      std::cerr << "error: report: " << s.gnuplot_error << "\n";
+      return Finish(kExitError);
+    }
+    return s.bad ? kExitBadInput : kExitOk;
+  } catch (...) {
+    return Fail("report: ", true);
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // A write past a file-size limit fails with EFBIG (a clean storage error) instead of killing us.
+  std::signal(SIGXFSZ, SIG_IGN);
+  if (argc < 2) {
+    std::cerr << kUsage;
+    return kExitBadInput;
+  }
+  const std::string cmd = argv[1];
+  const std::vector<std::string> args(argv + 2, argv + argc);
+  if (cmd == "--help" || cmd == "-h" || cmd == "help") {
+    std::cout << kUsage;
+    return kExitOk;
+  }
+  int code = kExitOk;
+  po::variables_map vm;
+  po::positional_options_description pos;
+  try {
+    if (cmd == "run" || cmd == "resume") {
+      const bool resume = cmd == "resume";
+      po::options_description d(cmd + " options");
+      RunRequest o;
+      bool quiet = false;
+      if (resume)
+        d.add_options()("dir", po::value(&o.out_dir)->required(), "run directory");
+      else
+        d.add_options()("spec", po::value(&o.spec_path)->required(), "study spec (TOML)")(
+            "out,o", po::value(&o.out_dir), "run directory (default runs/<study name>)");
+      d.add_options()("threads,j", po::value(&o.threads)->default_value(0), "worker threads (0: all cores)")
+          ("max-trials", po::value(&o.max_trials)->default_value(100000), "refuse larger sweeps")
+          ("retry-failed", po::bool_switch(&o.retry_failed), "run failed trials again")
+          ("grace", po::value(&o.grace_seconds)->default_value(10.0),
+           "after SIGINT/SIGTERM, seconds running trials may take to finish before they are left pending")
+          ("quiet,q", po::bool_switch(&quiet), "no progress output");
+      pos.add(resume ? "dir" : "spec", 1);
+      if (!Parse(args, d, pos, vm,
+                 resume ? "homeo resume DIR [--threads N]" : "homeo run SPEC [--threads N] [--out DIR]", code))
+        return code;
+      if (o.threads < 0) return Usage("--threads must be >= 0");
+      if (!(o.grace_seconds >= 0)) return Usage("--grace must be >= 0");
+      if (resume) {
+        try {
+          o.spec_path = RunDir::OpenReadOnly(o.out_dir).SpecFile().string();
+        } catch (...) {
+          return Fail();
+        }
+      }
+      return RunCommand(o, argv[0], quiet);
+    }
+    if (cmd == "plan") {
+      po::options_description d("plan options");
+      std::string spec;
+      int rows = 20;
+      std::int64_t max_trials = 100000;
+      d.add_options()("spec", po::value(&spec)->required(), "study spec (TOML)")
+          ("rows,n", po::value(&rows)->default_value(20), "rows to print")
+          ("max-trials", po::value(&max_trials)->default_value(100000), "refuse larger sweeps");
+      pos.add("spec", 1);
+      if (!Parse(args, d, pos, vm, "homeo plan SPEC [--rows N]", code)) return code;
+      return PlanCommand(spec, rows, max_trials);
+    }
+    if (cmd == "status") {
+      po::options_description d("status options");
+      std::string dir;
+      d.add_options()("dir", po::value(&dir)->required(), "run directory");
+      pos.add("dir", 1);
+      if (!Parse(args, d, pos, vm, "homeo status DIR", code)) return code;
+      return StatusCommand(dir);
+    }
+    if (cmd == "query") {
+      // SQL that starts with a comment ("-- ...") is not an option: a leading space keeps the
+      // parser from reading it as one, and is taken off again below.
+      std::vector<std::string> qargs = args;
+      for (auto& a : qargs)
+        if (a.rfind("--", 0) == 0 && a.find_first_of(" \t\n") != std::string::npos) a = " " + a;
+      po::options_description d("query options");
+      std::string dir, sql, format = "table";
+      d.add_options()("dir", po::value(&dir)->required(), "run directory")
+          ("sql", po::value(&sql)->required(), "one SQL statement (read-only)")
+          ("format,f", po::value(&format)->default_value("table"), "table, csv or json");
+      pos.add("dir", 1).add("sql", 1);
+      if (!Parse(qargs, d, pos, vm, "homeo query DIR \"SQL\" [--format table|csv|json]", code)) return code;
+      if (sql.rfind(" --", 0) == 0) sql.erase(0, 1);
+      return QueryCommand(dir, sql, format);
+    }
+    if (cmd == "pareto") {
+      po::options_description d("pareto options");
+      ParetoCommand c;
+      std::vector<std::string> maxes, mins;
+      std::string by, over, ref;
+      d.add_options()("dir", po::value(&c.dir)->required(), "run directory")
+          ("max", po::value(&maxes)->composing(), "objective to maximise (a metric; repeat or comma-separate)")
+          ("min", po::value(&mins)->composing(), "objective to minimise")
+          ("by", po::value(&by), "parameters whose values split the points into groups, one front each (comma-separated)")
+          ("over", po::value(&over), "parameters that make a point (default: every parameter the spec sweeps that takes "
+                                     "two values among the trials with every objective, except --by)")
+          ("ref", po::value(&ref), "reference point for the hypervolume, one value per objective in the order given "
+                                   "(default: derived, 10 % of the range beyond the worst point)")
+          ("where", po::value(&c.request.where), "only trials for which this SQL condition on the results view holds")
+          ("format,f", po::value(&c.format)->default_value("table"), "table, csv or json")
+          ("name", po::value(&c.name), "name of this analysis in the pareto table (default: its description)")
+          ("no-store", "do not store the fronts in the pareto table (leaves results.sqlite untouched)");
+      pos.add("dir", 1);
+      if (!Parse(args, d, pos, vm,
+                 "homeo pareto DIR --max coverage --min pred_error [--by P,...] [--over P,...] [--ref A,B] "
+                 "[--format table|csv|json]",
+                 code))
+        return code;
+      c.request.objectives = ObjectivesInOrder(args);
+      if (c.request.objectives.empty()) return Usage("pareto needs at least one objective: --max NAME or --min NAME");
+      c.request.by = SplitList(by);
+      c.request.over = SplitList(over);
+      for (const auto& v : SplitList(ref)) {
+        std::size_t used = 0;
+        double x = 0;
+        try {
+          x = std::stod(v, &used);
+        } catch (const std::exception&) {
+        }
+        if (used != v.size() || !std::isfinite(x)) return Usage("--ref: \"" + v + "\" is not a number");
+        c.request.reference.push_back(x);
+      }
+      c.store = !vm.count("no-store");
+      return ParetoCommandRun(c);
+    }
+    if (cmd == "report") {
+      po::options_description d("report options");
+      ReportOptions o;
+      bool quiet = false;
+      d.add_options()("dir", po::value(&o.dir)->required(), "run directory")
+          ("out,o", po::value(&o.out), "output directory (default DIR/report)")
+          ("gnuplot", po::value(&o.gnuplot)->default_value("gnuplot"), "the gnuplot program")
+          ("quiet,q", po::bool_switch(&quiet), "no progress output");
+      pos.add("dir", 1);
+      if (!Parse(args, d, pos, vm,
+                 "homeo report DIR [--out DIR/report]\n\n"
+                 "Writes index.html and report.md with the plots the spec declares ([[report.plot]], docs/spec.md)\n"
+                 "or the defaults after the thesis's figures; each plot's .dat, .gp and .svg go to OUT/plots.",
+                 code))
+        return code;
+      return ReportCommand(o, quiet);
+    }
+    if (cmd == "bench") {
+      po::options_description d("bench options");
+      double seconds = 1.0;
+      std::string filter;
+      d.add_options()("seconds,s", po::value(&seconds)->default_value(1.0), "measuring time per row")
+          ("filter", po::value(&filter), "only rows whose name contains this text");
+      if (!Parse(args, d, pos, vm, "homeo bench [--seconds S] [--filter TEXT]", code)) return code;
+      if (!(seconds > 0)) return Usage("--seconds must be > 0");
+      return RunBench(seconds, filter);
+    }
+    if (cmd == "spec-doc") {
+      po::options_description d("spec-doc options");
+      if (!Parse(args, d, pos, vm, "homeo spec-doc", code)) return code;
+      std::cout << SpecReferenceMarkdown();
+      return kExitOk;
+    }
+    if (cmd == "version" || cmd == "--version") {
+      homeo::robots::InitPhysics();
+      std::cout << "homeo " << homeo::Version() << " (" << homeo::GitCommit() << ", " << homeo::ModelVersion() << ")\n"
+                << "ODE " << homeo::robots::PhysicsConfiguration() << "\n"
+                << "HDF5 " << homeo::data::Hdf5Version() << "\nSQLite " << homeo::data::ResultsDb::Version() << "\n";
+      return kExitOk;
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitError;
+  }
+  return Usage("unknown command \"" + cmd + "\"");
+}

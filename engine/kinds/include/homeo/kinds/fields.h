@@ -1,0 +1,99 @@
+#pragma once
+// Parameter values and field definitions: the vocabulary shared by the table of kinds, the spec
+// parser and the plan. Each parameter struct has one visitor (next to its kind's registration)
+// that names its fields with type, range, unit and meaning; the archives below read it to list
+// the fields with their defaults (FieldCollector) or to write resolved values in (FieldBinder),
+// so a field is described exactly once.
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <variant>
+#include <vector>
+
+namespace homeo::engine {
+
+/// A parameter value: bool, integer, real or string.
+using Value = std::variant<bool, std::int64_t, double, std::string>;
+
+/// A fully resolved parameter set: every applicable field with its value, sorted by path.
+using ParamSet = std::map<std::string, Value>;
+
+/// Canonical text of a value (used for keys, JSON and display). Reals: the shortest text that
+/// reads back to the same double, plain for magnitudes in [1e-4, 1e15), exponent otherwise.
+std::string ValueText(const Value& v);
+
+enum class FieldType { kBool, kInt, kReal, kString, kChoice };
+
+/// One spec key.
+struct FieldDef {
+  std::string path;         ///< full path, e.g. "robot.alpha"
+  FieldType type;
+  Value default_value;
+  double min = 0, max = 0;  ///< inclusive range for int/real
+  bool has_range = false;
+  std::vector<std::string> choices;  ///< for kChoice
+  std::string kind;         ///< the section kind it belongs to ("" = every kind)
+  std::string unit;
+  std::string doc;
+};
+
+/// Archive that lists a parameter struct's fields with its default values.
+struct FieldCollector {
+  std::string prefix, kind;
+  std::vector<FieldDef>* out;
+  void Real(const char* name, double& ref, double lo, double hi, const char* unit, const char* doc) {
+    out->push_back({prefix + name, FieldType::kReal, Value{ref}, lo, hi, true, {}, kind, unit, doc});
+  }
+  void Int(const char* name, int& ref, double lo, double hi, const char* unit, const char* doc) {
+    out->push_back({prefix + name, FieldType::kInt, Value{std::int64_t{ref}}, lo, hi, true, {}, kind, unit, doc});
+  }
+  void Bool(const char* name, bool& ref, const char* doc) {
+    out->push_back({prefix + name, FieldType::kBool, Value{ref}, 0, 0, false, {}, kind, "", doc});
+  }
+};
+
+/// Archive that writes the resolved values of a parameter set into a parameter struct (fields
+/// absent from the set keep the struct's defaults).
+struct FieldBinder {
+  std::string prefix;
+  const ParamSet* params;
+  const Value* Find(const char* name) const {
+    auto it = params->find(prefix + name);
+    return it == params->end() ? nullptr : &it->second;
+  }
+  void Real(const char* name, double& ref, double, double, const char*, const char*) {
+    if (const Value* v = Find(name)) {
+      if (auto d = std::get_if<double>(v)) ref = *d;
+      if (auto i = std::get_if<std::int64_t>(v)) ref = static_cast<double>(*i);
+    }
+  }
+  void Int(const char* name, int& ref, double, double, const char*, const char*) {
+    if (const Value* v = Find(name))
+      if (auto i = std::get_if<std::int64_t>(v)) ref = static_cast<int>(*i);
+  }
+  void Bool(const char* name, bool& ref, const char*) {
+    if (const Value* v = Find(name))
+      if (auto b = std::get_if<bool>(v)) ref = *b;
+  }
+};
+
+/// The fields of parameter struct P under `prefix` for section kind `kind`, read from `visit`.
+template <class P, class F>
+std::vector<FieldDef> CollectFields(const std::string& prefix, const std::string& kind, F visit) {
+  std::vector<FieldDef> out;
+  P p{};
+  FieldCollector c{prefix, kind, &out};
+  visit(c, p);
+  return out;
+}
+
+/// P with the values of `params` under `prefix` written in by `visit`, starting from `init`.
+template <class P, class F>
+P BindFields(const ParamSet& params, const std::string& prefix, F visit, P init = P{}) {
+  FieldBinder b{prefix, &params};
+  visit(b, init);
+  return init;
+}
+
+}  // namespace homeo::engine

@@ -1,0 +1,37 @@
+#pragma once
+// What every robot in the arena shares (thesis Ch. 4): the terrain's fields, the planar metrics
+// (coverage, path length, mean speed) and the coverage grid. Private to the kinds library.
+
+#include <algorithm>
+
+#include "homeo/analysis/metrics.h"
+#include "homeo/kinds/registry.h"
+#include "homeo/robots/terrain.h"
+
+namespace homeo::engine::kinds {
+
+template <class V>
+void VisitTerrain(V& v, robots::TerrainParams& p) {
+  v.Real("terrain.difficulty", p.difficulty, 0, 1, "",
+         "terrain difficulty α: bump height = α·bump_height (0: flat; 1: steepest, still traversable)");
+  v.Real("terrain.bump_height", p.bump_height, 0, 0.5, "m", "peak height of the bumps at α = 1");
+  v.Real("terrain.bump_spacing", p.bump_spacing, 0.5, 20, "m",
+         "distance between bump peaks; the flat channels between them run along x and y");
+  v.Real("terrain.arena_size", p.arena_size, 4, 400, "m",
+         "side of the walled square arena; the coverage grid's cells are twice the robot's diameter "
+         "(20×20 by default)");
+}
+
+/// The coverage grid of a robot of this diameter in this arena (cell side twice the diameter).
+inline CoverageGrid ArenaGrid(const robots::TerrainParams& t, double diameter) {
+  return {t.arena_size / 2, robots::CoverageCells(t, diameter)};
+}
+
+/// Thesis Sec 4.5.1: coverage (percent of grid cells visited by the body centre), path length in
+/// the plane (m) and mean planar speed (m/s), from the "pose" dataset's x and y.
+MetricDef PlanarMetrics(const CoverageGrid& grid);
+
+/// The mean of |state[column]| (abs) or of state[column], as a metric named `name`.
+MetricDef MeanOfState(const std::string& name, const std::string& dataset, const std::string& column, bool abs);
+
+}  // namespace homeo::engine::kinds

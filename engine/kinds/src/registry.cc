@@ -1,0 +1,138 @@
+#include "homeo/kinds/registry.h"
+
+#include <algorithm>
+#include <atomic>
+#include <mutex>
+#include <stdexcept>
+
+namespace homeo::engine {
+
+// ---- The built-in kinds: one line each, in the order the docs and the defaults list them. ----
+#define HOMEO_ROBOT_KINDS(X) X(Toy1d) X(Pendulum) X(Rover) X(Sphere) X(Hexapod)
+#define HOMEO_CONTROLLER_KINDS(X) X(Homeokinetic) X(Noise) X(Curiosity)
+#define HOMEO_MODEL_KINDS(X) X(Linear) X(Rls) X(Lwr) X(Esn) X(Rtrl)
+
+namespace kinds {
+#define HOMEO_ROBOT(Name) RobotKind Name##RobotKind();
+#define HOMEO_CONTROLLER(Name) ControllerKind Name##ControllerKind();
+#define HOMEO_MODEL(Name) ModelKind Name##ModelKind();
+HOMEO_ROBOT_KINDS(HOMEO_ROBOT)
+HOMEO_CONTROLLER_KINDS(HOMEO_CONTROLLER)
+HOMEO_MODEL_KINDS(HOMEO_MODEL)
+#undef HOMEO_ROBOT
+#undef HOMEO_CONTROLLER
+#undef HOMEO_MODEL
+}  // namespace kinds
+
+namespace {
+
+std::atomic<std::uint64_t> g_generation{1};
+
+/// One section's kinds: built-in ones first, then registered ones; guarded by a mutex so a
+/// registration can happen while another thread reads (readers get shared_ptr copies).
+template <class K>
+class Table {
+ public:
+  explicit Table(std::vector<K> builtin) {
+    for (auto& k : builtin) kinds_.push_back(std::make_shared<const K>(std::move(k)));
+  }
+  std::vector<std::shared_ptr<const K>> All() const {
+    std::lock_guard<std::mutex> g(mu_);
+    return kinds_;
+  }
+  std::shared_ptr<const K> Find(const std::string& name) const {
+    std::lock_guard<std::mutex> g(mu_);
+    for (const auto& k : kinds_)
+      if (k->name == name) return k;
+    return nullptr;
+  }
+  KindRegistration Add(K kind) {
+    std::lock_guard<std::mutex> g(mu_);
+    for (const auto& k : kinds_)
+      if (k->name == kind.name) throw std::logic_error("kind \"" + kind.name + "\" is registered already");
+    auto p = std::make_shared<const K>(std::move(kind));
+    kinds_.push_back(p);
+    ++g_generation;
+    return KindRegistration([this, p] {
+      std::lock_guard<std::mutex> g2(mu_);
+      kinds_.erase(std::remove(kinds_.begin(), kinds_.end(), p), kinds_.end());
+      ++g_generation;
+    });
+  }
+
+ private:
+  mutable std::mutex mu_;
+  std::vector<std::shared_ptr<const K>> kinds_;
+};
+
+Table<RobotKind>& Robots() {
+#define HOMEO_ROBOT(Name) kinds::Name##RobotKind(),
+  static Table<RobotKind> t({HOMEO_ROBOT_KINDS(HOMEO_ROBOT)});
+#undef HOMEO_ROBOT
+  return t;
+}
+Table<ControllerKind>& Controllers() {
+#define HOMEO_CONTROLLER(Name) kinds::Name##ControllerKind(),
+  static Table<ControllerKind> t({HOMEO_CONTROLLER_KINDS(HOMEO_CONTROLLER)});
+#undef HOMEO_CONTROLLER
+  return t;
+}
+Table<ModelKind>& Models() {
+#define HOMEO_MODEL(Name) kinds::Name##ModelKind(),
+  static Table<ModelKind> t({HOMEO_MODEL_KINDS(HOMEO_MODEL)});
+#undef HOMEO_MODEL
+  return t;
+}
+
+}  // namespace
+
+StateLayout::StateLayout(std::vector<robots::StateGroup> groups) : groups_(std::move(groups)) {
+  for (const auto& g : groups_) size_ += static_cast<Eigen::Index>(g.columns.size());
+}
+
+Eigen::Index StateLayout::Column(const std::string& dataset, const std::string& column) const {
+  Eigen::Index offset = 0;
+  for (const auto& g : groups_) {
+    if (g.dataset == dataset)
+      for (std::size_t c = 0; c < g.columns.size(); ++c)
+        if (g.columns[c] == column) return offset + static_cast<Eigen::Index>(c);
+    offset += static_cast<Eigen::Index>(g.columns.size());
+  }
+  throw std::logic_error("the world records no column \"" + column + "\" in \"" + dataset + "\"");
+}
+
+Eigen::Index StateLayout::Column(const std::string& dataset) const {
+  Eigen::Index offset = 0;
+  for (const auto& g : groups_) {
+    if (g.dataset == dataset && g.columns.size() == 1) return offset;
+    offset += static_cast<Eigen::Index>(g.columns.size());
+  }
+  throw std::logic_error("the world records no one-column dataset \"" + dataset + "\"");
+}
+
+std::vector<std::string> RobotKind::MetricNames() const {
+  std::vector<std::string> out;
+  for (const auto& d : bind(ParamSet{})->Metrics()) out.insert(out.end(), d.names.begin(), d.names.end());
+  return out;
+}
+
+std::vector<std::string> MetricNames(const RobotKind& kind) {
+  std::vector<std::string> out = {"pred_error"};
+  for (auto& m : kind.MetricNames()) out.push_back(std::move(m));
+  return out;
+}
+
+std::vector<std::shared_ptr<const RobotKind>> RobotKinds() { return Robots().All(); }
+std::vector<std::shared_ptr<const ControllerKind>> ControllerKinds() { return Controllers().All(); }
+std::vector<std::shared_ptr<const ModelKind>> ModelKinds() { return Models().All(); }
+std::shared_ptr<const RobotKind> FindRobotKind(const std::string& name) { return Robots().Find(name); }
+std::shared_ptr<const ControllerKind> FindControllerKind(const std::string& name) {
+  return Controllers().Find(name);
+}
+std::shared_ptr<const ModelKind> FindModelKind(const std::string& name) { return Models().Find(name); }
+std::uint64_t RegistryGeneration() { return g_generation.load(); }
+KindRegistration RegisterRobotKind(RobotKind kind) { return Robots().Add(std::move(kind)); }
+KindRegistration RegisterControllerKind(ControllerKind kind) { return Controllers().Add(std::move(kind)); }
+KindRegistration RegisterModelKind(ModelKind kind) { return Models().Add(std::move(kind)); }
+
+}  // namespace homeo::engine

@@ -1,0 +1,1033 @@
+#include "homeo/report/report.h"
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <limits>
+#include <map>
+#include <optional>
+#include <set>
+#include <sstream>
+
+#include "homeo/analysis/metrics.h"
+#include "homeo/analysis/pareto.h"
+#include "homeo/data/results_db.h"
+#include "homeo/data/storage_error.h"
+#include "homeo/data/trajectory_file.h"
+#include "homeo/core/build_info.h"
+#include "homeo/report/pareto.h"
+#include "homeo/report/table_format.h"
+#include "homeo/robots/physics.h"
+#include "homeo/run/run_dir.h"
+
+namespace fs = std::filesystem;
+
+namespace homeo::engine {
+namespace {
+
+using Table = data::ResultsDb::Table;
+
+/// A figure of the report: one or more SVG panels drawn from one data file and script.
+struct Figure {
+  std::string title, caption;
+  std::vector<std::string> panels;  ///< SVG file names (relative to the plots directory)
+  std::vector<std::string> panel_titles;
+  std::string data, script;         ///< file names in the plots directory
+  std::string error;                ///< why it could not be drawn (then no panels)
+  bool declared = false;            ///< from the spec (its failure is the user's input)
+  bool no_data = false;             ///< the error is only that there is nothing to draw yet
+  std::vector<std::string> table_md, table_html;  ///< an optional table under the figure
+};
+
+std::string Num(double v) { return JsonNumber(v); }
+
+/// A plot with nothing to draw yet (no done trial, no value): a note, not the spec's fault.
+class NoData : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+
+/// A single-quoted gnuplot string (its only escape is '' for ').
+std::string Gp(const std::string& s) {
+  std::string o = "'";
+  for (char c : s) {
+    if (c == '\'') o += "''";
+    else if (c == '\n' || c == '\r') o += ' ';
+    else o += c;
+  }
+  return o + "'";
+}
+
+
+/// Markdown text: HTML's special characters as entities (Markdown passes raw HTML through),
+/// pipes and brackets escaped, no newlines.
+std::string Md(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    if (c == '|' || c == '[' || c == ']' || c == '*' || c == '_' || c == '`') o += std::string("\\") + c;
+    else if (c == '&') o += "&amp;";
+    else if (c == '<') o += "&lt;";
+    else if (c == '>') o += "&gt;";
+    else if (c == '\n') o += ' ';
+    else o += c;
+  }
+  return o;
+}
+
+std::string Slug(const std::string& s) {
+  std::string o;
+  for (unsigned char c : s) o += std::isalnum(c) ? static_cast<char>(std::tolower(c)) : '-';
+  std::string r;
+  for (char c : o)
+    if (!(c == '-' && (r.empty() || r.back() == '-'))) r += c;
+  while (!r.empty() && r.back() == '-') r.pop_back();
+  return r.substr(0, 40);
+}
+
+/// The done trials a plot reads: the results view plus the trial's point index and trajectory.
+Table ReadTrials(data::ResultsDb& db, const std::string& where) {
+  std::string sql =
+      "SELECT (SELECT point FROM trials WHERE trials.key = results.key) AS \"__point\", "
+      "(SELECT trajectory FROM trials WHERE trials.key = results.key) AS \"__trajectory\", * "
+      "FROM results WHERE status = 'done'";
+  if (!where.empty()) {
+    CheckSqlCondition(where);
+    sql += " AND (" + where + ")";
+  }
+  return db.Query(sql);
+}
+
+int Col(const Table& t, const std::string& name) {
+  for (std::size_t i = 0; i < t.columns.size(); ++i)
+    if (t.columns[i] == name) return static_cast<int>(i);
+  return -1;
+}
+
+std::optional<double> NumberAt(const Table& t, std::size_t r, int c) {
+  if (c < 0) return std::nullopt;
+  const char k = t.kinds[r][static_cast<std::size_t>(c)];
+  if (k != 'i' && k != 'r') return std::nullopt;
+  return std::stod(*t.rows[r][static_cast<std::size_t>(c)]);
+}
+
+std::string TextAt(const Table& t, std::size_t r, int c) {
+  if (c < 0) return "";
+  const auto& v = t.rows[r][static_cast<std::size_t>(c)];
+  return v ? *v : "NULL";
+}
+
+/// "model.kind = esn, robot.kind = rover" for row r (empty without group columns).
+std::string GroupOf(const Table& t, std::size_t r, const std::vector<std::string>& group) {
+  std::vector<std::string> parts;
+  for (const auto& g : group) parts.push_back(g + " = " + TextAt(t, r, Col(t, g)));
+  return Join(parts, ", ");
+}
+
+/// Groups in order of first appearance.
+struct Groups {
+  std::vector<std::string> labels;
+  std::map<std::string, std::size_t> index;
+  std::size_t Of(const std::string& label) {
+    auto [it, added] = index.try_emplace(label, labels.size());
+    if (added) labels.push_back(label);
+    return it->second;
+  }
+};
+
+double Aggregate(std::vector<double> v, const std::string& how) {
+  if (how == "median") {
+    std::sort(v.begin(), v.end());
+    const std::size_t n = v.size();
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+  }
+  return analysis::Summarise(v).mean;
+}
+
+/// An axis of parameter values: numeric if every value is, else categorical positions 0, 1, ...
+struct Axis {
+  bool numeric = true;
+  std::vector<std::string> labels;  ///< categorical: value texts in order of appearance
+  std::map<std::string, double> position;
+};
+
+Axis MakeAxis(const Table& t, int c, bool sort_numeric = false) {
+  Axis a;
+  std::vector<std::pair<double, std::string>> seen;
+  std::set<std::string> have;
+  for (std::size_t r = 0; r < t.rows.size(); ++r) {
+    if (t.kinds[r][static_cast<std::size_t>(c)] == 'n') continue;  // rows without an x are not drawn
+    const std::string s = TextAt(t, r, c);
+    if (!have.insert(s).second) continue;
+    const auto v = NumberAt(t, r, c);
+    if (!v) a.numeric = false;
+    seen.push_back({v.value_or(0), s});
+  }
+  if (sort_numeric && a.numeric) std::sort(seen.begin(), seen.end());
+  for (std::size_t i = 0; i < seen.size(); ++i) {
+    a.labels.push_back(seen[i].second);
+    a.position[seen[i].second] = a.numeric ? seen[i].first : static_cast<double>(i);
+  }
+  return a;
+}
+
+std::string Tics(const Axis& a, const char* axis) {
+  if (a.numeric) return "";
+  std::string s = std::string("set ") + axis + "tics (";
+  for (std::size_t i = 0; i < a.labels.size(); ++i) s += (i ? ", " : "") + Gp(a.labels[i]) + " " + std::to_string(i);
+  return s + ")\n";
+}
+
+class Drawer {
+ public:
+  /// `trials`: the run's plan by key (for the parameters behind a path plot's coverage cells).
+  Drawer(data::ResultsDb& db, fs::path plots, std::string run_dir, const Spec& spec,
+         const std::map<std::string, Trial>& trials)
+      : db_(db), plots_(std::move(plots)), run_dir_(std::move(run_dir)), spec_(spec), trials_(trials) {}
+
+  /// The done trials under `where`, read once per distinct condition.
+  const Table& Trials(const std::string& where) {
+    auto it = tables_.find(where);
+    if (it == tables_.end()) it = tables_.emplace(where, ReadTrials(db_, where)).first;
+    return it->second;
+  }
+
+  Figure Draw(const PlotSpec& p, int number) {
+    Figure f;
+    f.declared = false;
+    f.title = p.title.empty() ? DefaultTitle(p) : p.title;
+    base_ = (number < 10 ? "0" : "") + std::to_string(number) + "-" + p.kind + "-" + Slug(p.y[0] + (p.z.empty() ? "" : "-" + p.z));
+    f.data = base_ + ".dat";
+    f.script = base_ + ".gp";
+    try {
+      if (p.kind == "line" || p.kind == "scatter") Line(p, f);
+      else if (p.kind == "pareto") Pareto(p, f);
+      else if (p.kind == "heatmap") Heatmap(p, f);
+      else Path(p, f);
+    } catch (const NoData& e) {
+      f.error = e.what();
+      f.no_data = true;
+      f.panels.clear();
+    } catch (const std::exception& e) {
+      f.error = e.what();
+      f.panels.clear();
+    }
+    return f;
+  }
+
+ private:
+  static std::string DefaultTitle(const PlotSpec& p) {
+    if (p.kind == "heatmap") return p.z + " over " + p.x + " and " + p.y[0];
+    if (p.kind == "path") return Join(p.y, ", ") + " against " + p.x;
+    if (p.kind == "pareto") return "Pareto fronts: " + p.y[0] + " against " + p.x;
+    return p.y[0] + " against " + p.x;
+  }
+
+  std::string Header(const PlotSpec& p, const std::string& svg, const std::string& title, int w = 720, int h = 460) {
+    std::string s = "set terminal svg size " + std::to_string(w) + "," + std::to_string(h) +
+                    " dynamic noenhanced font 'sans,11' background rgb 'white'\n";
+    s += "set output " + Gp(svg) + "\nset datafile separator '\\t'\nset datafile missing 'NaN'\nset grid\n";
+    s += "set key below\nset format x '%.3g'\nset format y '%.3g'\nset title " + Gp(title) + "\n";
+    s += "set xlabel " + Gp(p.x) + "\nset ylabel " + Gp(p.y.size() == 1 ? p.y[0] : "") + "\n";
+    if (p.log_x) s += "set logscale x\n";
+    if (p.log_y) s += "set logscale y\n";
+    return s;
+  }
+
+  void Write(const std::string& name, const std::string& text) {
+    std::ofstream out(plots_ / name, std::ios::binary);
+    out << text;
+    if (!out) throw data::StorageError("cannot write " + (plots_ / name).string());
+  }
+
+  static const Table& Need(const Table& t, const std::string& what) {
+    if (t.rows.empty()) throw NoData("no done trials" + (what.empty() ? "" : " match " + what));
+    return t;
+  }
+
+  void RequireColumn(const Table& t, const std::string& c) {
+    if (Col(t, c) < 0) throw std::runtime_error("this run has no column \"" + c + "\"");
+  }
+
+  void Line(const PlotSpec& p, Figure& f) {
+    const Table& t = Need(Trials(p.where), p.where);
+    RequireColumn(t, p.x);
+    RequireColumn(t, p.y[0]);
+    for (const auto& g : p.group) RequireColumn(t, g);
+    const int xc = Col(t, p.x), yc = Col(t, p.y[0]), pc = Col(t, "__point");
+    const Axis ax = MakeAxis(t, xc, true);
+    Groups groups;
+    // group → x label → values (line: over repetitions and other parameters; scatter: per point)
+    std::vector<std::map<std::string, std::vector<double>>> byx;
+    std::vector<std::map<std::string, std::pair<std::vector<double>, std::vector<double>>>> bypoint;
+    const bool scatter = p.kind == "scatter";
+    for (std::size_t r = 0; r < t.rows.size(); ++r) {
+      const auto y = NumberAt(t, r, yc);
+      const std::size_t g = groups.Of(GroupOf(t, r, p.group));
+      if (byx.size() <= g) byx.resize(g + 1), bypoint.resize(g + 1);
+      if (!y || t.kinds[r][static_cast<std::size_t>(xc)] == 'n') continue;
+      if (scatter) {
+        const auto x = NumberAt(t, r, xc);
+        if (!x) continue;
+        const std::string key = p.aggregate == "none" ? std::to_string(r) : TextAt(t, r, pc);
+        bypoint[g][key].first.push_back(*x);
+        bypoint[g][key].second.push_back(*y);
+      } else {
+        byx[g][TextAt(t, r, xc)].push_back(*y);
+      }
+    }
+    std::ostringstream dat;
+    dat << "# " << p.x << "\t" << p.y[0] << (scatter ? "" : "\tci95\tn") << "\n";
+    std::string plot;
+    std::size_t blocks = 0, values = 0;
+    for (std::size_t g = 0; g < groups.labels.size(); ++g) {
+      std::vector<std::pair<double, std::string>> rows;
+      if (scatter) {
+        for (const auto& [key, xy] : bypoint[g])
+          rows.push_back({Aggregate(xy.first, p.aggregate), Num(Aggregate(xy.second, p.aggregate))});
+      } else {
+        for (const auto& [label, ys] : byx[g]) {
+          const double x = ax.position.at(label);
+          if (p.aggregate == "none") {
+            for (double y : ys) rows.push_back({x, Num(y) + "\t0\t1"});
+          } else {
+            const auto s = analysis::Summarise(ys);
+            rows.push_back({x, Num(Aggregate(ys, p.aggregate)) + "\t" + Num(s.ci95) + "\t" + std::to_string(s.n)});
+          }
+        }
+      }
+      if (rows.empty()) continue;
+      std::stable_sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+      dat << "# " << (groups.labels[g].empty() ? "all" : groups.labels[g]) << "\n";
+      for (const auto& [x, rest] : rows) dat << Num(x) << "\t" << rest << "\n";
+      dat << "\n\n";
+      values += rows.size();
+      const std::string title = groups.labels[g].empty() ? (scatter ? "trials" : p.aggregate) : groups.labels[g];
+      const std::string style = scatter ? "using 1:2 with points pt 7 ps 0.7"
+                                : p.aggregate == "none" ? "using 1:2 with points pt 7 ps 0.6"
+                                                        : "using 1:2:3 with yerrorlines pt 7 ps 0.6";
+      plot += (plot.empty() ? "plot " : ", \\\n     ") + Gp(f.data) + " index " + std::to_string(blocks) + " " + style +
+              " title " + Gp(title);
+      ++blocks;
+    }
+    if (!values) throw NoData("no done trial has a value of " + p.y[0] + (scatter ? " and " + p.x : ""));
+    Write(f.data, dat.str());
+    const std::string svg = base_ + ".svg";
+    const bool categorical = !scatter && !ax.numeric;
+    Write(f.script, Header(p, svg, f.title) + (categorical ? Tics(ax, "x") + "set xrange [-0.5:" + std::to_string(ax.labels.size() - 0.5) + "]\n" : "") + plot + "\n");
+    f.panels.push_back(svg);
+    f.caption = std::string(scatter ? (p.aggregate == "none" ? "one point per trial" : "one point per parameter point (" + p.aggregate + " of its repetitions)")
+                                    : p.aggregate == "none" ? "every trial" : p.aggregate + " over the done trials at each x (error bars: 95 % confidence interval of the mean)") +
+                "; " + std::to_string(t.rows.size()) + " done trials" + (p.where.empty() ? "" : " where " + p.where) + ".";
+  }
+
+  void Pareto(const PlotSpec& p, Figure& f) {
+    ParetoRequest req;
+    req.objectives = {{p.x, p.x_sense == "max" ? 1 : -1}, {p.y[0], p.y_sense == "max" ? 1 : -1}};
+    req.by = p.group;
+    req.where = p.where;
+    const ParetoResult r = ComputePareto(db_, req);
+    if (r.groups.empty()) throw NoData("no done trial has values of both " + p.x + " and " + p.y[0]);
+    std::ostringstream dat;
+    dat << "# " << p.x << "\t" << p.y[0] << "\trank\n";
+    std::string plot;
+    const std::string hdr_over = Join(r.request.over, ", ");
+    f.table_md.push_back("| group | " + Md(hdr_over) + " | " + Md(p.x) + " | " + Md(p.y[0]) + " | trials |");
+    f.table_md.push_back("|---|---|---|---|---|");
+    f.table_html.push_back("<tr><th>group</th><th>" + HtmlEscape(hdr_over) + "</th><th>" + HtmlEscape(p.x) + "</th><th>" +
+                           HtmlEscape(p.y[0]) + "</th><th>trials</th></tr>");
+    for (std::size_t g = 0; g < r.groups.size(); ++g) {
+      const auto& grp = r.groups[g];
+      std::vector<std::string> parts;
+      for (std::size_t i = 0; i < r.request.by.size(); ++i)
+        parts.push_back(r.request.by[i] + " = " + (grp.by[i].kind == 'n' ? "NULL" : grp.by[i].text));
+      const std::string label = parts.empty() ? "all points" : Join(parts, ", ");
+      dat << "# " << label << ": all points\n";
+      std::vector<std::pair<double, double>> front;
+      for (const auto& pt : grp.points) {
+        dat << Num(pt.objective[0].mean) << "\t" << Num(pt.objective[1].mean) << "\t" << pt.rank << "\n";
+        if (pt.rank != 1) continue;
+        front.push_back({pt.objective[0].mean, pt.objective[1].mean});
+        std::vector<std::string> over;
+        for (std::size_t i = 0; i < r.request.over.size(); ++i) over.push_back(pt.over[i].kind == 'n' ? "-" : pt.over[i].text);
+        const std::string xs = ShortNumber(pt.objective[0].mean, 4) + " ± " + ShortNumber(pt.objective[0].ci95, 4);
+        const std::string ys = ShortNumber(pt.objective[1].mean, 4) + " ± " + ShortNumber(pt.objective[1].ci95, 4);
+        f.table_md.push_back("| " + Md(label) + " | " + Md(Join(over, ", ")) + " | " + xs + " | " + ys + " | " +
+                             std::to_string(pt.trials) + " |");
+        f.table_html.push_back("<tr><td>" + HtmlEscape(label) + "</td><td>" + HtmlEscape(Join(over, ", ")) + "</td><td>" +
+                               HtmlEscape(xs) + "</td><td>" + HtmlEscape(ys) + "</td><td>" + std::to_string(pt.trials) +
+                               "</td></tr>");
+      }
+      std::sort(front.begin(), front.end());
+      dat << "\n\n# " << label << ": front (rank 1), by " << p.x << "\n";
+      for (const auto& [x, y] : front) dat << Num(x) << "\t" << Num(y) << "\t1\n";
+      dat << "\n\n";
+      const std::string lc = " lc " + std::to_string(g + 1);
+      plot += (plot.empty() ? "plot " : ", \\\n     ") + Gp(f.data) + " index " + std::to_string(2 * g) +
+              " using 1:2 with points pt 6 ps 0.6" + lc + " notitle, \\\n     " + Gp(f.data) + " index " +
+              std::to_string(2 * g + 1) + " using 1:2 with linespoints pt 7 ps 0.8" + lc + " title " +
+              Gp(label + " (HV " + ShortNumber(grp.hypervolume, 4) + ")");
+    }
+    Write(f.data, dat.str());
+    const std::string svg = base_ + ".svg";
+    Write(f.script, Header(p, svg, f.title) + plot + "\n");
+    f.panels.push_back(svg);
+    std::string ref = p.x + " " + ShortNumber(r.request.reference[0], 4) + ", " + p.y[0] + " " + ShortNumber(r.request.reference[1], 4);
+    f.caption = "Each point: the mean of a parameter point's repetitions (over " + (hdr_over.empty() ? "nothing" : hdr_over) +
+                "); lines join each group's non-dominated points (" + p.x_sense + " " + p.x + ", " + p.y_sense + " " + p.y[0] +
+                "). HV: hypervolume against the reference point (" + ref + (r.derived_reference ? ", derived" : "") + "); " +
+                std::to_string(r.trials) + " done trials" + (p.where.empty() ? "" : " where " + p.where) + ".";
+  }
+
+  void Heatmap(const PlotSpec& p, Figure& f) {
+    const Table& t = Need(Trials(p.where), p.where);
+    for (const auto& c : {p.x, p.y[0], p.z}) RequireColumn(t, c);
+    for (const auto& g : p.group) RequireColumn(t, g);
+    const int xc = Col(t, p.x), yc = Col(t, p.y[0]), zc = Col(t, p.z);
+    // Per group: its trials with an x, a y and a z; each panel's axes hold that group's values only.
+    Groups groups;
+    std::vector<Table> sub;
+    std::vector<std::map<std::pair<std::string, std::string>, std::vector<double>>> cells;
+    for (std::size_t r = 0; r < t.rows.size(); ++r) {
+      const std::size_t g = groups.Of(GroupOf(t, r, p.group));
+      if (cells.size() <= g) cells.resize(g + 1), sub.resize(g + 1);
+      const auto z = NumberAt(t, r, zc);
+      if (!z || t.kinds[r][static_cast<std::size_t>(xc)] == 'n' || t.kinds[r][static_cast<std::size_t>(yc)] == 'n') continue;
+      cells[g][{TextAt(t, r, xc), TextAt(t, r, yc)}].push_back(*z);
+      sub[g].rows.push_back(t.rows[r]);
+      sub[g].kinds.push_back(t.kinds[r]);
+    }
+    std::ostringstream dat;
+    dat << "# column index of " << p.x << "\trow index of " << p.y[0] << "\t" << p.aggregate << " " << p.z << "\n";
+    for (std::size_t g = 0; g < groups.labels.size(); ++g) {
+      if (cells[g].empty()) continue;
+      const Axis ax = MakeAxis(sub[g], xc, true), ay = MakeAxis(sub[g], yc, true);
+      dat << "# " << (groups.labels[g].empty() ? "all" : groups.labels[g]) << "\n";
+      for (std::size_t i = 0; i < ax.labels.size(); ++i) {
+        for (std::size_t j = 0; j < ay.labels.size(); ++j) {
+          auto it = cells[g].find({ax.labels[i], ay.labels[j]});
+          dat << i << "\t" << j << "\t" << (it == cells[g].end() ? "NaN" : Num(Aggregate(it->second, p.aggregate))) << "\n";
+        }
+        dat << "\n";
+      }
+      dat << "\n";
+      const std::string svg = base_ + (groups.labels.size() > 1 ? "-" + std::to_string(f.panels.size() + 1) : "") + ".svg";
+      const std::string title = groups.labels[g].empty() ? f.title : groups.labels[g];
+      PlotSpec q = p;
+      q.log_x = q.log_y = false;  // positions, not values
+      std::string s = Header(q, svg, title, 560, 440);
+      Axis cx = ax, cy = ay;
+      cx.numeric = cy.numeric = false;
+      s += Tics(cx, "x") + Tics(cy, "y") + "set xrange [-0.5:" + std::to_string(ax.labels.size() - 0.5) + "]\nset yrange [-0.5:" +
+           std::to_string(ay.labels.size() - 0.5) + "]\nunset grid\nset cblabel " + Gp(p.z) +
+           "\nset palette defined (0 '#fde725', 0.5 '#21918c', 1 '#440154')\nplot " + Gp(f.data) + " index " +
+           std::to_string(f.panels.size()) + " using 1:2:(0.5):(0.5):3 with boxxyerror fs solid 1.0 noborder lc palette notitle, '' index " + std::to_string(f.panels.size()) +
+           " using 1:2:(sprintf('%.3g', $3)) with labels textcolor rgb 'white' notitle\n";
+      const std::string script = base_ + (groups.labels.size() > 1 ? "-" + std::to_string(f.panels.size() + 1) : "") + ".gp";
+      Write(script, s);
+      scripts_.push_back(script);
+      f.panels.push_back(svg);
+      f.panel_titles.push_back(title);
+    }
+    if (f.panels.empty()) throw NoData("no done trial has a value of " + p.z);
+    Write(f.data, dat.str());
+    f.script = Join(scripts_, " ");
+    scripts_.clear();
+    f.caption = "Colour and label: the " + p.aggregate + " of " + p.z + " over the done trials in each cell" +
+                (p.where.empty() ? "" : " where " + p.where) + ".";
+  }
+
+  struct Series {
+    std::vector<double> t, v;
+  };
+
+  /// Reads "name[i]" / "name[i,j]" of a trajectory file, with its time base.
+  Series ReadSeries(const std::string& file, const std::string& ref) {
+    const auto open = ref.find('[');
+    const std::string name = ref.substr(0, open);
+    std::vector<std::size_t> idx;
+    if (open != std::string::npos) {
+      std::stringstream ss(ref.substr(open + 1, ref.size() - open - 2));
+      std::string part;
+      while (std::getline(ss, part, ',')) idx.push_back(std::stoul(part));
+    }
+    std::vector<std::uint64_t> dims;
+    std::vector<double> raw;
+    try {
+      raw = data::ReadDataset(file, name, &dims);
+    } catch (const std::exception&) {
+      throw std::runtime_error("the trajectory " + fs::path(file).filename().string() + " has no dataset \"" + name + "\"");
+    }
+    Series s;
+    const std::string time = dims.size() == 3 ? "snapshot_t" : "t";
+    s.t = data::ReadDataset(file, time);
+    const std::size_t rows = dims.empty() ? 0 : dims[0];
+    std::size_t stride = 1, offset = 0;
+    const std::size_t want = dims.size() == 3 ? 2 : dims.size() == 2 ? 1 : 0;
+    if (want == 2 && idx.size() == 1 && dims[2] == 1) idx.push_back(0);  // a column vector: "h[i]"
+    if (idx.size() > want || (idx.size() < want && !(want == 1 && dims[1] == 1)))
+      throw std::runtime_error("\"" + ref + "\": dataset " + name + " has " + std::to_string(dims.size()) +
+                               " dimensions; give " + (want == 2 ? "[row,column]" : want == 1 ? "[column]" : "no index"));
+    if (dims.size() == 2) {
+      stride = dims[1];
+      offset = idx.empty() ? 0 : idx[0];
+      if (offset >= dims[1]) throw std::runtime_error("\"" + ref + "\": dataset " + name + " has " + std::to_string(dims[1]) + " columns");
+    } else if (dims.size() == 3) {
+      if (idx[0] >= dims[1] || idx[1] >= dims[2])
+        throw std::runtime_error("\"" + ref + "\": dataset " + name + " is " + std::to_string(dims[1]) + " x " + std::to_string(dims[2]));
+      stride = dims[1] * dims[2];
+      offset = idx[0] * dims[2] + idx[1];
+    }
+    for (std::size_t r = 0; r < rows; ++r) s.v.push_back(raw[r * stride + offset]);
+    s.t.resize(std::min(s.t.size(), s.v.size()));
+    return s;
+  }
+
+  void Path(const PlotSpec& p, Figure& f) {
+    std::string where = p.where;
+    if (!p.trial.empty()) {
+      std::string key = "key = '";
+      for (char c : p.trial) key += c == '\'' ? std::string("''") : std::string(1, c);
+      key += "'";
+      where = where.empty() ? key : "(" + where + ") AND " + key;
+    }
+    const Table& t = Need(Trials(where), where);
+    for (const auto& g : p.group) RequireColumn(t, g);
+    Groups groups;
+    std::vector<std::size_t> first;  // first trial row of each group
+    for (std::size_t r = 0; r < t.rows.size(); ++r) {
+      const std::size_t g = groups.Of(GroupOf(t, r, p.group));
+      if (g == first.size()) first.push_back(r);
+    }
+    const std::size_t all_groups = first.size();
+    if (first.size() > 6) first.resize(6);  // panels, not a wall of them
+    std::ostringstream dat;
+    std::size_t block = 0;
+    std::vector<std::string> scripts, keys;
+    for (std::size_t gi = 0; gi < first.size(); ++gi) {
+      const std::size_t r = first[gi];
+      const std::string key = TextAt(t, r, Col(t, "key"));
+      keys.push_back(key);
+      const std::string file = (fs::path(run_dir_) / TextAt(t, r, Col(t, "__trajectory"))).string();
+      std::string label = groups.labels[gi].empty() ? "trial " + key : groups.labels[gi] + " (trial " + key + ")";
+      const std::string svg = base_ + (first.size() > 1 ? "-" + std::to_string(gi + 1) : "") + ".svg";
+      const std::string script = base_ + (first.size() > 1 ? "-" + std::to_string(gi + 1) : "") + ".gp";
+      std::string plot;
+      std::string extra;
+      if (p.cells) {
+        const auto trial = FindTrial(key);
+        const auto grid = trial ? trial->config.robot->Coverage() : std::nullopt;
+        if (!trial) throw std::runtime_error("cells: trial " + key + " is not in the plan of the run's study.toml (made by another homeo version?)");
+        if (!grid) throw std::runtime_error("cells: trial " + key + " is not a mobile robot in the arena");
+        if (p.x == "t") throw std::runtime_error("cells: x and y must be the robot's position (e.g. pose[0], pose[1])");
+        const Series xs = ReadSeries(file, p.x), ys = ReadSeries(file, p.y[0]);
+        analysis::GridCoverage cov(-grid->half, grid->half, grid->cells, -grid->half, grid->half, grid->cells);
+        for (std::size_t i = 0; i < xs.v.size() && i < ys.v.size() && i < xs.t.size(); ++i)
+          if (xs.t[i] >= spec_.study.warmup - 1e-9) cov.Add(xs.v[i], ys.v[i]);
+        const double w = 2 * grid->half / grid->cells;
+        dat << "# " << label << ": visited coverage cells (centre x, centre y, half width)\n";
+        for (int ix = 0; ix < grid->cells; ++ix)
+          for (int iy = 0; iy < grid->cells; ++iy)
+            if (cov.Counts()[static_cast<std::size_t>(ix * grid->cells + iy)] > 0)
+              dat << Num(-grid->half + (ix + 0.5) * w) << "\t" << Num(-grid->half + (iy + 0.5) * w) << "\t" << Num(w / 2) << "\n";
+        dat << "0\t0\t0\n\n\n";  // keeps the block non-empty
+        plot += Gp(f.data) + " index " + std::to_string(block++) +
+                " using 1:2:3:3 with boxxyerror fs solid 0.3 noborder lc rgb '#4682b4' title " +
+                Gp(std::to_string(cov.VisitedCells()) + " of " + std::to_string(cov.CellCount()) + " cells visited after the warm-up");
+        extra = "set size ratio -1\nset xrange [" + Num(-grid->half) + ":" + Num(grid->half) + "]\nset yrange [" +
+                Num(-grid->half) + ":" + Num(grid->half) + "]\n";
+      }
+      for (const auto& yref : p.y) {
+        const Series ys = ReadSeries(file, yref);
+        Series xs;
+        if (p.x == "t") xs.v = ys.t;
+        else xs = ReadSeries(file, p.x);
+        if (p.x != "t" && xs.v.size() != ys.v.size())
+          throw std::runtime_error(p.x + " and " + yref + " have different numbers of rows (" + std::to_string(xs.v.size()) +
+                                   ", " + std::to_string(ys.v.size()) + ")");
+        const std::size_t n = std::min(xs.v.size(), ys.v.size());
+        const std::size_t step = std::max<std::size_t>(1, (n + 19999) / 20000);
+        dat << "# " << label << ": " << p.x << "\t" << yref << (step > 1 ? " (every " + std::to_string(step) + "th row)" : "") << "\n";
+        for (std::size_t i = 0; i < n; i += step) dat << Num(xs.v[i]) << "\t" << Num(ys.v[i]) << "\n";
+        dat << "\n\n";
+        plot += std::string(plot.empty() ? "" : ", \\\n     ") + Gp(f.data) + " index " + std::to_string(block++) +
+                " using 1:2 with lines lw 1 title " + Gp(yref);
+      }
+      PlotSpec q = p;
+      if (p.y.size() > 1) q.y = {""};
+      Write(script, Header(q, svg, label, 640, p.cells ? 600 : 420) + extra + "plot " + plot + "\n");
+      scripts.push_back(script);
+      f.panels.push_back(svg);
+      f.panel_titles.push_back(label);
+    }
+    Write(f.data, dat.str());
+    f.script = Join(scripts, " ");
+    f.caption = "Trajector" + std::string(keys.size() > 1 ? "ies of trials " : "y of trial ") + Join(keys, ", ") +
+                (p.group.empty() ? "" : " (the first done trial of each " + Join(p.group, ", ") + ")") +
+                (all_groups > first.size() ? "; the first " + std::to_string(first.size()) + " of " + std::to_string(all_groups) + " groups" : "") +
+                (p.cells ? "; shaded: the coverage cells its recorded positions visited after the warm-up" : "") + ".";
+  }
+
+  const Trial* FindTrial(const std::string& key) const {
+    auto it = trials_.find(key);
+    return it == trials_.end() ? nullptr : &it->second;
+  }
+
+  data::ResultsDb& db_;
+  fs::path plots_;
+  std::string run_dir_;
+  const Spec& spec_;
+  std::string base_;
+  std::vector<std::string> scripts_;
+  const std::map<std::string, Trial>& trials_;
+  std::map<std::string, Table> tables_;
+};
+
+/// Runs `program args...` in `cwd` (empty: here) and returns its exit code (127: not found,
+/// 128: killed). Its stdout goes to `*out` (discarded if null), its stderr to `err` (discarded if
+/// empty).
+int RunProgram(const std::string& program, const std::vector<std::string>& args, const fs::path& cwd,
+               std::string* out, const fs::path& err) {
+  int fd[2] = {-1, -1};
+  if (out && pipe(fd) != 0) return 126;
+  std::vector<char*> argv{const_cast<char*>(program.c_str())};
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  const pid_t pid = fork();
+  if (pid < 0) return 126;
+  if (pid == 0) {
+    if (!cwd.empty() && chdir(cwd.c_str()) != 0) _exit(126);
+    if (!std::freopen(err.empty() ? "/dev/null" : err.c_str(), "w", stderr)) _exit(126);
+    if (out) {
+      dup2(fd[1], STDOUT_FILENO);
+      close(fd[0]);
+      close(fd[1]);
+    } else if (!std::freopen("/dev/null", "w", stdout)) {
+      _exit(126);
+    }
+    execvp(program.c_str(), argv.data());
+    _exit(127);
+  }
+  if (out) {
+    close(fd[1]);
+    char buf[4096];
+    ssize_t n;
+    while ((n = read(fd[0], buf, sizeof buf)) > 0) out->append(buf, static_cast<std::size_t>(n));
+    close(fd[0]);
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128;
+}
+
+/// Runs gnuplot on `script` in `dir`; returns "" or why it failed (with gnuplot's messages).
+std::string RunGnuplot(const std::string& gnuplot, const fs::path& dir, const std::string& script) {
+  const fs::path cwd = fs::absolute(dir), err = cwd / (script + ".log");
+  const int code = RunProgram(gnuplot, {script}, cwd, nullptr, err);
+  if (code == 127) return "gnuplot not found (\"" + gnuplot + "\"; Debian package gnuplot-nox, installed by scripts/setup)";
+  if (code != 0) {
+    std::ifstream in(err);
+    return "gnuplot failed on " + script + ": " + std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  }
+  fs::remove(err);
+  return "";
+}
+
+/// The first line `gnuplot --version` prints ("not found" if it does not run).
+std::string CaptureVersion(const std::string& gnuplot) {
+  std::string s;
+  if (RunProgram(gnuplot, {"--version"}, {}, &s, {}) != 0 || s.empty()) return "not found";
+  return s.substr(0, s.find('\n'));
+}
+
+std::string NowUtc() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+bool Varies(const Table& t, int c) {
+  std::set<std::string> v;
+  for (std::size_t r = 0; r < t.rows.size() && v.size() < 2; ++r)
+    if (t.kinds[r][static_cast<std::size_t>(c)] != 'n') v.insert(*t.rows[r][static_cast<std::size_t>(c)]);
+  return v.size() > 1;
+}
+
+}  // namespace
+
+std::string HtmlEscape(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    switch (c) {
+      case '&': o += "&amp;"; break;
+      case '<': o += "&lt;"; break;
+      case '>': o += "&gt;"; break;
+      case '"': o += "&quot;"; break;
+      case '\'': o += "&#39;"; break;
+      default: o += c;
+    }
+  }
+  return o;
+}
+
+std::vector<PlotSpec> DefaultPlots(const std::vector<std::string>& varying, const std::vector<std::string>& robot_kinds,
+                                   const std::vector<std::string>& metrics) {
+  auto varies = [&](const std::string& p) { return std::find(varying.begin(), varying.end(), p) != varying.end(); };
+  auto has = [&](const std::string& m) { return std::find(metrics.begin(), metrics.end(), m) != metrics.end(); };
+  auto robot = [&](const std::string& k) { return std::find(robot_kinds.begin(), robot_kinds.end(), k) != robot_kinds.end(); };
+  std::vector<std::string> group;
+  if (varies("robot.kind")) group.push_back("robot.kind");
+  if (varies("model.kind")) group.push_back("model.kind");
+  if (varies("controller.kind")) group.push_back("controller.kind");
+  std::vector<PlotSpec> out;
+  auto add = [&](PlotSpec p) {
+    if (p.group.empty()) p.group = group;
+    out.push_back(std::move(p));
+  };
+  const std::string learning = "\"controller.kind\" IS NOT 'noise'";
+  if (varies("robot.terrain.difficulty")) {
+    for (const char* m : {"pred_error", "coverage", "path_length"})
+      if (has(m)) {
+        PlotSpec p;
+        p.kind = "line", p.x = "robot.terrain.difficulty", p.y = {m};
+        p.title = std::string(m) + " against terrain difficulty α (thesis Figs 4.4-4.6)";
+        add(p);
+      }
+  }
+  const bool rates = varies("controller.eps_c") || varies("model.eps_a");
+  if (rates && has("pred_error")) {
+    for (const char* m : {"coverage", "path_length"})
+      if (has(m)) {
+        PlotSpec p;
+        p.kind = "pareto", p.x = "pred_error", p.y = {m}, p.where = learning;
+        p.title = std::string("Pareto fronts of ") + m + " against prediction error (thesis Figs 4.7-4.8)";
+        add(p);
+      }
+  }
+  if (varies("controller.eps_c") && varies("model.eps_a")) {
+    for (const char* m : {"coverage", "pred_error"})
+      if (has(m)) {
+        PlotSpec p;
+        p.kind = "heatmap", p.x = "controller.eps_c", p.y = {"model.eps_a"}, p.z = m, p.where = learning;
+        p.title = std::string(m) + " over the learning rates ε_C and ε_A (thesis Fig 4.9)";
+        add(p);
+      }
+  } else {
+    for (const char* rate : {"controller.eps_c", "model.eps_a"})
+      if (varies(rate))
+        for (const char* m : {"coverage", "pred_error"})
+          if (has(m)) {
+            PlotSpec p;
+            p.kind = "line", p.x = rate, p.y = {m}, p.log_x = true, p.where = learning;
+            p.title = std::string(m) + " against " + rate + " (thesis Fig 4.9)";
+            add(p);
+          }
+  }
+  if (varies("controller.tau")) {
+    PlotSpec p;
+    p.kind = "line", p.x = "controller.tau", p.y = {has("coverage") ? "coverage" : metrics.empty() ? "pred_error" : metrics[0]};
+    p.log_x = true, p.where = "\"controller.kind\" = 'noise'";
+    p.group = {};
+    for (const auto& g : group)
+      if (g == "robot.kind") p.group.push_back(g);
+    if (p.group.empty()) p.group = {"robot.kind"};
+    p.title = p.y[0] + " against the noise correlation time τ (thesis Fig 4.10)";
+    out.push_back(p);
+  }
+  if (robot("toy1d")) {
+    PlotSpec p;
+    p.kind = "path", p.x = "t", p.y = {"x[0]", "controller/C[0,0]", "controller/h[0,0]"}, p.where = "\"robot.kind\" = 'toy1d'";
+    p.title = "Toy system: sensor x, controller c and h over time (thesis Fig 3.2)";
+    out.push_back(p);
+  }
+  if (robot("pendulum")) {
+    PlotSpec p;
+    p.kind = "path", p.x = "world/theta", p.y = {"world/omega"}, p.where = "\"robot.kind\" = 'pendulum'";
+    p.title = "Pendulum: the visited state space (θ, ω) (thesis Fig 3.6)";
+    out.push_back(p);
+  }
+  for (const char* k : {"rover", "sphere", "hexapod"})
+    if (robot(k)) {
+      PlotSpec p;
+      p.kind = "path", p.x = "pose[0]", p.y = {"pose[1]"}, p.cells = true, p.where = std::string("\"robot.kind\" = '") + k + "'";
+      if (varies("robot.terrain.difficulty")) p.group = {"robot.terrain.difficulty"};
+      p.title = std::string(k) + ": path over the arena with the visited coverage cells (thesis Fig 4.3)";
+      out.push_back(p);
+    }
+  return out;
+}
+
+ReportSummary WriteReport(const ReportOptions& opt, ReportObserver& observer) {
+  RunDir run = RunDir::OpenReadOnly(opt.dir);
+  const fs::path dir(opt.dir);
+  const fs::path out = opt.out.empty() ? dir / "report" : fs::path(opt.out);
+  Spec spec;
+  try {
+    spec = run.StoredSpec();
+  } catch (const SpecError& e) {
+    throw BadInput(std::string("the run's spec: ") + e.what());
+  }
+  ReportSummary summary;
+  {
+    auto& db = run.db();
+    const auto counts = db.Counts();
+    // The plan once: its swept paths, and each trial's parameters for path plots' cells.
+    std::map<std::string, Trial> plan;
+    std::set<std::string> swept;
+    for (auto& t : Expand(spec, std::numeric_limits<std::int64_t>::max())) {
+      swept.insert(t.swept.begin(), t.swept.end());
+      const std::string key = t.key;
+      plan.emplace(key, std::move(t));
+    }
+    Drawer drawer(db, out / "plots", dir.string(), spec, plan);
+    const Table& all = drawer.Trials("");
+    // What the done trials vary, which robots they hold and which metrics have values.
+    std::vector<std::string> params, varying, kinds, metrics;
+    for (const auto& r : db.Query("SELECT DISTINCT path FROM parameters ORDER BY path").rows) params.push_back(*r[0]);
+    // The paths the spec sweeps (as `homeo plan` shows them) that take two values among the done
+    // trials: not paths that merely differ between robot kinds' defaults.
+    for (const auto& p : params) {
+      const int c = Col(all, p);
+      if (c >= 0 && swept.count(p) && Varies(all, c)) varying.push_back(p);
+    }
+    if (const int c = Col(all, "robot.kind"); c >= 0)
+      for (std::size_t r = 0; r < all.rows.size(); ++r)
+        if (std::find(kinds.begin(), kinds.end(), TextAt(all, r, c)) == kinds.end()) kinds.push_back(TextAt(all, r, c));
+    for (const auto& m : db.Query("SELECT name FROM metric_names ORDER BY rowid").rows) {
+      const int c = Col(all, *m[0]);
+      if (c < 0) continue;
+      for (std::size_t r = 0; r < all.rows.size(); ++r)
+        if (all.kinds[r][static_cast<std::size_t>(c)] != 'n') {
+          metrics.push_back(*m[0]);
+          break;
+        }
+    }
+    std::vector<PlotSpec> plots = spec.report.plots;
+    const std::size_t declared = plots.size();
+    if (spec.report.defaults)
+      for (auto& p : DefaultPlots(varying, kinds, metrics)) plots.push_back(std::move(p));
+
+    fs::create_directories(out / "plots");
+    for (const auto& e : fs::directory_iterator(out / "plots")) fs::remove(e.path());  // no stale plots
+    std::vector<Figure> figures;
+    int bad = 0;
+    std::string gnuplot_error;
+    for (std::size_t i = 0; i < plots.size(); ++i) {
+      observer.Plot(static_cast<int>(i + 1), static_cast<int>(plots.size()), plots[i]);
+      Figure f = drawer.Draw(plots[i], static_cast<int>(i + 1));
+      f.declared = i < declared;
+      if (f.error.empty() && gnuplot_error.empty()) {
+        std::stringstream ss(f.script);
+        std::string s;
+        while (ss >> s && f.error.empty()) {
+          const std::string e = RunGnuplot(opt.gnuplot, out / "plots", s);
+          if (e.rfind("gnuplot not found", 0) == 0) gnuplot_error = e;
+          else if (!e.empty()) f.error = e;
+        }
+      }
+      if (!gnuplot_error.empty() && f.error.empty()) f.error = "not drawn: " + gnuplot_error;
+      if (!f.error.empty()) {
+        f.panels.clear();
+        const bool fatal = f.declared && !f.no_data;
+        observer.Problem(static_cast<int>(i + 1), f.title, f.error, fatal);
+        if (fatal) ++bad;
+      }
+      figures.push_back(std::move(f));
+    }
+
+    // The parameter points: every varying parameter, then each metric's mean ± 95 % CI.
+    std::map<std::string, std::size_t> point_index;
+    std::vector<std::size_t> point_first;
+    std::vector<std::vector<std::vector<double>>> point_values;
+    std::vector<std::size_t> point_trials;
+    const int pc = Col(all, "__point");
+    for (std::size_t r = 0; r < all.rows.size(); ++r) {
+      auto [it, added] = point_index.try_emplace(TextAt(all, r, pc), point_first.size());
+      if (added) point_first.push_back(r), point_values.emplace_back(metrics.size()), point_trials.push_back(0);
+      ++point_trials[it->second];
+      for (std::size_t m = 0; m < metrics.size(); ++m)
+        if (auto v = NumberAt(all, r, Col(all, metrics[m]))) point_values[it->second][m].push_back(*v);
+    }
+    std::vector<std::string> header = varying;
+    header.push_back("trials");
+    for (const auto& m : metrics) header.push_back(m);
+    std::vector<std::vector<std::string>> rows;  // shown: mean ± CI as text
+    Table csv;                                   // points.csv: numbers in full, NULL empty
+    csv.columns = header;
+    for (const auto& m : metrics) csv.columns.push_back(m + "_ci95");
+    for (std::size_t i = 0; i < point_first.size(); ++i) {
+      std::vector<std::string> row;
+      std::vector<std::optional<std::string>> cells, cis;
+      for (const auto& p : varying) {
+        row.push_back(TextAt(all, point_first[i], Col(all, p)));
+        cells.push_back(all.rows[point_first[i]][static_cast<std::size_t>(Col(all, p))]);
+      }
+      row.push_back(std::to_string(point_trials[i]));
+      cells.push_back(row.back());
+      for (std::size_t m = 0; m < metrics.size(); ++m) {
+        const auto s = analysis::Summarise(point_values[i][m]);
+        row.push_back(s.n ? ShortNumber(s.mean, 4) + (s.n > 1 ? " ± " + ShortNumber(s.ci95, 4) : "") : "-");
+        cells.push_back(s.n ? std::optional<std::string>(Num(s.mean)) : std::nullopt);
+        cis.push_back(s.n ? std::optional<std::string>(Num(s.ci95)) : std::nullopt);
+      }
+      cells.insert(cells.end(), cis.begin(), cis.end());
+      csv.kinds.emplace_back(cells.size(), 't');
+      csv.rows.push_back(std::move(cells));
+      rows.push_back(std::move(row));
+    }
+    {
+      std::ofstream f(out / "points.csv", std::ios::binary);
+      PrintTable(csv, "csv", f);
+      if (!f) throw data::StorageError("cannot write " + (out / "points.csv").string());
+    }
+    const std::size_t shown = std::min<std::size_t>(rows.size(), 200);
+
+    // Provenance.
+    robots::InitPhysics();
+    std::string spec_hash = spec.hash;
+    for (const auto& r : db.Query("SELECT spec_hash FROM studies ORDER BY updated_at DESC LIMIT 1").rows) spec_hash = r[0].value_or(spec_hash);
+    char host[256] = {0};
+    gethostname(host, sizeof host - 1);
+    const std::vector<std::pair<std::string, std::string>> prov = {
+        {"spec hash", spec_hash},
+        {"homeo", std::string(homeo::Version()) + " (commit " + homeo::GitCommit() + ", " + homeo::ModelVersion() + ")"},
+        {"ODE", robots::PhysicsConfiguration()},
+        {"HDF5", data::Hdf5Version()},
+        {"SQLite", data::ResultsDb::Version()},
+        {"gnuplot", CaptureVersion(opt.gnuplot)},
+        {"host", host},
+        {"date", NowUtc()},
+        {"run directory", fs::absolute(dir).lexically_normal().string()},
+    };
+
+    // report.md
+    std::ostringstream md;
+    md << "# " << Md(spec.study.name) << "\n\n";
+    if (!spec.study.description.empty()) md << Md(spec.study.description) << "\n\n";
+    md << "## Trials\n\n| trials | done | failed | pending |\n|---|---|---|---|\n| " << counts.total() << " | " << counts.done
+       << " | " << counts.failed << " | " << counts.pending << " |\n\n";
+    md << "Each trial: " << spec.study.duration << " s simulated, the first " << spec.study.warmup
+       << " s excluded from the metrics; " << spec.study.repetitions << " repetitions per parameter point.\n\n";
+    md << "## Plots\n\n";
+    for (std::size_t i = 0; i < figures.size(); ++i) {
+      const auto& f = figures[i];
+      md << "### " << i + 1 << ". " << Md(f.title) << "\n\n";
+      if (!f.error.empty()) {
+        md << "Not drawn: " << Md(f.error) << "\n\n";
+        continue;
+      }
+      for (std::size_t k = 0; k < f.panels.size(); ++k)
+        md << "![" << Md(k < f.panel_titles.size() ? f.panel_titles[k] : f.title) << "](plots/" << f.panels[k] << ")\n";
+      md << "\n" << Md(f.caption) << " Data: [" << Md(f.data) << "](plots/" << f.data << ").\n\n";
+      for (const auto& l : f.table_md) md << l << "\n";
+      if (!f.table_md.empty()) md << "\n";
+    }
+    md << "## Parameter points\n\n";
+    md << rows.size() << " points (mean ± 95 % confidence interval over the done repetitions)"
+       << (shown < rows.size() ? "; the first " + std::to_string(shown) + " shown" : "") << "; all in [points.csv](points.csv).\n\n";
+    md << "|";
+    for (const auto& h : header) md << " " << Md(h) << " |";
+    md << "\n|";
+    for (std::size_t i = 0; i < header.size(); ++i) md << "---|";
+    md << "\n";
+    for (std::size_t i = 0; i < shown; ++i) {
+      md << "|";
+      for (const auto& c : rows[i]) md << " " << Md(c) << " |";
+      md << "\n";
+    }
+    md << "\n## Provenance\n\n";
+    for (const auto& [k, v] : prov) md << "- " << k << ": " << Md(v) << "\n";
+
+    // index.html
+    std::ostringstream h;
+    h << "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>" << HtmlEscape(spec.study.name)
+      << " — homeo report</title>\n<style>\n"
+         "body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}\n"
+         "table{border-collapse:collapse;margin:1em 0;font-size:90%}th,td{border:1px solid #ccc;padding:2px 6px;text-align:left}\n"
+         "th{background:#f0f0f0}figure{margin:1.5em 0}img{max-width:100%;border:1px solid #ddd}\n"
+         "figcaption{font-size:90%;color:#444}.error{color:#a00}pre{background:#f7f7f7;padding:1em;overflow:auto}\n"
+         "footer{margin-top:3em;font-size:85%;color:#555;border-top:1px solid #ccc}#broken{display:none;color:#a00}\n"
+         "</style>\n</head>\n<body>\n";
+    h << "<h1>" << HtmlEscape(spec.study.name) << "</h1>\n";
+    h << "<p id=\"broken\">Some plots did not load.</p>\n";
+    if (!spec.study.description.empty()) h << "<p>" << HtmlEscape(spec.study.description) << "</p>\n";
+    h << "<section id=\"trials\">\n<h2>Trials</h2>\n<table><tr><th>trials</th><th>done</th><th>failed</th><th>pending</th></tr>"
+      << "<tr><td>" << counts.total() << "</td><td>" << counts.done << "</td><td>" << counts.failed << "</td><td>"
+      << counts.pending << "</td></tr></table>\n<p>Each trial: " << spec.study.duration << " s simulated, the first "
+      << spec.study.warmup << " s excluded from the metrics; " << spec.study.repetitions
+      << " repetitions per parameter point.</p>\n</section>\n";
+    h << "<section id=\"plots\">\n<h2>Plots</h2>\n";
+    for (std::size_t i = 0; i < figures.size(); ++i) {
+      const auto& f = figures[i];
+      h << "<figure id=\"plot-" << i + 1 << "\">\n<h3>" << i + 1 << ". " << HtmlEscape(f.title) << "</h3>\n";
+      if (!f.error.empty()) {
+        h << "<p class=\"error\">Not drawn: " << HtmlEscape(f.error) << "</p>\n</figure>\n";
+        continue;
+      }
+      for (std::size_t k = 0; k < f.panels.size(); ++k)
+        h << "<img src=\"plots/" << HtmlEscape(f.panels[k]) << "\" alt=\""
+          << HtmlEscape(k < f.panel_titles.size() ? f.panel_titles[k] : f.title) << "\">\n";
+      h << "<figcaption>" << HtmlEscape(f.caption) << " Data: <a href=\"plots/" << HtmlEscape(f.data) << "\">"
+        << HtmlEscape(f.data) << "</a>.</figcaption>\n";
+      if (!f.table_html.empty()) {
+        h << "<table>\n";
+        for (const auto& l : f.table_html) h << l << "\n";
+        h << "</table>\n";
+      }
+      h << "</figure>\n";
+    }
+    h << "</section>\n<section id=\"points\">\n<h2>Parameter points</h2>\n<p>" << rows.size()
+      << " points (mean ± 95 % confidence interval over the done repetitions)"
+      << (shown < rows.size() ? "; the first " + std::to_string(shown) + " shown" : "")
+      << "; all in <a href=\"points.csv\">points.csv</a>.</p>\n<table>\n<tr>";
+    for (const auto& c : header) h << "<th>" << HtmlEscape(c) << "</th>";
+    h << "</tr>\n";
+    for (std::size_t i = 0; i < shown; ++i) {
+      h << "<tr>";
+      for (const auto& c : rows[i]) h << "<td>" << HtmlEscape(c) << "</td>";
+      h << "</tr>\n";
+    }
+    h << "</table>\n</section>\n<section id=\"spec\">\n<h2>Spec</h2>\n<pre>" << HtmlEscape(spec.text) << "</pre>\n</section>\n";
+    h << "<footer id=\"provenance\">\n<h2>Provenance</h2>\n<ul>\n";
+    for (const auto& [k, v] : prov) h << "<li>" << HtmlEscape(k) << ": " << HtmlEscape(v) << "</li>\n";
+    h << "</ul>\n</footer>\n";
+    // Marks the page with how many images loaded (data-images-loaded / -broken) and shows a
+    // warning if any did not: what a reader sees and what the browser test checks.
+    h << "<script>\nwindow.addEventListener('load', function () {\n"
+         "  var imgs = document.images, ok = 0, bad = 0;\n"
+         "  for (var i = 0; i < imgs.length; i++) { if (imgs[i].complete && imgs[i].naturalWidth > 0) ok++; else bad++; }\n"
+         "  document.body.setAttribute('data-images-loaded', ok);\n"
+         "  document.body.setAttribute('data-images-broken', bad);\n"
+         "  if (bad) document.getElementById('broken').style.display = 'block';\n"
+         "});\n</script>\n</body>\n</html>\n";
+
+    for (const auto& [name, text] : {std::pair<std::string, std::string>{"report.md", md.str()}, {"index.html", h.str()}}) {
+      const fs::path tmp = out / (name + ".tmp");
+      std::ofstream f(tmp, std::ios::binary);
+      f << text;
+      f.close();
+      if (!f) throw data::StorageError("cannot write " + tmp.string());
+      fs::rename(tmp, out / name);
+    }
+    for (const auto& f : figures) summary.drawn += f.error.empty();
+    summary.figures = figures.size();
+    summary.bad = bad;
+    summary.gnuplot_error = gnuplot_error;
+    summary.index = out / "index.html";
+    summary.markdown = out / "report.md";
+  }
+  return summary;
+}
+
+}  // namespace homeo::engine

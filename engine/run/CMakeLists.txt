@@ -1,0 +1,9 @@
+add_library(homeo_run
+  src/recorder.cc
+  src/trial.cc
+  src/run_dir.cc
+  src/study.cc
+)
+add_library(homeo::run ALIAS homeo_run)
+target_include_directories(homeo_run PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(homeo_run PUBLIC homeo::spec homeo::data PRIVATE TBB::tbb Threads::Threads homeo_build_info)

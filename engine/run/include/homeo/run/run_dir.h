@@ -1,0 +1,86 @@
+#pragma once
+// The run directory: its layout, its lock and its recovery. Every path inside a run directory
+// is made here (nothing else joins "results.sqlite" or "study.toml" onto a path).
+//
+//   DIR/study.toml            the spec as last submitted (every version is in the specs table)
+//   DIR/results.sqlite        trials, parameters, metrics, events, pareto (docs/schema.md)
+//   DIR/trajectories/KEY.h5   one HDF5 file per trial, written as KEY.h5.tmp then renamed
+//   DIR/.lock                 flock held by the writing homeo process, holding its PID
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "homeo/data/results_db.h"
+#include "homeo/spec/spec.h"
+
+namespace homeo::engine {
+
+/// A directory that cannot be used as asked (not a run directory, someone else's, in use):
+/// bad input, the message says why.
+class RunDirError : public BadInput {
+ public:
+  using BadInput::BadInput;
+};
+
+/// What a run directory holds against a plan, found by RunDir::Reconcile.
+struct Reconciliation {
+  bool spec_changed = false;  ///< a different spec was registered here before
+  std::int64_t added = 0, removed = 0, unchanged = 0;  ///< trials against the previous plan
+  std::size_t removed_temporaries = 0;  ///< leftover *.tmp trajectory files deleted
+  std::vector<std::string> broken;      ///< done trials whose trajectory is missing or short: pending again
+  std::set<std::string> done;           ///< done trials with a sound trajectory
+  std::set<std::string> failed_before;  ///< trials that failed in an earlier run
+};
+
+class RunDir {
+ public:
+  /// Opens (creating if needed) `dir` for a run of `spec`: refuses a path that is not a
+  /// directory, a non-empty directory that is not a run directory, and a directory whose lock
+  /// another process holds (RunDirError, naming its PID); then takes the lock, writes the spec
+  /// snapshot and opens the results database for writing (data::StorageError on failure).
+  static RunDir OpenForWriting(const std::filesystem::path& dir, const Spec& spec);
+  /// Opens an existing run directory for reading (status, query, pareto, report). The results
+  /// database is opened on first use of db().
+  static RunDir OpenReadOnly(const std::filesystem::path& dir);
+  /// The default directory of a study: runs/<name>.
+  static std::filesystem::path DefaultFor(const Spec& spec);
+
+  RunDir(RunDir&&) noexcept;
+  RunDir& operator=(RunDir&&) noexcept;
+  ~RunDir();
+
+  const std::filesystem::path& path() const { return dir_; }
+  std::filesystem::path Results() const;       ///< DIR/results.sqlite
+  std::filesystem::path SpecFile() const;      ///< DIR/study.toml
+  std::filesystem::path Trajectories() const;  ///< DIR/trajectories
+  std::filesystem::path Trajectory(const std::string& key) const;  ///< DIR/trajectories/KEY.h5
+  /// A trial's trajectory file relative to the run directory (as stored in the trials table).
+  static std::string TrajectoryName(const std::string& key);
+
+  /// The spec stored in the directory (SpecError if it does not parse).
+  Spec StoredSpec() const;
+  /// The results database: the write connection of a directory opened for writing, else a
+  /// read-only one (opened on first use).
+  data::ResultsDb& db();
+  /// A new write connection (for `homeo pareto`, which stores its own table).
+  data::ResultsDb OpenWriterConnection() const;
+
+  /// Registers `plan` (its spec and trials) and brings the directory in line with it: deletes
+  /// leftover temporaries, marks done trials with a broken trajectory pending, and says what is
+  /// done, what failed before and what changed since the previous plan.
+  Reconciliation Reconcile(const Spec& spec, const std::vector<Trial>& plan);
+
+ private:
+  class Lock;
+  explicit RunDir(std::filesystem::path dir);
+  std::filesystem::path dir_;
+  std::unique_ptr<Lock> lock_;
+  std::optional<data::ResultsDb> db_;
+};
+
+}  // namespace homeo::engine

@@ -1,0 +1,92 @@
+#pragma once
+// Running a study: plan → run directory → TBB pool → single writer → SQLite/HDF5. The library
+// prints nothing: it reports through a RunObserver and throws typed errors (BadInput and its
+// kinds for input, data::StorageError for storage); the command line tool talks to the user.
+
+#include <atomic>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+
+#include "homeo/data/results_db.h"
+#include "homeo/run/run_dir.h"
+
+namespace homeo::engine {
+
+struct RunRequest {
+  std::string spec_path;
+  std::string out_dir;          ///< empty: runs/<study name>
+  int threads = 0;              ///< 0: all cores
+  std::int64_t max_trials = 100000;
+  bool retry_failed = false;
+  double grace_seconds = 10.0;  ///< after a stop request, running trials get this long
+};
+
+/// What a run is about to do.
+struct RunStart {
+  std::string study;
+  std::filesystem::path dir;
+  std::int64_t total = 0;    ///< trials in the plan
+  std::int64_t already = 0;  ///< done, or failed and not retried
+  std::int64_t todo = 0;
+  int threads = 0;
+  Reconciliation reconciliation;
+};
+
+/// Progress so far (trials finished by this run, simulated seconds, wall time).
+struct RunProgress {
+  std::int64_t total = 0, already = 0, todo = 0;
+  std::int64_t done = 0, failed = 0;
+  double sim_seconds = 0, elapsed = 0;
+};
+
+struct RunSummary {
+  std::filesystem::path dir;
+  data::StatusCounts counts;  ///< of the whole directory, at the end
+  bool interrupted = false;   ///< stopped by a stop request: resume later
+  RunProgress progress;
+};
+
+/// Receives a run's events, on the thread that called RunStudy.
+class RunObserver {
+ public:
+  virtual ~RunObserver() = default;
+  virtual void Started(const RunStart&) {}
+  /// About ten times a second while trials run.
+  virtual void Progress(const RunProgress&) {}
+  /// The first stop request arrived: no new trials; running ones get grace_seconds.
+  virtual void Stopping(double /*grace_seconds*/) {}
+  /// Every worker has stopped and the writer has stored what it could (also before an error).
+  virtual void Ended(const RunProgress&) {}
+};
+
+/// Asks a run to stop: no new trials, and after the grace time the running ones are abandoned
+/// (they stay pending). Set from a signal handler or another thread.
+struct StopToken {
+  const std::atomic<int>* requests = nullptr;
+  bool requested() const { return requests && requests->load() > 0; }
+};
+
+/// Runs (or continues) a study. Throws BadInput (bad spec, unusable directory) before anything
+/// is created, data::StorageError if results cannot be stored.
+RunSummary RunStudy(const RunRequest& request, RunObserver& observer, StopToken stop = {});
+
+/// The plan of a spec file: its trials (SpecError for a bad spec).
+struct Plan {
+  Spec spec;
+  std::vector<Trial> trials;
+};
+Plan PlanStudy(const std::string& spec_path, std::int64_t max_trials);
+
+/// Counts by status and the last failures of a run directory (read-only).
+struct StatusReport {
+  std::string study;
+  data::StatusCounts counts;
+  std::vector<data::FailureRow> last_failures;
+};
+StatusReport ReadStatus(const std::filesystem::path& dir, int failures = 10);
+
+/// One read-only SQL statement on a run directory's results (data::QueryError for bad SQL).
+data::ResultsDb::Table QueryRun(const std::filesystem::path& dir, const std::string& sql);
+
+}  // namespace homeo::engine

@@ -1,0 +1,223 @@
+#pragma once
+// The single writer of a run directory: owns every open HDF5 trajectory file and the SQLite
+// write connection; workers hand it trajectory chunks and finished trial records by queue.
+
+#include <atomic>
+#include <condition_variable>
+#include <deque>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "homeo/data/results_db.h"
+#include "homeo/data/trajectory_file.h"
+#include <functional>
+
+#include "homeo/run/recorder.h"
+
+namespace homeo::engine {
+
+/// A bounded blocking FIFO (mutex + condition variables). One message per chunk of thousands of
+/// steps goes through it, so simplicity beats lock-freedom; and unlike TBB's queue, whose page
+/// recycling goes through an uninstrumented allocator, ThreadSanitizer can check it.
+template <class T>
+class BoundedQueue {
+ public:
+  explicit BoundedQueue(std::size_t capacity) : capacity_(capacity) {}
+  void Push(T&& v) {
+    std::unique_lock<std::mutex> lock(mu_);
+    not_full_.wait(lock, [&] { return items_.size() < capacity_; });
+    items_.push_back(std::move(v));
+    not_empty_.notify_one();
+  }
+  void Pop(T& out) {
+    std::unique_lock<std::mutex> lock(mu_);
+    not_empty_.wait(lock, [&] { return !items_.empty(); });
+    TakeFront(out);
+  }
+  bool TryPop(T& out) {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (items_.empty()) return false;
+    TakeFront(out);
+    return true;
+  }
+
+ private:
+  void TakeFront(T& out) {
+    out = std::move(items_.front());
+    items_.pop_front();
+    not_full_.notify_one();
+  }
+  std::size_t capacity_;
+  std::mutex mu_;
+  std::condition_variable not_empty_, not_full_;
+  std::deque<T> items_;
+};
+
+/// Messages from workers to the single writer thread.
+struct WriterMsg {
+  enum Kind { kOpen, kChunk, kFinish, kAbandon, kStop } kind = kStop;
+  std::string key;
+  std::vector<data::SeriesSpec> series;
+  data::TrajectoryAttributes attrs;
+  data::TrajectoryChunk chunk;
+  data::TrialRecord record;
+};
+
+/// The single writer: owns every open HDF5 file and the SQLite write connection.
+class Writer final : public TrajectorySink {
+ public:
+  /// `path_of(key)` is where a trial's trajectory file goes (RunDir::Trajectory); `db` may be
+  /// null: trajectories only (benchmarks).
+  Writer(std::function<std::string(const std::string&)> path_of, data::ResultsDb* db)
+      : path_of_(std::move(path_of)), db_(db) {
+    thread_ = std::thread([this] { Loop(); });
+  }
+  ~Writer() override { Stop(); }
+
+  void Open(const std::string& key, const std::vector<data::SeriesSpec>& series,
+            const data::TrajectoryAttributes& attrs) override {
+    WriterMsg m;
+    m.kind = WriterMsg::kOpen;
+    m.key = key;
+    m.series = series;
+    m.attrs = attrs;
+    queue_.Push(std::move(m));
+  }
+  void Chunk(const std::string& key, data::TrajectoryChunk&& chunk) override {
+    WriterMsg m;
+    m.kind = WriterMsg::kChunk;
+    m.key = key;
+    m.chunk = std::move(chunk);
+    queue_.Push(std::move(m));
+  }
+  void Finish(const std::string& key, data::TrajectoryChunk&& last, data::TrialRecord&& rec) override {
+    WriterMsg m;
+    m.kind = WriterMsg::kFinish;
+    m.key = key;
+    m.chunk = std::move(last);
+    m.record = std::move(rec);
+    queue_.Push(std::move(m));
+  }
+  void Abandon(const std::string& key) override {
+    WriterMsg m;
+    m.kind = WriterMsg::kAbandon;
+    m.key = key;
+    queue_.Push(std::move(m));
+  }
+  void Stop() {
+    if (thread_.joinable()) {
+      WriterMsg stop;
+      queue_.Push(std::move(stop));
+      thread_.join();
+    }
+  }
+  /// First storage error, if any ("" when none).
+  std::string error() const {
+    std::lock_guard<std::mutex> g(mu_);
+    return error_;
+  }
+  bool failed() const { return failed_.load(); }
+  std::int64_t committed_done() const { return done_.load(); }
+  std::int64_t committed_failed() const { return nfailed_.load(); }
+
+ private:
+  void Handle(WriterMsg& m) {
+    switch (m.kind) {
+      case WriterMsg::kOpen:
+        files_[m.key] = std::make_unique<data::TrajectoryFile>(path_of_(m.key), m.series, m.attrs);
+        break;
+      case WriterMsg::kChunk:
+        files_.at(m.key)->Append(m.chunk);
+        break;
+      case WriterMsg::kFinish: {
+        auto it = files_.find(m.key);
+        if (it != files_.end()) {
+          if (!m.chunk.data.empty()) it->second->Append(m.chunk);
+          it->second->Commit();  // HDF5 renamed into place before the trial becomes done
+          files_.erase(it);
+        }
+        if (!db_) {
+          (m.record.failed ? nfailed_ : done_).fetch_add(1);
+          break;
+        }
+        if (!in_txn_) {
+          db_->Begin();
+          in_txn_ = true;
+        }
+        db_->Record(m.record);
+        pending_.push_back(m.record.failed);
+        break;
+      }
+      case WriterMsg::kAbandon:
+        files_.erase(m.key);  // destructor removes the .tmp file
+        break;
+      case WriterMsg::kStop:
+        break;
+    }
+  }
+  void CommitBatch() {
+    if (!in_txn_) return;
+    db_->Commit();
+    in_txn_ = false;
+    for (bool f : pending_) (f ? nfailed_ : done_).fetch_add(1);
+    pending_.clear();
+  }
+  void Loop() {
+    bool stop = false;
+    while (!stop) {
+      WriterMsg m;
+      queue_.Pop(m);
+      int handled = 0;
+      for (;;) {
+        if (m.kind == WriterMsg::kStop) stop = true;
+        if (!failed_) {
+          try {
+            Handle(m);
+          } catch (const std::exception& e) {
+            {
+              std::lock_guard<std::mutex> g(mu_);
+              error_ = e.what();
+              failed_ = true;
+            }
+            // Trials finished before the failure are whole: keep them if the database still
+            // can (a full disk may refuse this too; then they simply run again on resume).
+            try {
+              CommitBatch();
+            } catch (const std::exception&) {
+            }
+          }
+        }
+        if (stop || ++handled >= 512 || !queue_.TryPop(m)) break;
+      }
+      if (!failed_) {
+        try {
+          CommitBatch();
+        } catch (const std::exception& e) {
+          std::lock_guard<std::mutex> g(mu_);
+          error_ = e.what();
+          failed_ = true;
+        }
+      }
+    }
+    files_.clear();
+  }
+
+  std::function<std::string(const std::string&)> path_of_;
+  data::ResultsDb* db_;
+  BoundedQueue<WriterMsg> queue_{256};
+  std::thread thread_;
+  std::map<std::string, std::unique_ptr<data::TrajectoryFile>> files_;
+  bool in_txn_ = false;
+  std::vector<bool> pending_;
+  std::atomic<std::int64_t> done_{0}, nfailed_{0};
+  mutable std::mutex mu_;
+  std::string error_;
+  std::atomic<bool> failed_{false};
+};
+
+}  // namespace homeo::engine

@@ -1,0 +1,107 @@
+#include "homeo/run/recorder.h"
+
+#include "homeo/core/build_info.h"
+
+
+namespace homeo::engine {
+
+Recorder::Recorder(const Trial& trial, const StudySettings& study, const robots::World& world,
+                   const learners::Controller& controller, const StateLayout& layout, std::size_t chunk_rows,
+                   TrajectorySink* sink)
+    : key_(trial.key), study_(study), sink_(sink), chunk_rows_(chunk_rows) {
+  if (!sink_) return;
+  const int n = world.SensorCount(), m = world.MotorCount();
+  const int cr = static_cast<int>(chunk_rows);
+  // Time series first, then snapshot time and parameter snapshots.
+  series_.push_back({"t", 0, 1, "s", {}, cr});
+  series_.push_back({"x", 0, n, "", world.SensorNames(), cr});
+  series_.push_back({"y", 0, m, "", world.MotorNames(), cr});
+  series_.push_back({"xhat", 0, n, "", world.SensorNames(), cr});
+  // A one-column group is a 1-D dataset (no column names), wider groups are 2-D.
+  for (const auto& g : layout.groups()) {
+    series_.push_back({g.dataset, 0, static_cast<int>(g.columns.size()), g.unit,
+                       g.columns.size() > 1 ? g.columns : std::vector<std::string>{}, cr});
+    group_columns_.push_back(g.columns.size());
+  }
+  signals_ = controller.Signals();
+  signal_index_ = series_.size();
+  for (const auto& sg : signals_) series_.push_back({"controller/" + sg.name, 0, 1, "", {}, cr});
+  snap_t_index_ = series_.size();
+  series_.push_back({"snapshot_t", 0, 1, "s", {}});
+  params_ = controller.Parameters();
+  for (const auto& nm : params_)
+    series_.push_back({nm.name, static_cast<int>(nm.value->rows()), static_cast<int>(nm.value->cols()), "", {}});
+
+  data::TrajectoryAttributes attrs{trial.key, trial.seed, study.name, ParamsJson(trial.params), homeo::Version(),
+                                   homeo::ModelVersion()};
+  chunk_.data.resize(series_.size());
+  sink_->Open(key_, series_, attrs);
+  Reserve();
+}
+
+void Recorder::Reserve() {
+  for (std::size_t i = 0; i < series_.size(); ++i) {
+    const auto row = static_cast<std::size_t>(series_[i].rows > 0 ? series_[i].rows * series_[i].columns
+                                                                  : series_[i].columns);
+    chunk_.data[i].reserve(row * (i < snap_t_index_ ? chunk_rows_ : chunk_rows_ / 16 + 1));
+  }
+}
+
+void Recorder::Record(std::int64_t step, const Eigen::VectorXd& x, const Eigen::VectorXd& y,
+                      const Eigen::VectorXd& xhat_prev, const Eigen::VectorXd& state) {
+  if (!sink_) return;
+  auto& d = chunk_.data;
+  if (step % study_.record_every == 0) {
+    d[0].push_back(static_cast<double>(step) * robots::kControlPeriod);
+    d[1].insert(d[1].end(), x.data(), x.data() + x.size());
+    d[2].insert(d[2].end(), y.data(), y.data() + y.size());
+    d[3].insert(d[3].end(), xhat_prev.data(), xhat_prev.data() + xhat_prev.size());
+    Eigen::Index k = 0;
+    for (std::size_t g = 0; g < group_columns_.size(); ++g)
+      for (std::size_t c = 0; c < group_columns_[g]; ++c) d[4 + g].push_back(state[k++]);
+    for (std::size_t i = 0; i < signals_.size(); ++i) d[signal_index_ + i].push_back(*signals_[i].value);
+    ++rows_in_chunk_;
+  }
+  if (step % study_.snapshot_every == 0) {
+    ++snaps_in_chunk_;
+    d[snap_t_index_].push_back(static_cast<double>(step) * robots::kControlPeriod);
+    for (std::size_t i = 0; i < params_.size(); ++i) {
+      const Eigen::MatrixXd& mat = *params_[i].value;
+      auto& out = d[snap_t_index_ + 1 + i];
+      for (Eigen::Index r = 0; r < mat.rows(); ++r)
+        for (Eigen::Index c = 0; c < mat.cols(); ++c) out.push_back(mat(r, c));  // row-major
+    }
+  }
+  if (rows_in_chunk_ >= chunk_rows_) {
+    data::EncodeFullChunks(chunk_, series_);  // compress here, in parallel, not in the writer
+    sink_->Chunk(key_, std::move(chunk_));
+    chunk_ = data::TrajectoryChunk{};
+    chunk_.data.resize(series_.size());
+    Reserve();
+    rows_in_chunk_ = 0;
+    snaps_in_chunk_ = 0;
+  } else if (snaps_in_chunk_ >= chunk_rows_) {
+    // Snapshots far more frequent than rows (e.g. record_every ≫ snapshot_every): send them
+    // alone so memory stays bounded; the time series keep filling their aligned chunk.
+    data::TrajectoryChunk snaps;
+    snaps.data.resize(series_.size());
+    for (std::size_t i = snap_t_index_; i < series_.size(); ++i) std::swap(snaps.data[i], chunk_.data[i]);
+    sink_->Chunk(key_, std::move(snaps));
+    snaps_in_chunk_ = 0;
+  }
+}
+
+void Recorder::Finish(data::TrialRecord&& record) {
+  if (!sink_) return;
+  data::EncodeFullChunks(chunk_, series_);
+  sink_->Finish(key_, std::move(chunk_), std::move(record));
+  sink_ = nullptr;
+}
+
+void Recorder::Abandon() {
+  if (!sink_) return;
+  sink_->Abandon(key_);
+  sink_ = nullptr;
+}
+
+}  // namespace homeo::engine

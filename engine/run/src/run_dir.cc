@@ -1,0 +1,197 @@
+#include "homeo/run/run_dir.h"
+
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <map>
+
+#include "homeo/data/storage_error.h"
+#include "homeo/data/trajectory_file.h"
+
+namespace fs = std::filesystem;
+
+namespace homeo::engine {
+namespace {
+
+constexpr const char* kResults = "results.sqlite";
+constexpr const char* kSpec = "study.toml";
+constexpr const char* kTrajectories = "trajectories";
+constexpr const char* kLock = ".lock";
+
+void WriteFileAtomic(const fs::path& p, const std::string& text) {
+  const fs::path tmp = p.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out << text;
+    out.flush();
+    if (!out) throw data::StorageError("cannot write " + tmp.string());
+  }
+  fs::rename(tmp, p);
+}
+
+std::vector<data::PlannedTrial> ToPlanned(const std::vector<Trial>& trials) {
+  std::vector<data::PlannedTrial> out;
+  out.reserve(trials.size());
+  for (const auto& t : trials) {
+    data::PlannedTrial p;
+    p.key = t.key;
+    p.seed = static_cast<std::int64_t>(t.seed);
+    p.point = t.point;
+    p.repetition = t.repetition;
+    for (const auto& [path, v] : t.params) {
+      data::DbValue dv;
+      if (auto b = std::get_if<bool>(&v)) dv = std::int64_t{*b ? 1 : 0};
+      else if (auto i = std::get_if<std::int64_t>(&v)) dv = *i;
+      else if (auto d = std::get_if<double>(&v)) dv = *d;
+      else dv = std::get<std::string>(v);
+      p.parameters.emplace_back(path, std::move(dv));
+    }
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
+}  // namespace
+
+/// Exclusive flock on DIR/.lock holding our PID; held() is false if another process has it.
+class RunDir::Lock {
+ public:
+  explicit Lock(const fs::path& dir) {
+    const std::string path = (dir / kLock).string();
+    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw data::StorageError("cannot open " + path + ": " + std::strerror(errno));
+    if (flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      char buf[32] = {0};
+      const ssize_t n = pread(fd_, buf, sizeof buf - 1, 0);
+      ::close(fd_);
+      fd_ = -1;
+      std::string pid = n > 0 ? std::string(buf, static_cast<std::size_t>(n)) : "unknown";
+      while (!pid.empty() && (pid.back() == '\n' || pid.back() == ' ')) pid.pop_back();
+      busy_pid_ = pid;
+      return;
+    }
+    const std::string me = std::to_string(getpid()) + "\n";
+    if (ftruncate(fd_, 0) != 0 || pwrite(fd_, me.data(), me.size(), 0) < 0) {
+      // The lock holds regardless of the PID text.
+    }
+  }
+  ~Lock() {
+    if (fd_ >= 0) {
+      if (ftruncate(fd_, 0) != 0) {
+      }
+      ::close(fd_);
+    }
+  }
+  Lock(const Lock&) = delete;
+  Lock& operator=(const Lock&) = delete;
+  bool held() const { return fd_ >= 0; }
+  const std::string& busy_pid() const { return busy_pid_; }
+
+ private:
+  int fd_ = -1;
+  std::string busy_pid_;
+};
+
+RunDir::RunDir(fs::path dir) : dir_(std::move(dir)) {}
+RunDir::RunDir(RunDir&&) noexcept = default;
+RunDir& RunDir::operator=(RunDir&&) noexcept = default;
+RunDir::~RunDir() {
+  db_.reset();  // close the database before the lock is released
+  lock_.reset();
+}
+
+fs::path RunDir::DefaultFor(const Spec& spec) { return fs::path("runs") / spec.study.name; }
+
+RunDir RunDir::OpenForWriting(const fs::path& dir, const Spec& spec) {
+  if (fs::exists(dir) && !fs::is_directory(dir)) throw RunDirError(dir.string() + " exists and is not a directory");
+  // A directory with anything but homeo's own files and no results database is someone else's.
+  // (A first run killed before it created its database leaves only homeo files: that resumes.)
+  if (fs::is_directory(dir) && !fs::exists(dir / kResults)) {
+    static const std::set<std::string> ours = {kTrajectories,
+                                               kLock,
+                                               kSpec,
+                                               std::string(kSpec) + ".tmp",
+                                               std::string(kResults) + "-journal",
+                                               std::string(kResults) + "-wal",
+                                               std::string(kResults) + "-shm"};
+    for (const auto& e : fs::directory_iterator(dir))
+      if (!ours.count(e.path().filename().string()))
+        throw RunDirError(dir.string() + " is not empty and is not a homeo run directory (no " + kResults + ")");
+  }
+  RunDir rd(dir);
+  fs::create_directories(rd.Trajectories());
+  rd.lock_ = std::make_unique<Lock>(dir);
+  if (!rd.lock_->held())
+    throw RunDirError(dir.string() + " is in use by another homeo process (pid " + rd.lock_->busy_pid() + ")");
+  WriteFileAtomic(rd.SpecFile(), spec.text);
+  rd.db_.emplace(data::ResultsDb::OpenWriter(rd.Results().string()));
+  return rd;
+}
+
+RunDir RunDir::OpenReadOnly(const fs::path& dir) {
+  if (!fs::is_directory(dir)) throw RunDirError(dir.string() + " is not a directory");
+  if (!fs::exists(dir / kResults))
+    throw RunDirError(dir.string() + " is not a homeo run directory (no " + kResults + ")");
+  return RunDir(dir);
+}
+
+fs::path RunDir::Results() const { return dir_ / kResults; }
+fs::path RunDir::SpecFile() const { return dir_ / kSpec; }
+fs::path RunDir::Trajectories() const { return dir_ / kTrajectories; }
+fs::path RunDir::Trajectory(const std::string& key) const { return dir_ / TrajectoryName(key); }
+std::string RunDir::TrajectoryName(const std::string& key) { return std::string(kTrajectories) + "/" + key + ".h5"; }
+
+Spec RunDir::StoredSpec() const { return ParseSpecFile(SpecFile().string()); }
+
+data::ResultsDb& RunDir::db() {
+  if (!db_) db_.emplace(data::ResultsDb::OpenReader(Results().string()));
+  return *db_;
+}
+
+data::ResultsDb RunDir::OpenWriterConnection() const { return data::ResultsDb::OpenWriter(Results().string()); }
+
+Reconciliation RunDir::Reconcile(const Spec& spec, const std::vector<Trial>& plan) {
+  data::ResultsDb& d = db();
+  Reconciliation rc;
+  // Metric columns: those of every robot kind in the plan, kinds in name order.
+  std::map<std::string, const RobotKind*> kinds;
+  for (const auto& t : plan) kinds.emplace(t.config.robot_kind->name, t.config.robot_kind.get());
+  std::vector<std::string> metric_names;
+  for (const auto& [name, kind] : kinds)
+    for (const auto& m : MetricNames(*kind)) metric_names.push_back(m);
+  // What changed since the last plan registered in this directory.
+  const std::vector<std::string> before = d.ActiveKeys();
+  const auto before_hash = d.SpecHash(spec.study.name);
+  d.RegisterPlan(spec.study.name, spec.study.seed, spec.hash, spec.text, ToPlanned(plan), metric_names);
+  if (!before.empty() && before_hash != spec.hash) {
+    std::set<std::string> now;
+    for (const auto& t : plan) now.insert(t.key);
+    for (const auto& k : before) rc.unchanged += now.count(k) ? 1 : 0;
+    rc.spec_changed = true;
+    rc.added = static_cast<std::int64_t>(now.size()) - rc.unchanged;
+    rc.removed = static_cast<std::int64_t>(before.size()) - rc.unchanged;
+  }
+  // Resume: drop leftover temporary files; a done trial whose file is unreadable runs again.
+  for (const auto& e : fs::directory_iterator(Trajectories()))
+    if (e.path().extension() == ".tmp") {
+      fs::remove(e.path());
+      ++rc.removed_temporaries;
+    }
+  for (const auto& t : d.DoneTrials()) {
+    const std::int64_t rows = (t.steps + spec.study.record_every - 1) / spec.study.record_every;
+    if (!t.trajectory.empty() && !data::IsReadableTrajectory((dir_ / t.trajectory).string(), rows))
+      rc.broken.push_back(t.key);
+    else
+      rc.done.insert(t.key);
+  }
+  if (!rc.broken.empty()) d.MarkPending(rc.broken, "trajectory file missing or unreadable");
+  for (const auto& r : d.Query("SELECT key FROM trials WHERE active = 1 AND status = 'failed'").rows)
+    rc.failed_before.insert(*r[0]);
+  return rc;
+}
+
+}  // namespace homeo::engine

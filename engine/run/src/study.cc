@@ -1,0 +1,153 @@
+#include "homeo/run/study.h"
+
+#include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <chrono>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include "homeo/data/storage_error.h"
+#include "homeo/robots/physics.h"
+#include "homeo/run/trial.h"
+#include "homeo/run/writer.h"
+
+namespace fs = std::filesystem;
+
+namespace homeo::engine {
+
+Plan PlanStudy(const std::string& spec_path, std::int64_t max_trials) {
+  Plan p;
+  p.spec = ParseSpecFile(spec_path);
+  p.trials = Expand(p.spec, max_trials);
+  return p;
+}
+
+RunSummary RunStudy(const RunRequest& req, RunObserver& observer, StopToken stop) {
+  // 1. Everything that can be wrong with the input is found before anything is created.
+  const Plan plan = PlanStudy(req.spec_path, req.max_trials);
+  const Spec& spec = plan.spec;
+  const std::vector<Trial>& trials = plan.trials;
+  RunDir dir = RunDir::OpenForWriting(req.out_dir.empty() ? RunDir::DefaultFor(spec) : fs::path(req.out_dir), spec);
+
+  // 2. Register the plan and bring the directory in line with it.
+  RunStart start;
+  start.reconciliation = dir.Reconcile(spec, trials);
+  const Reconciliation& rc = start.reconciliation;
+  std::vector<const Trial*> todo;
+  for (const auto& t : trials) {
+    if (rc.done.count(t.key)) continue;
+    if (rc.failed_before.count(t.key) && !req.retry_failed) continue;
+    todo.push_back(&t);
+  }
+  start.study = spec.study.name;
+  start.dir = dir.path();
+  start.total = static_cast<std::int64_t>(trials.size());
+  start.todo = static_cast<std::int64_t>(todo.size());
+  start.already = start.total - start.todo;
+  start.threads = req.threads > 0 ? req.threads : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  observer.Started(start);
+
+  // 3. Run on the pool; this thread reports progress and watches for stop requests.
+  std::atomic<bool> stop_new{false}, abort_running{false};
+  std::atomic<std::int64_t> sim_steps{0}, run_done{0}, run_failed{0};
+  Writer writer([&dir](const std::string& key) { return dir.Trajectory(key).string(); }, &dir.db());
+  TrialOptions topt;
+  topt.study = &spec.study;
+  topt.abort = &abort_running;
+  std::exception_ptr worker_error;
+  std::mutex err_mu;
+  std::atomic<bool> finished{false};
+  // Worker threads are joined before we return (finalize): no TBB thread outlives the run.
+  tbb::task_scheduler_handle tbb_handle{tbb::attach{}};
+  std::thread pool([&] {
+    try {
+      tbb::task_arena arena(start.threads);
+      arena.execute([&] {
+        tbb::parallel_for(
+            tbb::blocked_range<std::size_t>(0, todo.size(), 1),
+            [&](const tbb::blocked_range<std::size_t>& r) {
+              robots::PrepareThreadForPhysics();
+              for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                if (stop_new.load() || writer.failed()) return;
+                try {
+                  TrialRun tr = RunTrial(*todo[i], topt, &writer);
+                  sim_steps += tr.steps;
+                  if (!tr.interrupted) (tr.record.failed ? run_failed : run_done).fetch_add(1);
+                } catch (const std::exception& e) {
+                  // A failed trial is a value: record it, go on with the sweep.
+                  data::TrialRecord rec;
+                  rec.key = todo[i]->key;
+                  rec.failed = true;
+                  rec.error = std::string("internal error: ") + e.what();
+                  writer.Finish(rec.key, data::TrajectoryChunk{}, std::move(rec));
+                  run_failed.fetch_add(1);
+                }
+              }
+            },
+            tbb::simple_partitioner());
+      });
+    } catch (...) {
+      std::lock_guard<std::mutex> g(err_mu);
+      worker_error = std::current_exception();
+    }
+    finished = true;
+  });
+
+  const auto t0 = std::chrono::steady_clock::now();
+  auto progress = [&] {
+    RunProgress p;
+    p.total = start.total, p.already = start.already, p.todo = start.todo;
+    p.done = run_done.load(), p.failed = run_failed.load();
+    p.sim_seconds = static_cast<double>(sim_steps.load()) * robots::kControlPeriod;
+    p.elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return p;
+  };
+  std::optional<std::chrono::steady_clock::time_point> first_stop;
+  while (!finished.load()) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    const auto now = std::chrono::steady_clock::now();
+    if (stop.requested() && !first_stop) {
+      stop_new = true;
+      first_stop = now;
+      observer.Stopping(req.grace_seconds);
+    }
+    if (first_stop && std::chrono::duration<double>(now - *first_stop).count() > req.grace_seconds)
+      abort_running = true;
+    if (writer.failed()) {  // nothing more can be stored: stop the running trials too
+      stop_new = true;
+      abort_running = true;
+    }
+    observer.Progress(progress());
+  }
+  pool.join();
+  tbb::finalize(tbb_handle, std::nothrow);
+  writer.Stop();
+  observer.Ended(progress());
+  if (worker_error) std::rethrow_exception(worker_error);
+  if (writer.failed()) throw data::StorageError(writer.error());
+  RunSummary s;
+  s.dir = dir.path();
+  s.progress = progress();
+  s.interrupted = stop.requested();
+  s.counts = dir.db().Counts();
+  return s;
+}
+
+StatusReport ReadStatus(const fs::path& path, int failures) {
+  RunDir dir = RunDir::OpenReadOnly(path);
+  StatusReport r;
+  r.study = dir.db().StudyName().value_or("?");
+  r.counts = dir.db().Counts();
+  r.last_failures = dir.db().LastFailures(failures);
+  return r;
+}
+
+data::ResultsDb::Table QueryRun(const fs::path& path, const std::string& sql) {
+  RunDir dir = RunDir::OpenReadOnly(path);
+  return dir.db().Query(sql);
+}
+
+}  // namespace homeo::engine

@@ -1,0 +1,99 @@
+#include "homeo/run/trial.h"
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <optional>
+
+#include "homeo/analysis/metrics.h"
+#include "homeo/core/rng.h"
+#include "homeo/run/run_dir.h"
+
+namespace homeo::engine {
+
+TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* sink) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const StudySettings& st = *opt.study;
+  const TrialConfig& cfg = trial.config;
+  TrialRun run;
+  run.record.key = trial.key;
+  Rng rng(trial.seed);
+  auto world = cfg.robot->MakeWorld(rng);
+  const int n = world->SensorCount(), m = world->MotorCount();
+  Rng learner_rng(MixSeed(trial.seed, 0x6c6561726e6572ULL));  // "learner": independent of the world's stream
+  auto ctrl = cfg.controller->MakeController(n, m, cfg.model.get(), learner_rng);
+  const StateLayout layout(world->StateGroups());
+  std::vector<std::unique_ptr<MetricGroup>> metrics;
+  std::vector<std::string> metric_names = {"pred_error"};
+  for (const auto& def : cfg.robot->Metrics()) {
+    metrics.push_back(def.make(layout));
+    metric_names.insert(metric_names.end(), def.names.begin(), def.names.end());
+  }
+  Recorder recorder(trial, st, *world, *ctrl, layout, opt.chunk_rows, opt.record ? sink : nullptr);
+
+  const std::int64_t steps = std::llround(st.duration / robots::kControlPeriod);
+  const std::int64_t warmup = std::llround(st.warmup / robots::kControlPeriod);
+  Eigen::VectorXd x(n), y(m), xhat_prev(n), state(layout.size());
+  xhat_prev.setConstant(std::numeric_limits<double>::quiet_NaN());
+  y.setZero();
+  analysis::Mean pred;
+  std::optional<std::string> failure;
+  std::int64_t step = 0, fail_step = -1;  // fail_step: index of the control step that failed
+  for (; step < steps; ++step) {
+    if (opt.abort && (step & 255) == 0 && opt.abort->load(std::memory_order_relaxed)) {
+      run.interrupted = true;
+      break;
+    }
+    world->Sense(x);
+    if (!x.allFinite()) {
+      failure = "sensor values are not finite";
+      fail_step = step;
+      break;
+    }
+    ctrl->Step(x, y);
+    if (!y.allFinite() || !ctrl->Finite()) {
+      failure = "controller state is not finite";
+      fail_step = step;
+      break;
+    }
+    if (layout.size() > 0) world->State(state);
+    if (step >= warmup) {
+      pred.Add(ctrl->PredictionError());
+      for (auto& mg : metrics) mg->Add(x, state);
+    }
+    recorder.Record(step, x, y, xhat_prev, state);
+    xhat_prev = ctrl->Prediction();
+    world->Act(y);
+    if (auto fault = world->Check()) {
+      failure = fault->reason;
+      fail_step = step;
+      ++step;  // this step was simulated
+      break;
+    }
+  }
+  run.steps = step;
+  auto& r = run.record;
+  r.steps = step;
+  if (run.interrupted) {
+    recorder.Abandon();
+    return run;
+  }
+  r.failed = failure.has_value();
+  if (failure) {
+    r.error = *failure;
+    r.error_step = fail_step;
+  }
+  std::vector<double> values = {pred.Value()};
+  for (const auto& mg : metrics) mg->Values(values);
+  for (std::size_t i = 0; i < metric_names.size(); ++i)
+    r.metrics.emplace_back(metric_names[i],
+                           r.failed || i >= values.size() ? std::numeric_limits<double>::quiet_NaN() : values[i]);
+  r.wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (recorder.active()) {
+    r.trajectory = RunDir::TrajectoryName(trial.key);
+    recorder.Finish(data::TrialRecord(r));
+  }
+  return run;
+}
+
+}  // namespace homeo::engine
