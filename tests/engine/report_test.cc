@@ -7,6 +7,7 @@
 #include <regex>
 #include <set>
 
+#include "homeo/report/report.h"
 #include "util.h"
 
 using namespace homeo_test;
@@ -255,7 +256,7 @@ TEST_F(Golden, ParetoBadInputExitsTwoWithItsReason) {
   const fs::path broken = *root_ / "broken";
   fs::create_directories(broken);
   std::ofstream(broken / "results.sqlite") << std::string(4096, 'x');
-  for (const std::string cmd : {"pareto " + broken.string() + " --max coverage", "query " + broken.string() + " \"SELECT count(*) FROM trials\""}) {
+  for (const std::string& cmd : {"pareto " + broken.string() + " --max coverage", "query " + broken.string() + " \"SELECT count(*) FROM trials\""}) {
     const auto b = Homeo(cmd);
     EXPECT_EQ(b.code, 1) << cmd;
     EXPECT_EQ(b.output.substr(0, 16), "error: storage: ") << b.output;
@@ -285,6 +286,21 @@ std::string Structure(const std::string& md) {
 }
 
 }  // namespace
+
+TEST_F(Golden, ReportDocumentHasTheGoldenOutlineAndBothRenderingsFollowIt) {
+  // In-process: the document model itself has the golden structure, and report.md, rendered
+  // from it, has the same outline.
+  homeo::engine::ReportOptions o;
+  o.dir = Run().string();
+  o.out = (*root_ / "report-doc").string();
+  homeo::engine::ReportObserver quiet;
+  const auto s = homeo::engine::WriteReport(o, quiet);
+  EXPECT_EQ(s.bad, 0);
+  EXPECT_EQ(homeo::engine::RenderOutline(s.document), ReadFile(kGolden / "report-small.structure"));
+  EXPECT_EQ(Structure(ReadFile(s.markdown)), homeo::engine::RenderOutline(s.document));
+  EXPECT_EQ(homeo::engine::RenderMarkdown(s.document), ReadFile(s.markdown));
+  EXPECT_EQ(homeo::engine::RenderHtml(s.document), ReadFile(s.index));
+}
 
 TEST_F(Golden, ReportHasTheGoldenStructureEscapesSpecTextAndNamesItsProvenance) {
   const fs::path out = *root_ / "report";

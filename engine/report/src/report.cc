@@ -23,6 +23,9 @@
 #include "homeo/data/storage_error.h"
 #include "homeo/data/trajectory_file.h"
 #include "homeo/core/build_info.h"
+#include "homeo/kinds/registry.h"
+#include "homeo/report/document.h"
+#include "homeo/report/gnuplot.h"
 #include "homeo/report/pareto.h"
 #include "homeo/report/table_format.h"
 #include "homeo/robots/physics.h"
@@ -44,7 +47,7 @@ struct Figure {
   std::string error;                ///< why it could not be drawn (then no panels)
   bool declared = false;            ///< from the spec (its failure is the user's input)
   bool no_data = false;             ///< the error is only that there is nothing to draw yet
-  std::vector<std::string> table_md, table_html;  ///< an optional table under the figure
+  DocTable table;                   ///< an optional table under the figure
 };
 
 std::string Num(double v) { return JsonNumber(v); }
@@ -56,32 +59,8 @@ class NoData : public std::runtime_error {
 };
 
 
-/// A single-quoted gnuplot string (its only escape is '' for ').
-std::string Gp(const std::string& s) {
-  std::string o = "'";
-  for (char c : s) {
-    if (c == '\'') o += "''";
-    else if (c == '\n' || c == '\r') o += ' ';
-    else o += c;
-  }
-  return o + "'";
-}
 
 
-/// Markdown text: HTML's special characters as entities (Markdown passes raw HTML through),
-/// pipes and brackets escaped, no newlines.
-std::string Md(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    if (c == '|' || c == '[' || c == ']' || c == '*' || c == '_' || c == '`') o += std::string("\\") + c;
-    else if (c == '&') o += "&amp;";
-    else if (c == '<') o += "&lt;";
-    else if (c == '>') o += "&gt;";
-    else if (c == '\n') o += ' ';
-    else o += c;
-  }
-  return o;
-}
 
 std::string Slug(const std::string& s) {
   std::string o;
@@ -182,7 +161,7 @@ Axis MakeAxis(const Table& t, int c, bool sort_numeric = false) {
 std::string Tics(const Axis& a, const char* axis) {
   if (a.numeric) return "";
   std::string s = std::string("set ") + axis + "tics (";
-  for (std::size_t i = 0; i < a.labels.size(); ++i) s += (i ? ", " : "") + Gp(a.labels[i]) + " " + std::to_string(i);
+  for (std::size_t i = 0; i < a.labels.size(); ++i) s += (i ? ", " : "") + GnuplotQuote(a.labels[i]) + " " + std::to_string(i);
   return s + ")\n";
 }
 
@@ -234,9 +213,9 @@ class Drawer {
   std::string Header(const PlotSpec& p, const std::string& svg, const std::string& title, int w = 720, int h = 460) {
     std::string s = "set terminal svg size " + std::to_string(w) + "," + std::to_string(h) +
                     " dynamic noenhanced font 'sans,11' background rgb 'white'\n";
-    s += "set output " + Gp(svg) + "\nset datafile separator '\\t'\nset datafile missing 'NaN'\nset grid\n";
-    s += "set key below\nset format x '%.3g'\nset format y '%.3g'\nset title " + Gp(title) + "\n";
-    s += "set xlabel " + Gp(p.x) + "\nset ylabel " + Gp(p.y.size() == 1 ? p.y[0] : "") + "\n";
+    s += "set output " + GnuplotQuote(svg) + "\nset datafile separator '\\t'\nset datafile missing 'NaN'\nset grid\n";
+    s += "set key below\nset format x '%.3g'\nset format y '%.3g'\nset title " + GnuplotQuote(title) + "\n";
+    s += "set xlabel " + GnuplotQuote(p.x) + "\nset ylabel " + GnuplotQuote(p.y.size() == 1 ? p.y[0] : "") + "\n";
     if (p.log_x) s += "set logscale x\n";
     if (p.log_y) s += "set logscale y\n";
     return s;
@@ -314,8 +293,8 @@ class Drawer {
       const std::string style = scatter ? "using 1:2 with points pt 7 ps 0.7"
                                 : p.aggregate == "none" ? "using 1:2 with points pt 7 ps 0.6"
                                                         : "using 1:2:3 with yerrorlines pt 7 ps 0.6";
-      plot += (plot.empty() ? "plot " : ", \\\n     ") + Gp(f.data) + " index " + std::to_string(blocks) + " " + style +
-              " title " + Gp(title);
+      plot += (plot.empty() ? "plot " : ", \\\n     ") + GnuplotQuote(f.data) + " index " + std::to_string(blocks) + " " + style +
+              " title " + GnuplotQuote(title);
       ++blocks;
     }
     if (!values) throw NoData("no done trial has a value of " + p.y[0] + (scatter ? " and " + p.x : ""));
@@ -340,10 +319,7 @@ class Drawer {
     dat << "# " << p.x << "\t" << p.y[0] << "\trank\n";
     std::string plot;
     const std::string hdr_over = Join(r.request.over, ", ");
-    f.table_md.push_back("| group | " + Md(hdr_over) + " | " + Md(p.x) + " | " + Md(p.y[0]) + " | trials |");
-    f.table_md.push_back("|---|---|---|---|---|");
-    f.table_html.push_back("<tr><th>group</th><th>" + HtmlEscape(hdr_over) + "</th><th>" + HtmlEscape(p.x) + "</th><th>" +
-                           HtmlEscape(p.y[0]) + "</th><th>trials</th></tr>");
+    f.table.header = {"group", hdr_over, p.x, p.y[0], "trials"};
     for (std::size_t g = 0; g < r.groups.size(); ++g) {
       const auto& grp = r.groups[g];
       std::vector<std::string> parts;
@@ -360,21 +336,17 @@ class Drawer {
         for (std::size_t i = 0; i < r.request.over.size(); ++i) over.push_back(pt.over[i].kind == 'n' ? "-" : pt.over[i].text);
         const std::string xs = ShortNumber(pt.objective[0].mean, 4) + " ± " + ShortNumber(pt.objective[0].ci95, 4);
         const std::string ys = ShortNumber(pt.objective[1].mean, 4) + " ± " + ShortNumber(pt.objective[1].ci95, 4);
-        f.table_md.push_back("| " + Md(label) + " | " + Md(Join(over, ", ")) + " | " + xs + " | " + ys + " | " +
-                             std::to_string(pt.trials) + " |");
-        f.table_html.push_back("<tr><td>" + HtmlEscape(label) + "</td><td>" + HtmlEscape(Join(over, ", ")) + "</td><td>" +
-                               HtmlEscape(xs) + "</td><td>" + HtmlEscape(ys) + "</td><td>" + std::to_string(pt.trials) +
-                               "</td></tr>");
+        f.table.rows.push_back({label, Join(over, ", "), xs, ys, std::to_string(pt.trials)});
       }
       std::sort(front.begin(), front.end());
       dat << "\n\n# " << label << ": front (rank 1), by " << p.x << "\n";
       for (const auto& [x, y] : front) dat << Num(x) << "\t" << Num(y) << "\t1\n";
       dat << "\n\n";
       const std::string lc = " lc " + std::to_string(g + 1);
-      plot += (plot.empty() ? "plot " : ", \\\n     ") + Gp(f.data) + " index " + std::to_string(2 * g) +
-              " using 1:2 with points pt 6 ps 0.6" + lc + " notitle, \\\n     " + Gp(f.data) + " index " +
+      plot += (plot.empty() ? "plot " : ", \\\n     ") + GnuplotQuote(f.data) + " index " + std::to_string(2 * g) +
+              " using 1:2 with points pt 6 ps 0.6" + lc + " notitle, \\\n     " + GnuplotQuote(f.data) + " index " +
               std::to_string(2 * g + 1) + " using 1:2 with linespoints pt 7 ps 0.8" + lc + " title " +
-              Gp(label + " (HV " + ShortNumber(grp.hypervolume, 4) + ")");
+              GnuplotQuote(label + " (HV " + ShortNumber(grp.hypervolume, 4) + ")");
     }
     Write(f.data, dat.str());
     const std::string svg = base_ + ".svg";
@@ -427,8 +399,8 @@ class Drawer {
       Axis cx = ax, cy = ay;
       cx.numeric = cy.numeric = false;
       s += Tics(cx, "x") + Tics(cy, "y") + "set xrange [-0.5:" + std::to_string(ax.labels.size() - 0.5) + "]\nset yrange [-0.5:" +
-           std::to_string(ay.labels.size() - 0.5) + "]\nunset grid\nset cblabel " + Gp(p.z) +
-           "\nset palette defined (0 '#fde725', 0.5 '#21918c', 1 '#440154')\nplot " + Gp(f.data) + " index " +
+           std::to_string(ay.labels.size() - 0.5) + "]\nunset grid\nset cblabel " + GnuplotQuote(p.z) +
+           "\nset palette defined (0 '#fde725', 0.5 '#21918c', 1 '#440154')\nplot " + GnuplotQuote(f.data) + " index " +
            std::to_string(f.panels.size()) + " using 1:2:(0.5):(0.5):3 with boxxyerror fs solid 1.0 noborder lc palette notitle, '' index " + std::to_string(f.panels.size()) +
            " using 1:2:(sprintf('%.3g', $3)) with labels textcolor rgb 'white' notitle\n";
       const std::string script = base_ + (groups.labels.size() > 1 ? "-" + std::to_string(f.panels.size() + 1) : "") + ".gp";
@@ -539,9 +511,9 @@ class Drawer {
             if (cov.Counts()[static_cast<std::size_t>(ix * grid->cells + iy)] > 0)
               dat << Num(-grid->half + (ix + 0.5) * w) << "\t" << Num(-grid->half + (iy + 0.5) * w) << "\t" << Num(w / 2) << "\n";
         dat << "0\t0\t0\n\n\n";  // keeps the block non-empty
-        plot += Gp(f.data) + " index " + std::to_string(block++) +
+        plot += GnuplotQuote(f.data) + " index " + std::to_string(block++) +
                 " using 1:2:3:3 with boxxyerror fs solid 0.3 noborder lc rgb '#4682b4' title " +
-                Gp(std::to_string(cov.VisitedCells()) + " of " + std::to_string(cov.CellCount()) + " cells visited after the warm-up");
+                GnuplotQuote(std::to_string(cov.VisitedCells()) + " of " + std::to_string(cov.CellCount()) + " cells visited after the warm-up");
         extra = "set size ratio -1\nset xrange [" + Num(-grid->half) + ":" + Num(grid->half) + "]\nset yrange [" +
                 Num(-grid->half) + ":" + Num(grid->half) + "]\n";
       }
@@ -558,8 +530,8 @@ class Drawer {
         dat << "# " << label << ": " << p.x << "\t" << yref << (step > 1 ? " (every " + std::to_string(step) + "th row)" : "") << "\n";
         for (std::size_t i = 0; i < n; i += step) dat << Num(xs.v[i]) << "\t" << Num(ys.v[i]) << "\n";
         dat << "\n\n";
-        plot += std::string(plot.empty() ? "" : ", \\\n     ") + Gp(f.data) + " index " + std::to_string(block++) +
-                " using 1:2 with lines lw 1 title " + Gp(yref);
+        plot += std::string(plot.empty() ? "" : ", \\\n     ") + GnuplotQuote(f.data) + " index " + std::to_string(block++) +
+                " using 1:2 with lines lw 1 title " + GnuplotQuote(yref);
       }
       PlotSpec q = p;
       if (p.y.size() > 1) q.y = {""};
@@ -591,62 +563,8 @@ class Drawer {
   std::map<std::string, Table> tables_;
 };
 
-/// Runs `program args...` in `cwd` (empty: here) and returns its exit code (127: not found,
-/// 128: killed). Its stdout goes to `*out` (discarded if null), its stderr to `err` (discarded if
-/// empty).
-int RunProgram(const std::string& program, const std::vector<std::string>& args, const fs::path& cwd,
-               std::string* out, const fs::path& err) {
-  int fd[2] = {-1, -1};
-  if (out && pipe(fd) != 0) return 126;
-  std::vector<char*> argv{const_cast<char*>(program.c_str())};
-  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  const pid_t pid = fork();
-  if (pid < 0) return 126;
-  if (pid == 0) {
-    if (!cwd.empty() && chdir(cwd.c_str()) != 0) _exit(126);
-    if (!std::freopen(err.empty() ? "/dev/null" : err.c_str(), "w", stderr)) _exit(126);
-    if (out) {
-      dup2(fd[1], STDOUT_FILENO);
-      close(fd[0]);
-      close(fd[1]);
-    } else if (!std::freopen("/dev/null", "w", stdout)) {
-      _exit(126);
-    }
-    execvp(program.c_str(), argv.data());
-    _exit(127);
-  }
-  if (out) {
-    close(fd[1]);
-    char buf[4096];
-    ssize_t n;
-    while ((n = read(fd[0], buf, sizeof buf)) > 0) out->append(buf, static_cast<std::size_t>(n));
-    close(fd[0]);
-  }
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128;
-}
 
-/// Runs gnuplot on `script` in `dir`; returns "" or why it failed (with gnuplot's messages).
-std::string RunGnuplot(const std::string& gnuplot, const fs::path& dir, const std::string& script) {
-  const fs::path cwd = fs::absolute(dir), err = cwd / (script + ".log");
-  const int code = RunProgram(gnuplot, {script}, cwd, nullptr, err);
-  if (code == 127) return "gnuplot not found (\"" + gnuplot + "\"; Debian package gnuplot-nox, installed by scripts/setup)";
-  if (code != 0) {
-    std::ifstream in(err);
-    return "gnuplot failed on " + script + ": " + std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  }
-  fs::remove(err);
-  return "";
-}
 
-/// The first line `gnuplot --version` prints ("not found" if it does not run).
-std::string CaptureVersion(const std::string& gnuplot) {
-  std::string s;
-  if (RunProgram(gnuplot, {"--version"}, {}, &s, {}) != 0 || s.empty()) return "not found";
-  return s.substr(0, s.find('\n'));
-}
 
 std::string NowUtc() {
   const std::time_t t = std::time(nullptr);
@@ -666,20 +584,6 @@ bool Varies(const Table& t, int c) {
 
 }  // namespace
 
-std::string HtmlEscape(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    switch (c) {
-      case '&': o += "&amp;"; break;
-      case '<': o += "&lt;"; break;
-      case '>': o += "&gt;"; break;
-      case '"': o += "&quot;"; break;
-      case '\'': o += "&#39;"; break;
-      default: o += c;
-    }
-  }
-  return o;
-}
 
 std::vector<PlotSpec> DefaultPlots(const std::vector<std::string>& varying, const std::vector<std::string>& robot_kinds,
                                    const std::vector<std::string>& metrics) {
@@ -695,7 +599,10 @@ std::vector<PlotSpec> DefaultPlots(const std::vector<std::string>& varying, cons
     if (p.group.empty()) p.group = group;
     out.push_back(std::move(p));
   };
-  const std::string learning = "\"controller.kind\" IS NOT 'noise'";
+  // Learning-rate plots: the trials of controllers that learn a model.
+  std::string learning;
+  for (const auto& c : ControllerKinds())
+    if (!c->has_model) learning += (learning.empty() ? "" : " AND ") + ("\"controller.kind\" IS NOT '" + c->name + "'");
   if (varies("robot.terrain.difficulty")) {
     for (const char* m : {"pred_error", "coverage", "path_length"})
       if (has(m)) {
@@ -745,24 +652,16 @@ std::vector<PlotSpec> DefaultPlots(const std::vector<std::string>& varying, cons
     p.title = p.y[0] + " against the noise correlation time τ (thesis Fig 4.10)";
     out.push_back(p);
   }
-  if (robot("toy1d")) {
-    PlotSpec p;
-    p.kind = "path", p.x = "t", p.y = {"x[0]", "controller/C[0,0]", "controller/h[0,0]"}, p.where = "\"robot.kind\" = 'toy1d'";
-    p.title = "Toy system: sensor x, controller c and h over time (thesis Fig 3.2)";
-    out.push_back(p);
-  }
-  if (robot("pendulum")) {
-    PlotSpec p;
-    p.kind = "path", p.x = "world/theta", p.y = {"world/omega"}, p.where = "\"robot.kind\" = 'pendulum'";
-    p.title = "Pendulum: the visited state space (θ, ω) (thesis Fig 3.6)";
-    out.push_back(p);
-  }
-  for (const char* k : {"rover", "sphere", "hexapod"})
-    if (robot(k)) {
+  // Each robot kind's own trajectory plot (thesis Figs 3.2, 3.6, 4.3), from the table of kinds.
+  for (const auto& kind : RobotKinds())
+    if (kind->plot && robot(kind->name)) {
+      const TrajectoryPlotDef& d = *kind->plot;
       PlotSpec p;
-      p.kind = "path", p.x = "pose[0]", p.y = {"pose[1]"}, p.cells = true, p.where = std::string("\"robot.kind\" = '") + k + "'";
-      if (varies("robot.terrain.difficulty")) p.group = {"robot.terrain.difficulty"};
-      p.title = std::string(k) + ": path over the arena with the visited coverage cells (thesis Fig 4.3)";
+      p.kind = "path", p.x = d.x, p.y = d.y, p.cells = d.cells;
+      p.where = "\"robot.kind\" = '" + kind->name + "'";
+      for (const auto& g : d.group_if_swept)
+        if (varies(g)) p.group.push_back(g);
+      p.title = d.title;
       out.push_back(p);
     }
   return out;
@@ -905,114 +804,34 @@ ReportSummary WriteReport(const ReportOptions& opt, ReportObserver& observer) {
         {"ODE", robots::PhysicsConfiguration()},
         {"HDF5", data::Hdf5Version()},
         {"SQLite", data::ResultsDb::Version()},
-        {"gnuplot", CaptureVersion(opt.gnuplot)},
+        {"gnuplot", GnuplotVersion(opt.gnuplot)},
         {"host", host},
         {"date", NowUtc()},
         {"run directory", fs::absolute(dir).lexically_normal().string()},
     };
 
-    // report.md
-    std::ostringstream md;
-    md << "# " << Md(spec.study.name) << "\n\n";
-    if (!spec.study.description.empty()) md << Md(spec.study.description) << "\n\n";
-    md << "## Trials\n\n| trials | done | failed | pending |\n|---|---|---|---|\n| " << counts.total() << " | " << counts.done
-       << " | " << counts.failed << " | " << counts.pending << " |\n\n";
-    md << "Each trial: " << spec.study.duration << " s simulated, the first " << spec.study.warmup
-       << " s excluded from the metrics; " << spec.study.repetitions << " repetitions per parameter point.\n\n";
-    md << "## Plots\n\n";
-    for (std::size_t i = 0; i < figures.size(); ++i) {
-      const auto& f = figures[i];
-      md << "### " << i + 1 << ". " << Md(f.title) << "\n\n";
-      if (!f.error.empty()) {
-        md << "Not drawn: " << Md(f.error) << "\n\n";
-        continue;
-      }
-      for (std::size_t k = 0; k < f.panels.size(); ++k)
-        md << "![" << Md(k < f.panel_titles.size() ? f.panel_titles[k] : f.title) << "](plots/" << f.panels[k] << ")\n";
-      md << "\n" << Md(f.caption) << " Data: [" << Md(f.data) << "](plots/" << f.data << ").\n\n";
-      for (const auto& l : f.table_md) md << l << "\n";
-      if (!f.table_md.empty()) md << "\n";
+    // The document, rendered twice.
+    ReportDocument doc;
+    doc.title = spec.study.name;
+    doc.description = spec.study.description;
+    doc.trials = counts.total(), doc.done = counts.done, doc.failed = counts.failed, doc.pending = counts.pending;
+    doc.duration = spec.study.duration, doc.warmup = spec.study.warmup, doc.repetitions = spec.study.repetitions;
+    for (auto& f : figures) {
+      DocFigure df;
+      df.title = f.title, df.error = f.error, df.caption = f.caption, df.data = f.data, df.table = f.table;
+      if (f.error.empty())
+        for (std::size_t k = 0; k < f.panels.size(); ++k)
+          df.panels.push_back({f.panels[k], k < f.panel_titles.size() ? f.panel_titles[k] : f.title});
+      doc.figures.push_back(std::move(df));
     }
-    md << "## Parameter points\n\n";
-    md << rows.size() << " points (mean ± 95 % confidence interval over the done repetitions)"
-       << (shown < rows.size() ? "; the first " + std::to_string(shown) + " shown" : "") << "; all in [points.csv](points.csv).\n\n";
-    md << "|";
-    for (const auto& h : header) md << " " << Md(h) << " |";
-    md << "\n|";
-    for (std::size_t i = 0; i < header.size(); ++i) md << "---|";
-    md << "\n";
-    for (std::size_t i = 0; i < shown; ++i) {
-      md << "|";
-      for (const auto& c : rows[i]) md << " " << Md(c) << " |";
-      md << "\n";
-    }
-    md << "\n## Provenance\n\n";
-    for (const auto& [k, v] : prov) md << "- " << k << ": " << Md(v) << "\n";
+    doc.points.header = header;
+    doc.points.rows = std::move(rows);
+    doc.points_shown = shown;
+    doc.spec_text = spec.text;
+    doc.provenance = prov;
 
-    // index.html
-    std::ostringstream h;
-    h << "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>" << HtmlEscape(spec.study.name)
-      << " — homeo report</title>\n<style>\n"
-         "body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}\n"
-         "table{border-collapse:collapse;margin:1em 0;font-size:90%}th,td{border:1px solid #ccc;padding:2px 6px;text-align:left}\n"
-         "th{background:#f0f0f0}figure{margin:1.5em 0}img{max-width:100%;border:1px solid #ddd}\n"
-         "figcaption{font-size:90%;color:#444}.error{color:#a00}pre{background:#f7f7f7;padding:1em;overflow:auto}\n"
-         "footer{margin-top:3em;font-size:85%;color:#555;border-top:1px solid #ccc}#broken{display:none;color:#a00}\n"
-         "</style>\n</head>\n<body>\n";
-    h << "<h1>" << HtmlEscape(spec.study.name) << "</h1>\n";
-    h << "<p id=\"broken\">Some plots did not load.</p>\n";
-    if (!spec.study.description.empty()) h << "<p>" << HtmlEscape(spec.study.description) << "</p>\n";
-    h << "<section id=\"trials\">\n<h2>Trials</h2>\n<table><tr><th>trials</th><th>done</th><th>failed</th><th>pending</th></tr>"
-      << "<tr><td>" << counts.total() << "</td><td>" << counts.done << "</td><td>" << counts.failed << "</td><td>"
-      << counts.pending << "</td></tr></table>\n<p>Each trial: " << spec.study.duration << " s simulated, the first "
-      << spec.study.warmup << " s excluded from the metrics; " << spec.study.repetitions
-      << " repetitions per parameter point.</p>\n</section>\n";
-    h << "<section id=\"plots\">\n<h2>Plots</h2>\n";
-    for (std::size_t i = 0; i < figures.size(); ++i) {
-      const auto& f = figures[i];
-      h << "<figure id=\"plot-" << i + 1 << "\">\n<h3>" << i + 1 << ". " << HtmlEscape(f.title) << "</h3>\n";
-      if (!f.error.empty()) {
-        h << "<p class=\"error\">Not drawn: " << HtmlEscape(f.error) << "</p>\n</figure>\n";
-        continue;
-      }
-      for (std::size_t k = 0; k < f.panels.size(); ++k)
-        h << "<img src=\"plots/" << HtmlEscape(f.panels[k]) << "\" alt=\""
-          << HtmlEscape(k < f.panel_titles.size() ? f.panel_titles[k] : f.title) << "\">\n";
-      h << "<figcaption>" << HtmlEscape(f.caption) << " Data: <a href=\"plots/" << HtmlEscape(f.data) << "\">"
-        << HtmlEscape(f.data) << "</a>.</figcaption>\n";
-      if (!f.table_html.empty()) {
-        h << "<table>\n";
-        for (const auto& l : f.table_html) h << l << "\n";
-        h << "</table>\n";
-      }
-      h << "</figure>\n";
-    }
-    h << "</section>\n<section id=\"points\">\n<h2>Parameter points</h2>\n<p>" << rows.size()
-      << " points (mean ± 95 % confidence interval over the done repetitions)"
-      << (shown < rows.size() ? "; the first " + std::to_string(shown) + " shown" : "")
-      << "; all in <a href=\"points.csv\">points.csv</a>.</p>\n<table>\n<tr>";
-    for (const auto& c : header) h << "<th>" << HtmlEscape(c) << "</th>";
-    h << "</tr>\n";
-    for (std::size_t i = 0; i < shown; ++i) {
-      h << "<tr>";
-      for (const auto& c : rows[i]) h << "<td>" << HtmlEscape(c) << "</td>";
-      h << "</tr>\n";
-    }
-    h << "</table>\n</section>\n<section id=\"spec\">\n<h2>Spec</h2>\n<pre>" << HtmlEscape(spec.text) << "</pre>\n</section>\n";
-    h << "<footer id=\"provenance\">\n<h2>Provenance</h2>\n<ul>\n";
-    for (const auto& [k, v] : prov) h << "<li>" << HtmlEscape(k) << ": " << HtmlEscape(v) << "</li>\n";
-    h << "</ul>\n</footer>\n";
-    // Marks the page with how many images loaded (data-images-loaded / -broken) and shows a
-    // warning if any did not: what a reader sees and what the browser test checks.
-    h << "<script>\nwindow.addEventListener('load', function () {\n"
-         "  var imgs = document.images, ok = 0, bad = 0;\n"
-         "  for (var i = 0; i < imgs.length; i++) { if (imgs[i].complete && imgs[i].naturalWidth > 0) ok++; else bad++; }\n"
-         "  document.body.setAttribute('data-images-loaded', ok);\n"
-         "  document.body.setAttribute('data-images-broken', bad);\n"
-         "  if (bad) document.getElementById('broken').style.display = 'block';\n"
-         "});\n</script>\n</body>\n</html>\n";
-
-    for (const auto& [name, text] : {std::pair<std::string, std::string>{"report.md", md.str()}, {"index.html", h.str()}}) {
+    for (const auto& [name, text] :
+         {std::pair<std::string, std::string>{"report.md", RenderMarkdown(doc)}, {"index.html", RenderHtml(doc)}}) {
       const fs::path tmp = out / (name + ".tmp");
       std::ofstream f(tmp, std::ios::binary);
       f << text;
@@ -1026,6 +845,7 @@ ReportSummary WriteReport(const ReportOptions& opt, ReportObserver& observer) {
     summary.gnuplot_error = gnuplot_error;
     summary.index = out / "index.html";
     summary.markdown = out / "report.md";
+    summary.document = std::move(doc);
   }
   return summary;
 }

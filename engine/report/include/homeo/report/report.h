@@ -8,6 +8,7 @@
 
 #include <filesystem>
 
+#include "homeo/report/document.h"
 #include "homeo/spec/spec.h"
 
 namespace homeo::engine {
@@ -34,6 +35,7 @@ struct ReportSummary {
   std::size_t figures = 0, drawn = 0;
   int bad = 0;                ///< declared plots that could not be drawn
   std::string gnuplot_error;  ///< gnuplot could not run at all (the pages are written regardless)
+  ReportDocument document;    ///< what the pages show
 };
 
 /// The default plots for a study whose done trials vary `varying` parameters and include these
@@ -42,8 +44,6 @@ std::vector<PlotSpec> DefaultPlots(const std::vector<std::string>& varying,
                                    const std::vector<std::string>& robot_kinds,
                                    const std::vector<std::string>& metrics);
 
-/// Text made safe for HTML element content and attribute values.
-std::string HtmlEscape(const std::string& s);
 
 /// `homeo report`: writes OUT/index.html, OUT/report.md and OUT/plots/. Throws RunDirError or
 /// BadInput (the stored spec does not parse), data::QueryError (a plot's SQL), and other
