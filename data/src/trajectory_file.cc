@@ -3,12 +3,14 @@
 #include <hdf5.h>
 #include <zlib.h>
 
+#include <cctype>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <cstdlib>
 #include <filesystem>
 #include <utility>
+#include <vector>
 
 #include "homeo/data/storage_error.h"
 
@@ -27,6 +29,76 @@ std::string SystemReason() {
   }
 }
 
+/// The text of an HDF5 error message class (major or minor), "" if it has none.
+std::string Hdf5Message(hid_t id) {
+  H5E_type_t type;
+  const ssize_t n = H5Eget_msg(id, &type, nullptr, 0);
+  if (n <= 0) return "";
+  std::string s(static_cast<std::size_t>(n) + 1, '\0');
+  if (H5Eget_msg(id, &type, s.data(), s.size()) < 0) return "";
+  s.resize(static_cast<std::size_t>(n));
+  return s;
+}
+
+/// `s` on one line: each run of control characters (HDF5's file driver puts ctime()'s newline in
+/// its descriptions) becomes one space, none before a comma or at the end.
+std::string OneLine(const std::string& s) {
+  std::string out;
+  for (std::size_t i = 0; i < s.size();) {
+    if (!std::iscntrl(static_cast<unsigned char>(s[i]))) {
+      out += s[i++];
+      continue;
+    }
+    while (i < s.size() && std::iscntrl(static_cast<unsigned char>(s[i]))) ++i;
+    if (i < s.size() && s[i] != ',') out += ' ';
+  }
+  return out;
+}
+
+/// HDF5's own account of the call that just failed: the calling thread's error stack (one per
+/// thread in a thread-safe HDF5), from the API function down to where the error was detected,
+/// as " (HDF5: function: description [major: minor]; ...)", or "" when the stack is empty.
+/// Clears the stack.
+std::string Hdf5Stack() {
+  struct Entry {
+    std::string function, description;
+    hid_t major, minor;
+  };
+  std::vector<Entry> entries;
+  // Only copies in the walk: the message texts are looked up after it, once the stack is no
+  // longer being read.
+  H5Ewalk2(
+      H5E_DEFAULT, H5E_WALK_DOWNWARD,
+      [](unsigned, const H5E_error2_t* e, void* data) -> herr_t {
+        try {
+          static_cast<std::vector<Entry>*>(data)->push_back(
+              {e->func_name ? e->func_name : "", OneLine(e->desc ? e->desc : ""), e->maj_num, e->min_num});
+          return 0;
+        } catch (...) {
+          return -1;  // no exception may cross HDF5's C frames; stop the walk
+        }
+      },
+      &entries);
+  std::string out;
+  for (const Entry& e : entries) {
+    out += out.empty() ? " (HDF5: " : "; ";
+    out += e.function;
+    if (!e.description.empty()) out += (e.function.empty() ? "" : ": ") + e.description;
+    const std::string major = Hdf5Message(e.major), minor = Hdf5Message(e.minor);
+    if (!major.empty() || !minor.empty())
+      out += " [" + major + (major.empty() || minor.empty() ? "" : ": ") + minor + "]";
+  }
+  if (!out.empty()) out += ")";
+  H5Eclear2(H5E_DEFAULT);
+  return out;
+}
+
+/// Throws the StorageError of a failed HDF5 call: "HDF5: <what> failed", the system error if it
+/// is one a user can act on, then HDF5's error stack.
+[[noreturn]] void ThrowHdf5(const std::string& what) {
+  const std::string reason = SystemReason();  // errno first: walking the stack may change it
+  throw StorageError("HDF5: " + what + " failed" + reason + Hdf5Stack());
+}
 
 /// RAII owner of an HDF5 identifier with its matching close function.
 class Hid {
@@ -34,7 +106,7 @@ class Hid {
   using Closer = herr_t (*)(hid_t);
   Hid() = default;
   Hid(hid_t id, Closer closer, const char* what) : id_(id), closer_(closer) {
-    if (id_ < 0) throw StorageError(std::string("HDF5: ") + what + " failed" + SystemReason());
+    if (id_ < 0) ThrowHdf5(what);
   }
   ~Hid() { Reset(); }
   Hid(Hid&& o) noexcept : id_(std::exchange(o.id_, -1)), closer_(o.closer_) {}
@@ -60,7 +132,7 @@ class Hid {
 };
 
 void Check(herr_t rc, const char* what) {
-  if (rc < 0) throw StorageError(std::string("HDF5: ") + what + " failed" + SystemReason());
+  if (rc < 0) ThrowHdf5(what);
 }
 
 /// Silences HDF5's default error stack printing (per thread: Debian's HDF5 is built
@@ -224,7 +296,7 @@ void TrajectoryFile::Commit() {
   Check(H5Fflush(impl_->file.get(), H5F_SCOPE_GLOBAL), "H5Fflush");
   impl_->series.clear();
   const herr_t rc = H5Fclose(impl_->file.Release());
-  if (rc < 0) throw StorageError("HDF5: closing " + impl_->tmp_path + " failed" + SystemReason());
+  if (rc < 0) ThrowHdf5("closing " + impl_->tmp_path);
   std::error_code ec;
   std::filesystem::rename(impl_->tmp_path, final_path_, ec);
   if (ec) throw StorageError("renaming " + impl_->tmp_path + ": " + ec.message());
@@ -306,7 +378,7 @@ std::vector<double> ReadDataset(const std::string& path, const std::string& data
          ("open dataset " + dataset + " in " + path).c_str());
   Hid space(H5Dget_space(ds.get()), H5Sclose, "H5Dget_space");
   const int rank = H5Sget_simple_extent_ndims(space.get());
-  if (rank < 0) throw StorageError("HDF5: rank of " + dataset);
+  if (rank < 0) throw StorageError("HDF5: rank of " + dataset + Hdf5Stack());
   std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
   H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
   std::size_t total = 1;
