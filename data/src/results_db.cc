@@ -216,18 +216,21 @@ ResultsDb ResultsDb::OpenWriter(const std::string& path) {
                        (impl->db ? sqlite3_errmsg(impl->db) : "out of memory"));
   sqlite3_busy_timeout(impl->db, 10000);
   impl->Exec("PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL; PRAGMA foreign_keys=ON;");
-  impl->Exec("BEGIN IMMEDIATE;");
-  impl->Exec(kSchema);
+  ResultsDb db(std::move(impl));
   {
-    Stmt v(impl->db, "SELECT value FROM meta WHERE name = 'schema_version'");
-    if (v.Step() && std::stoi(v.Text(0)) != kSchemaVersion)
-      throw StorageError(path + " has schema version " + v.Text(0) + "; this homeo writes " +
-                         std::to_string(kSchemaVersion));
+    Transaction tx(db);
+    db.impl_->Exec(kSchema);
+    {
+      Stmt v(db.impl_->db, "SELECT value FROM meta WHERE name = 'schema_version'");
+      if (v.Step() && std::stoi(v.Text(0)) != kSchemaVersion)
+        throw StorageError(path + " has schema version " + v.Text(0) + "; this homeo writes " +
+                           std::to_string(kSchemaVersion));
+    }
+    db.impl_->Exec("INSERT OR IGNORE INTO meta(name, value) VALUES ('schema_version', '" +
+                   std::to_string(kSchemaVersion) + "');");
+    tx.Commit();
   }
-  impl->Exec("INSERT OR IGNORE INTO meta(name, value) VALUES ('schema_version', '" +
-             std::to_string(kSchemaVersion) + "');");
-  impl->Exec("COMMIT;");
-  return ResultsDb(std::move(impl));
+  return db;
 }
 
 ResultsDb ResultsDb::OpenReader(const std::string& path) {
@@ -242,6 +245,26 @@ ResultsDb ResultsDb::OpenReader(const std::string& path) {
 
 void ResultsDb::Begin() { impl_->Exec("BEGIN IMMEDIATE;"); }
 void ResultsDb::Commit() { impl_->Exec("COMMIT;"); }
+void ResultsDb::Rollback() {
+  if (!sqlite3_get_autocommit(impl_->db)) impl_->Exec("ROLLBACK;");
+}
+
+Transaction::Transaction(ResultsDb& db) : db_(db) { db_.Begin(); }
+
+Transaction::~Transaction() {
+  if (committed_) return;
+  try {
+    db_.Rollback();
+  } catch (...) {
+    // Nothing more to do here: a transaction SQLite cannot roll back is rolled back when the
+    // connection closes, or by the next connection from the journal.
+  }
+}
+
+void Transaction::Commit() {
+  db_.Commit();
+  committed_ = true;
+}
 
 static std::string Now(sqlite3* db) {
   Stmt s(db, "SELECT strftime('%Y-%m-%dT%H:%M:%fZ', 'now')");
@@ -254,8 +277,8 @@ void ResultsDb::RegisterPlan(const std::string& study, std::int64_t study_seed,
                              const std::vector<PlannedTrial>& trials,
                              const std::vector<std::string>& metric_names) {
   sqlite3* db = impl_->db;
-  Begin();
-  try {
+  Transaction tx(*this);
+  {
     const std::string now = Now(db);
     Stmt(db, "INSERT OR IGNORE INTO specs(hash, submitted_at, text) VALUES (?, ?, ?)")
         .Bind(1, spec_hash).Bind(2, now).Bind(3, spec_text).Run();
@@ -308,11 +331,8 @@ void ResultsDb::RegisterPlan(const std::string& study, std::int64_t study_seed,
         .Bind(1, now)
         .Bind(2, "registered " + std::to_string(trials.size()) + " trials, spec " + spec_hash)
         .Run();
-    Commit();
-  } catch (...) {
-    sqlite3_exec(db, "ROLLBACK;", nullptr, nullptr, nullptr);
-    throw;
   }
+  tx.Commit();
 }
 
 std::vector<ResultsDb::DoneTrial> ResultsDb::DoneTrials() {
@@ -338,7 +358,7 @@ std::optional<std::string> ResultsDb::SpecHash(const std::string& study) {
 
 void ResultsDb::MarkPending(const std::vector<std::string>& keys, const std::string& why) {
   if (keys.empty()) return;
-  Begin();
+  Transaction tx(*this);
   Stmt s(impl_->db, "UPDATE trials SET status = 'pending', finished_at = NULL WHERE key = ?");
   Stmt m(impl_->db, "DELETE FROM metrics WHERE trial_key = ?");
   for (const auto& k : keys) {
@@ -348,7 +368,7 @@ void ResultsDb::MarkPending(const std::vector<std::string>& keys, const std::str
     m.Run();
     Event("rerun", k + ": " + why);
   }
-  Commit();
+  tx.Commit();
 }
 
 void ResultsDb::Record(const TrialRecord& r) {
@@ -427,8 +447,8 @@ std::optional<std::string> ResultsDb::StudyName() {
 }
 
 void ResultsDb::ReplacePareto(const std::string& name, const std::vector<ParetoRow>& rows) {
-  impl_->Exec("BEGIN IMMEDIATE;");
-  try {
+  Transaction tx(*this);
+  {
     Stmt del(impl_->db, "DELETE FROM pareto WHERE analysis = ?");
     del.Bind(1, name).Run();
     Stmt ins(impl_->db,
@@ -441,11 +461,8 @@ void ResultsDb::ReplacePareto(const std::string& name, const std::vector<ParetoR
           .Bind(11, r.ci95).Bind(12, r.reference).Bind(13, r.hypervolume);
       ins.Run();
     }
-    impl_->Exec("COMMIT;");
-  } catch (...) {
-    sqlite3_exec(impl_->db, "ROLLBACK;", nullptr, nullptr, nullptr);
-    throw;
   }
+  tx.Commit();
 }
 
 ResultsDb::Table ResultsDb::Query(const std::string& sql) {

@@ -89,8 +89,13 @@ class ResultsDb {
   /// Sets trials back to pending (e.g. their trajectory file is missing).
   void MarkPending(const std::vector<std::string>& keys, const std::string& why);
 
+  /// A write transaction by hand (BEGIN IMMEDIATE ... COMMIT). Prefer Transaction, which rolls
+  /// back when left without a commit.
   void Begin();
   void Commit();
+  /// Rolls back the open transaction; does nothing when none is open (SQLite itself rolls a
+  /// transaction back after some errors, e.g. a full disk during COMMIT).
+  void Rollback();
   /// Stores a trial's metrics and status (done or failed) — call inside Begin/Commit.
   void Record(const TrialRecord& r);
   /// Appends a row to the events table.
@@ -120,6 +125,24 @@ class ResultsDb {
   explicit ResultsDb(std::unique_ptr<Impl> impl);
   void RecordRows(const TrialRecord& r);
   std::unique_ptr<Impl> impl_;
+};
+
+/// A scoped write transaction on a writer connection: BEGIN IMMEDIATE when constructed, COMMIT
+/// by Commit(); destroyed without a successful Commit() (an exception between the two, or a
+/// COMMIT that failed) it rolls back, so the database is left as it was. Not nestable.
+class Transaction {
+ public:
+  explicit Transaction(ResultsDb& db);
+  ~Transaction();  ///< Rolls back unless committed; never throws.
+  Transaction(const Transaction&) = delete;
+  Transaction& operator=(const Transaction&) = delete;
+
+  /// Commits (throws StorageError if SQLite cannot; the destructor then rolls back).
+  void Commit();
+
+ private:
+  ResultsDb& db_;
+  bool committed_ = false;
 };
 
 }  // namespace homeo::data
