@@ -28,26 +28,14 @@ constexpr double kTarsusRadius = 0.03;
 }  // namespace
 
 struct HexapodWorld::Impl {
-  detail::OdeWorld world;  // destroyed last
+  // Outlive the world, whose geoms point to them.
+  detail::Material plastic = detail::kPlastic, rubber = detail::Rubber(20.0);
+  detail::OdeWorld world;  // owns every body, joint and geom below, the terrain's too
   std::unique_ptr<detail::Terrain> terrain;
   dBodyID trunk = nullptr;
   std::array<dBodyID, kLegs> thigh{}, shin{}, tarsus{};
   std::array<dJointID, kLegs> hip{}, knee{}, ankle{};
   dJointID hang = nullptr;
-  std::vector<dGeomID> geoms;
-  detail::Material plastic = detail::kPlastic, rubber = detail::Rubber(20.0);
-  ~Impl() {
-    for (auto* js : {&hip, &knee, &ankle})
-      for (dJointID j : *js)
-        if (j) dJointDestroy(j);
-    if (hang) dJointDestroy(hang);
-    for (dGeomID g : geoms) dGeomDestroy(g);
-    terrain.reset();
-    for (auto* bs : {&thigh, &shin, &tarsus})
-      for (dBodyID b : *bs)
-        if (b) dBodyDestroy(b);
-    if (trunk) dBodyDestroy(trunk);
-  }
 };
 
 namespace {
@@ -55,10 +43,10 @@ namespace {
 double LegX(const HexapodParams& p, int l) { return (0.4 - 0.4 * (l / 2)) * p.trunk_length; }
 double LegSide(int l) { return l % 2 == 0 ? 1.0 : -1.0; }
 
-// A capsule body of length len along world direction d, centred at c.
-dBodyID Capsule(dWorldID w, dSpaceID space, double mass, double radius, double len, const std::array<double, 3>& c,
-                const std::array<double, 3>& d, const detail::Material* mat, std::vector<dGeomID>& geoms) {
-  dBodyID b = dBodyCreate(w);
+// A capsule body of length len along world direction d, centred at c (owned by `world`).
+dBodyID Capsule(detail::OdeWorld& world, dSpaceID space, double mass, double radius, double len,
+                const std::array<double, 3>& c, const std::array<double, 3>& d, const detail::Material* mat) {
+  dBodyID b = world.Own(dBodyCreate(world.id()));
   dMass m;
   dMassSetCapsuleTotal(&m, mass, 3, radius, len);
   dBodySetMass(b, &m);
@@ -66,10 +54,9 @@ dBodyID Capsule(dWorldID w, dSpaceID space, double mass, double radius, double l
   dMatrix3 r;
   dRFromZAxis(r, d[0], d[1], d[2]);
   dBodySetRotation(b, r);
-  dGeomID g = dCreateCapsule(space, radius, len);
+  dGeomID g = world.Own(dCreateCapsule(space, radius, len));
   dGeomSetBody(g, b);
   detail::OdeWorld::SetMaterial(g, mat);
-  geoms.push_back(g);
   return b;
 }
 }  // namespace
@@ -102,7 +89,7 @@ HexapodWorld::HexapodWorld(const HexapodParams& p, Rng& rng) : p_(p), rng_(rng),
 
   const double leg_mass = p_.mass * (1 - p_.trunk_mass_fraction) / kLegs;
   const double tarsus_mass = leg_mass / 10, segment_mass = (leg_mass - tarsus_mass) / 2;
-  m.trunk = dBodyCreate(w);
+  m.trunk = m.world.Own(dBodyCreate(w));
   dMass tm;
   dMassSetBoxTotal(&tm, p_.mass * p_.trunk_mass_fraction, p_.trunk_length, p_.trunk_width, p_.trunk_height);
   dBodySetMass(m.trunk, &tm);
@@ -111,12 +98,11 @@ HexapodWorld::HexapodWorld(const HexapodParams& p, Rng& rng) : p_(p), rng_(rng),
   dMatrix3 yaw;
   dRFromAxisAndAngle(yaw, 0, 0, 1, p_.yaw0);
   dBodySetRotation(m.trunk, yaw);
-  dGeomID box = dCreateBox(space, p_.trunk_length, p_.trunk_width, p_.trunk_height);
+  dGeomID box = m.world.Own(dCreateBox(space, p_.trunk_length, p_.trunk_width, p_.trunk_height));
   dGeomSetBody(box, m.trunk);
   detail::OdeWorld::SetMaterial(box, &m.plastic);
-  m.geoms.push_back(box);
   if (p_.hang) {
-    m.hang = dJointCreateFixed(w, nullptr);
+    m.hang = m.world.Own(dJointCreateFixed(w, nullptr));
     dJointAttach(m.hang, m.trunk, nullptr);
     dJointSetFixed(m.hang);
   }
@@ -128,17 +114,17 @@ HexapodWorld::HexapodWorld(const HexapodParams& p, Rng& rng) : p_(p), rng_(rng),
     const auto hip = at(z, lx, s * p_.trunk_width / 2, 0);
     const auto knee = at(z, lx, s * reach, -half_leg * sn);
     const auto ankle = at(z, lx, s * reach, -half_leg * sn - half_leg);
-    m.thigh[li] = Capsule(w, space, segment_mass, p_.leg_radius, half_leg,
+    m.thigh[li] = Capsule(m.world, space, segment_mass, p_.leg_radius, half_leg,
                           at(z, lx, s * (p_.trunk_width / 2 + half_leg * c / 2), -half_leg * sn / 2),
-                          dir(0, s * c, -sn), &m.plastic, m.geoms);
-    m.shin[li] = Capsule(w, space, segment_mass, p_.leg_radius, half_leg,
-                         at(z, lx, s * reach, -half_leg * sn - half_leg / 2), dir(0, 0, -1), &m.plastic, m.geoms);
-    m.tarsus[li] = Capsule(w, space, tarsus_mass, kTarsusRadius, p_.tarsus_length,
+                          dir(0, s * c, -sn), &m.plastic);
+    m.shin[li] = Capsule(m.world, space, segment_mass, p_.leg_radius, half_leg,
+                         at(z, lx, s * reach, -half_leg * sn - half_leg / 2), dir(0, 0, -1), &m.plastic);
+    m.tarsus[li] = Capsule(m.world, space, tarsus_mass, kTarsusRadius, p_.tarsus_length,
                            at(z, lx, s * reach, -half_leg * sn - half_leg - p_.tarsus_length / 2), dir(0, 0, -1),
-                           &m.rubber, m.geoms);
+                           &m.rubber);
     // Hip: axis 1 fixed in the trunk (vertical: front/back swing), axis 2 fixed in the thigh
     // (along the trunk: up/down). Signs make +angle mean "foot forward" and "leg up" on both sides.
-    dJointID h = dJointCreateUniversal(w, nullptr);
+    dJointID h = m.world.Own(dJointCreateUniversal(w, nullptr));
     dJointAttach(h, m.trunk, m.thigh[li]);
     dJointSetUniversalAnchor(h, hip[0], hip[1], hip[2]);
     const auto a1 = dir(0, 0, s), a2 = dir(-s, 0, 0);
@@ -152,7 +138,7 @@ HexapodWorld::HexapodWorld(const HexapodParams& p, Rng& rng) : p_(p), rng_(rng),
     // Knee: bends in the leg's plane. Ankle (tarsus): bends forwards/backwards.
     auto hinge = [&](dBodyID b1, dBodyID b2, const std::array<double, 3>& at, const std::array<double, 3>& axis,
                      double limit) {
-      dJointID j = dJointCreateHinge(w, nullptr);
+      dJointID j = m.world.Own(dJointCreateHinge(w, nullptr));
       dJointAttach(j, b1, b2);
       dJointSetHingeAnchor(j, at[0], at[1], at[2]);
       dJointSetHingeAxis(j, axis[0], axis[1], axis[2]);

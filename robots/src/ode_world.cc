@@ -40,7 +40,7 @@ OdeWorld::OdeWorld() {
 dSpaceID OdeWorld::space() {
   if (!space_) {
     space_ = dSimpleSpaceCreate(nullptr);  // worlds have few geoms: 15-20% faster than a hash space
-    dSpaceSetCleanup(space_, 0);  // geoms are owned and destroyed by the robots
+    dSpaceSetCleanup(space_, 0);  // owned geoms are destroyed by ~OdeWorld, before the space
     contacts_ = dJointGroupCreate(0);
   }
   return space_;
@@ -48,7 +48,26 @@ dSpaceID OdeWorld::space() {
 
 namespace {
 constexpr int kMaxContacts = 10;  // per geom pair (at most)
+
+/// Appends `h` to `owned`; if that fails, destroys `h` before rethrowing, so it never leaks.
+template <class Handle>
+Handle Record(std::vector<Handle>& owned, Handle h, void (*destroy)(Handle)) {
+  try {
+    owned.push_back(h);
+  } catch (...) {
+    if (h) destroy(h);
+    throw;
+  }
+  return h;
+}
 }  // namespace
+
+dBodyID OdeWorld::Own(dBodyID b) { return Record(bodies_, b, &dBodyDestroy); }
+dJointID OdeWorld::Own(dJointID j) { return Record(joints_, j, &dJointDestroy); }
+dGeomID OdeWorld::Own(dGeomID g) { return Record(geoms_, g, &dGeomDestroy); }
+dHeightfieldDataID OdeWorld::Own(dHeightfieldDataID d) {
+  return Record(heightfields_, d, &dGeomHeightfieldDataDestroy);
+}
 
 // Contact joints between touching geoms, with the pair's material (ROBOTS.md formulas).
 void OdeWorld::NearCallback(void* data, dGeomID a, dGeomID b) {
@@ -106,7 +125,18 @@ void OdeWorld::Step(double dt) {
 }
 
 OdeWorld::~OdeWorld() {
+  // Joints before the bodies they attach; geoms before the heightfield data they read and the
+  // bodies they are placed on; everything before the space and the world. Newest first within
+  // each kind.
   if (contacts_) dJointGroupDestroy(contacts_);
+  for (auto j = joints_.rbegin(); j != joints_.rend(); ++j)
+    if (*j) dJointDestroy(*j);
+  for (auto g = geoms_.rbegin(); g != geoms_.rend(); ++g)
+    if (*g) dGeomDestroy(*g);
+  for (auto h = heightfields_.rbegin(); h != heightfields_.rend(); ++h)
+    if (*h) dGeomHeightfieldDataDestroy(*h);
+  for (auto b = bodies_.rbegin(); b != bodies_.rend(); ++b)
+    if (*b) dBodyDestroy(*b);
   if (space_) dSpaceDestroy(space_);
   if (world_) {
     dWorldSetStepThreadingImplementation(world_, nullptr, nullptr);

@@ -7,20 +7,16 @@
 namespace homeo::robots {
 
 struct PendulumWorld::Impl {
-  detail::OdeWorld world;
+  detail::OdeWorld world;  // owns the bob and the hinge
   dBodyID bob = nullptr;
   dJointID hinge = nullptr;
-  ~Impl() {
-    if (hinge) dJointDestroy(hinge);
-    if (bob) dBodyDestroy(bob);
-  }
 };
 
 PendulumWorld::PendulumWorld(const PendulumParams& p, Rng& rng)
     : p_(p), rng_(rng), impl_(std::make_unique<Impl>()) {
   dWorldID w = impl_->world.id();
   dWorldSetGravity(w, 0, 0, -p_.gravity);
-  impl_->bob = dBodyCreate(w);
+  impl_->bob = impl_->world.Own(dBodyCreate(w));
   dMass mass;
   // A small sphere approximates the point mass: I = m l² (1 + 0.4 (r/l)²) about the pivot.
   dMassSetSphereTotal(&mass, p_.mass, 0.02 * p_.length);
@@ -34,7 +30,7 @@ PendulumWorld::PendulumWorld(const PendulumParams& p, Rng& rng)
   // Tangential velocity for ω0 about +y at radius l: v = ω × r.
   dBodySetLinearVel(impl_->bob, p_.omega0 * p_.length * c, 0, -p_.omega0 * p_.length * s);
   dBodySetAngularVel(impl_->bob, 0, p_.omega0, 0);
-  impl_->hinge = dJointCreateHinge(w, nullptr);
+  impl_->hinge = impl_->world.Own(dJointCreateHinge(w, nullptr));
   dJointAttach(impl_->hinge, impl_->bob, nullptr);
   dJointSetHingeAnchor(impl_->hinge, 0, 0, 0);
   dJointSetHingeAxis(impl_->hinge, 0, 1, 0);

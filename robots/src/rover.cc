@@ -12,23 +12,13 @@
 namespace homeo::robots {
 
 struct RoverWorld::Impl {
-  detail::OdeWorld world;  // destroyed last: after the geoms, bodies and joints below
+  // Outlive the world, whose geoms point to them.
+  detail::Material plastic = detail::kPlastic, rubber = detail::Rubber(40.0);
+  detail::OdeWorld world;  // owns every body, joint and geom below, the terrain's too
   std::unique_ptr<detail::Terrain> terrain;
   dBodyID body = nullptr;
   std::array<dBodyID, 4> wheels{};
   std::array<dJointID, 4> hinges{};
-  std::vector<dGeomID> robot_geoms;
-  detail::Material plastic = detail::kPlastic, rubber = detail::Rubber(40.0);
-
-  ~Impl() {
-    for (dJointID j : hinges)
-      if (j) dJointDestroy(j);
-    for (dGeomID g : robot_geoms) dGeomDestroy(g);
-    terrain.reset();
-    for (dBodyID b : wheels)
-      if (b) dBodyDestroy(b);
-    if (body) dBodyDestroy(body);
-  }
 };
 
 RoverWorld::RoverWorld(const RoverParams& p, Rng& rng) : p_(p), rng_(rng), impl_(std::make_unique<Impl>()) {
@@ -44,35 +34,33 @@ RoverWorld::RoverWorld(const RoverParams& p, Rng& rng) : p_(p), rng_(rng), impl_
   const double cy = std::cos(p_.yaw0), sy = std::sin(p_.yaw0);
   auto world_of = [&](double bx, double by) { return std::array<double, 2>{p_.x0 + cy * bx - sy * by, p_.y0 + sy * bx + cy * by}; };
   const double z0 = TerrainHeight(p_.x0, p_.y0) + p_.wheel_radius + 0.133 + 0.01;
-  m.body = dBodyCreate(w);
+  m.body = m.world.Own(dBodyCreate(w));
   dMass mass;
   dMassSetCapsuleTotal(&mass, p_.body_mass, 1, p_.radius, p_.length);
   dBodySetMass(m.body, &mass);
   dBodySetPosition(m.body, p_.x0, p_.y0, z0);
   dRFromAxisAndAngle(r, 0, 0, 1, p_.yaw0);
   dBodySetRotation(m.body, r);
-  dGeomID cap = dCreateCapsule(space, p_.radius, p_.length);
+  dGeomID cap = m.world.Own(dCreateCapsule(space, p_.radius, p_.length));
   dGeomSetBody(cap, m.body);
   dMatrix3 to_x;
   dRFromAxisAndAngle(to_x, 0, 1, 0, std::numbers::pi / 2);  // capsule axis z -> body x
   dGeomSetOffsetRotation(cap, to_x);
   detail::OdeWorld::SetMaterial(cap, &m.plastic);  // the body is plastic
-  m.robot_geoms.push_back(cap);
   const double offsets[4][2] = {{p_.length / 2, 0.30}, {p_.length / 2, -0.30}, {-p_.length / 2, 0.30}, {-p_.length / 2, -0.30}};
   for (int i = 0; i < 4; ++i) {
     const auto xy = world_of(offsets[i][0], offsets[i][1]);
     const double zw = z0 - 0.133;
-    dBodyID wb = dBodyCreate(w);
+    dBodyID wb = m.world.Own(dBodyCreate(w));
     dMass wm;
     dMassSetSphereTotal(&wm, p_.wheel_mass, p_.wheel_radius);
     dBodySetMass(wb, &wm);
     dBodySetPosition(wb, xy[0], xy[1], zw);
     dBodySetRotation(wb, r);
-    dGeomID g = dCreateSphere(space, p_.wheel_radius);
+    dGeomID g = m.world.Own(dCreateSphere(space, p_.wheel_radius));
     dGeomSetBody(g, wb);
     detail::OdeWorld::SetMaterial(g, &m.rubber);
-    m.robot_geoms.push_back(g);
-    dJointID h = dJointCreateHinge(w, nullptr);
+    dJointID h = m.world.Own(dJointCreateHinge(w, nullptr));
     dJointAttach(h, wb, m.body);  // rate = wheel relative to body about the axle
     dJointSetHingeAnchor(h, xy[0], xy[1], zw);
     dJointSetHingeAxis(h, -sy, cy, 0);

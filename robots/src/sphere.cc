@@ -10,23 +10,14 @@
 namespace homeo::robots {
 
 struct SphereWorld::Impl {
-  detail::OdeWorld world;  // destroyed last
+  detail::Material plastic = detail::kPlastic;  // outlives the world, whose geoms point to it
+  detail::OdeWorld world;  // owns every body, joint and geom below, the terrain's too
   std::unique_ptr<detail::Terrain> terrain;
   dGeomID shell_geom = nullptr;
   dBodyID shell = nullptr;
   std::array<dBodyID, 3> masses{};
   std::array<dJointID, 3> sliders{};
   std::array<double, 3> integral{};  // PID integral term per servo
-  detail::Material plastic = detail::kPlastic;
-  ~Impl() {
-    for (dJointID j : sliders)
-      if (j) dJointDestroy(j);
-    if (shell_geom) dGeomDestroy(shell_geom);
-    terrain.reset();
-    for (dBodyID b : masses)
-      if (b) dBodyDestroy(b);
-    if (shell) dBodyDestroy(shell);
-  }
 };
 
 SphereWorld::SphereWorld(const SphereParams& p, Rng& rng) : p_(p), rng_(rng), impl_(std::make_unique<Impl>()) {
@@ -37,23 +28,23 @@ SphereWorld::SphereWorld(const SphereParams& p, Rng& rng) : p_(p), rng_(rng), im
   m.world.set_max_contacts(1);
   m.terrain = std::make_unique<detail::Terrain>(m.world, p_.terrain);
   const double r = p_.diameter / 2;
-  m.shell = dBodyCreate(w);
+  m.shell = m.world.Own(dBodyCreate(w));
   dMass sm;
   dMassSetSphereTotal(&sm, p_.shell_mass, r);
   dBodySetMass(m.shell, &sm);
   const double z0 = m.terrain->Height(p_.x0, p_.y0) + r;
   dBodySetPosition(m.shell, p_.x0, p_.y0, z0);
-  m.shell_geom = dCreateSphere(space, r);
+  m.shell_geom = m.world.Own(dCreateSphere(space, r));
   dGeomSetBody(m.shell_geom, m.shell);
   detail::OdeWorld::SetMaterial(m.shell_geom, &m.plastic);
   const double stop = 1.3 * p_.travel * p_.diameter;
   for (int i = 0; i < 3; ++i) {
-    dBodyID b = dBodyCreate(w);
+    dBodyID b = m.world.Own(dBodyCreate(w));
     dMass mm;
     dMassSetSphereTotal(&mm, p_.mass, 0.05 * p_.diameter);  // point-like
     dBodySetMass(b, &mm);
     dBodySetPosition(b, p_.x0, p_.y0, z0);
-    dJointID j = dJointCreateSlider(w, nullptr);
+    dJointID j = m.world.Own(dJointCreateSlider(w, nullptr));
     dJointAttach(j, b, m.shell);  // position = mass relative to the shell along the axis
     dJointSetSliderAxis(j, i == 0, i == 1, i == 2);
     dJointSetSliderParam(j, dParamLoStop, -stop);

@@ -2,10 +2,13 @@
 
 #include <cmath>
 #include <numbers>
+#include <vector>
 
 namespace homeo::robots::detail {
 namespace {
 constexpr double kHeightfieldStep = 0.25;  // m between terrain samples
+/// Floor and walls are plastic. Static storage: it outlives every world its geoms are in.
+constexpr Material kGround = kPlastic;
 }  // namespace
 
 Terrain::Terrain(OdeWorld& world, const TerrainParams& p) : p_(p) {
@@ -21,32 +24,25 @@ Terrain::Terrain(OdeWorld& world, const TerrainParams& p) : p_(p) {
       heights[static_cast<std::size_t>(j) * samples + i] = h;
       hmax = std::max(hmax, h);
     }
-  data_ = dGeomHeightfieldDataCreate();
-  dGeomHeightfieldDataBuildDouble(data_, heights.data(), 1, p_.arena_size, p_.arena_size, samples, samples, 1.0,
+  dHeightfieldDataID data = world.Own(dGeomHeightfieldDataCreate());
+  dGeomHeightfieldDataBuildDouble(data, heights.data(), 1, p_.arena_size, p_.arena_size, samples, samples, 1.0,
                                   0.0, 1.0, 0);
-  dGeomHeightfieldDataSetBounds(data_, 0.0, hmax);
-  dGeomID hf = dCreateHeightfield(space, data_, 1);
+  dGeomHeightfieldDataSetBounds(data, 0.0, hmax);
+  dGeomID hf = world.Own(dCreateHeightfield(space, data, 1));
   dMatrix3 r;
   dRFromAxisAndAngle(r, 1, 0, 0, std::numbers::pi / 2);  // heightfield's local y becomes world z
   dGeomSetRotation(hf, r);
-  OdeWorld::SetMaterial(hf, &ground_);
-  geoms_.push_back(hf);
+  OdeWorld::SetMaterial(hf, &kGround);
   const double half = p_.arena_size / 2, t = 0.5, hw = 1.0 + hmax;
   const double walls[4][5] = {{half + t / 2, 0, t, p_.arena_size + 2 * t, hw},
                               {-half - t / 2, 0, t, p_.arena_size + 2 * t, hw},
                               {0, half + t / 2, p_.arena_size + 2 * t, t, hw},
                               {0, -half - t / 2, p_.arena_size + 2 * t, t, hw}};
   for (const auto& wl : walls) {
-    dGeomID g = dCreateBox(space, wl[2], wl[3], wl[4]);
+    dGeomID g = world.Own(dCreateBox(space, wl[2], wl[3], wl[4]));
     dGeomSetPosition(g, wl[0], wl[1], wl[4] / 2);
-    OdeWorld::SetMaterial(g, &ground_);
-    geoms_.push_back(g);
+    OdeWorld::SetMaterial(g, &kGround);
   }
-}
-
-Terrain::~Terrain() {
-  for (dGeomID g : geoms_) dGeomDestroy(g);
-  if (data_) dGeomHeightfieldDataDestroy(data_);
 }
 
 bool Terrain::Inside(double x, double y, double margin) const {

@@ -1,20 +1,17 @@
 #pragma once
 // ODE geometry of the arena (private to the robots library): heightfield floor and four walls.
 
-#include <vector>
-
 #include "homeo/robots/terrain.h"
 #include "ode_world.h"
 
 namespace homeo::robots::detail {
 
 /// Builds the floor (an ODE heightfield: trimesh is not thread-safe in this ODE build) and the
-/// walls into the world's space; owns and destroys those geoms. Must be destroyed before the
-/// OdeWorld it was built in.
+/// walls into the world's space; the world owns those geoms and the heightfield data. The
+/// terrain keeps only its parameters, so it may be destroyed before or after the world.
 class Terrain {
  public:
   Terrain(OdeWorld& world, const TerrainParams& p);
-  ~Terrain();
   Terrain(const Terrain&) = delete;
   Terrain& operator=(const Terrain&) = delete;
   double Height(double x, double y) const { return TerrainHeight(p_, x, y); }
@@ -23,9 +20,6 @@ class Terrain {
 
  private:
   TerrainParams p_;
-  Material ground_ = kPlastic;
-  dHeightfieldDataID data_ = nullptr;
-  std::vector<dGeomID> geoms_;
 };
 
 }  // namespace homeo::robots::detail
