@@ -4,4 +4,4 @@ add_library(homeo_data
 )
 add_library(homeo::data ALIAS homeo_data)
 target_include_directories(homeo_data PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(homeo_data PUBLIC homeo::analysis PRIVATE PkgConfig::HDF5 SQLite::SQLite3 ZLIB::ZLIB)
+target_link_libraries(homeo_data PUBLIC homeo::core PRIVATE PkgConfig::HDF5 SQLite::SQLite3 ZLIB::ZLIB)

@@ -1,5 +1,7 @@
 #include "homeo/data/results_db.h"
 
+#include "homeo/core/number_text.h"
+
 #include <sqlite3.h>
 
 #include <cctype>
@@ -477,27 +479,22 @@ ResultsDb::Table ResultsDb::Query(const std::string& sql) {
   for (int i = 0; i < n; ++i) t.columns.emplace_back(sqlite3_column_name(s.get(), i));
   while (s.Step()) {
     std::vector<std::optional<std::string>> row;
-    std::vector<char> kinds;
+    std::vector<CellKind> kinds;
     for (int i = 0; i < n; ++i) {
       const int type = sqlite3_column_type(s.get(), i);
       if (type == SQLITE_NULL) {
         row.emplace_back(std::nullopt);
-        kinds.push_back('n');
+        kinds.push_back(CellKind::kNull);
       } else if (type == SQLITE_FLOAT) {
         // Shortest text that reads back to the same double (SQLite's own text keeps 15 digits).
         const double v = sqlite3_column_double(s.get(), i);
-        char buf[40];
-        for (int prec = 15; prec <= 17; ++prec) {
-          std::snprintf(buf, sizeof buf, "%.*g", prec, v);
-          if (std::strtod(buf, nullptr) == v) break;
-        }
-        std::string text = buf;
+        std::string text = ShortestText(v);
         if (std::isfinite(v) && text.find_first_of(".eE") == std::string::npos) text += ".0";
         row.emplace_back(std::move(text));
-        kinds.push_back(std::isfinite(v) ? 'r' : 't');
+        kinds.push_back(std::isfinite(v) ? CellKind::kReal : CellKind::kText);
       } else {
         row.emplace_back(s.Text(i));
-        kinds.push_back(type == SQLITE_INTEGER ? 'i' : 't');
+        kinds.push_back(type == SQLITE_INTEGER ? CellKind::kInteger : CellKind::kText);
       }
     }
     t.rows.push_back(std::move(row));

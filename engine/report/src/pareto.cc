@@ -21,8 +21,8 @@ namespace {
 
 
 std::string CellJson(const Cell& c) {
-  if (c.kind == 'n') return "null";
-  if (c.kind == 'i' || c.kind == 'r') return c.text;
+  if (c.kind == data::CellKind::kNull) return "null";
+  if (c.kind == data::CellKind::kInteger || c.kind == data::CellKind::kReal) return c.text;
   return JsonString(c.text);
 }
 
@@ -40,7 +40,7 @@ const char* SenseName(int sense) { return sense > 0 ? "max" : "min"; }
 std::string GroupLabel(const std::vector<std::string>& by, const std::vector<Cell>& cells) {
   if (by.empty()) return "all points";
   std::vector<std::string> parts;
-  for (std::size_t i = 0; i < by.size(); ++i) parts.push_back(by[i] + " = " + (cells[i].kind == 'n' ? "NULL" : cells[i].text));
+  for (std::size_t i = 0; i < by.size(); ++i) parts.push_back(by[i] + " = " + (cells[i].kind == data::CellKind::kNull ? "NULL" : cells[i].text));
   return Join(parts);
 }
 
@@ -129,10 +129,10 @@ ParetoResult ComputePareto(data::ResultsDb& db, const ParetoRequest& request) {
     bool complete = true;
     for (std::size_t k = 0; k < nobj; ++k) {
       const std::size_t c = params.size() + k;
-      if (t.kinds[r][c] == 't')
+      if (t.kinds[r][c] == data::CellKind::kText)
         throw data::QueryError("objective \"" + req.objectives[k].name + "\" has the non-numeric value \"" +
                                *t.rows[r][c] + "\" (trial row " + std::to_string(r + 1) + ")");
-      complete = complete && t.kinds[r][c] != 'n';
+      complete = complete && t.kinds[r][c] != data::CellKind::kNull;
     }
     if (complete) rows.push_back(r);
     else ++res.left_out_trials;
@@ -143,10 +143,10 @@ ParetoResult ComputePareto(data::ResultsDb& db, const ParetoRequest& request) {
       if (!req.candidates.empty() && std::find(req.candidates.begin(), req.candidates.end(), p) == req.candidates.end())
         continue;
       // Two values, NULL aside: a path that only some kinds have (NULL elsewhere) is not swept.
-      std::set<std::pair<std::string, char>> values;
+      std::set<std::pair<std::string, data::CellKind>> values;
       for (std::size_t i = 0; i < rows.size() && values.size() < 2; ++i) {
         const Cell c = cell(rows[i], col(p));
-        if (c.kind != 'n') values.insert({c.text, c.kind});
+        if (c.kind != data::CellKind::kNull) values.insert({c.text, c.kind});
       }
       if (values.size() > 1) req.over.push_back(p);
     }
@@ -167,7 +167,7 @@ ParetoResult ComputePareto(data::ResultsDb& db, const ParetoRequest& request) {
   std::map<std::string, std::size_t> group_index;
   auto key_of = [](const std::vector<Cell>& cells) {
     std::string k;
-    for (const auto& c : cells) k += std::string(1, c.kind) + c.text + '\x1f';
+    for (const auto& c : cells) k += std::string(1, static_cast<char>(c.kind)) + c.text + '\x1f';
     return k;
   };
   for (const std::size_t r : rows) {
@@ -319,7 +319,7 @@ void PrintPareto(const ParetoResult& r, const std::string& format, std::ostream&
   auto add_rows = [&](const ParetoGroup& g, data::ResultsDb::Table& tab) {
     for (const auto& p : g.points) {
       std::vector<std::optional<std::string>> row;
-      auto push = [&](const Cell& c) { row.push_back(c.kind == 'n' ? std::nullopt : std::optional<std::string>(c.text)); };
+      auto push = [&](const Cell& c) { row.push_back(c.kind == data::CellKind::kNull ? std::nullopt : std::optional<std::string>(c.text)); };
       if (csv)
         for (const auto& c : g.by) push(c);
       for (const auto& c : p.over) push(c);
@@ -337,7 +337,7 @@ void PrintPareto(const ParetoResult& r, const std::string& format, std::ostream&
         row.push_back(std::to_string(s.n));
       }
       if (csv) row.push_back(JsonNumber(g.hypervolume));
-      tab.kinds.emplace_back(row.size(), 't');
+      tab.kinds.emplace_back(row.size(), data::CellKind::kText);
       tab.rows.push_back(std::move(row));
     }
   };

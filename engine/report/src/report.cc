@@ -93,8 +93,8 @@ int Col(const Table& t, const std::string& name) {
 
 std::optional<double> NumberAt(const Table& t, std::size_t r, int c) {
   if (c < 0) return std::nullopt;
-  const char k = t.kinds[r][static_cast<std::size_t>(c)];
-  if (k != 'i' && k != 'r') return std::nullopt;
+  const data::CellKind k = t.kinds[r][static_cast<std::size_t>(c)];
+  if (k != data::CellKind::kInteger && k != data::CellKind::kReal) return std::nullopt;
   return std::stod(*t.rows[r][static_cast<std::size_t>(c)]);
 }
 
@@ -143,7 +143,7 @@ Axis MakeAxis(const Table& t, int c, bool sort_numeric = false) {
   std::vector<std::pair<double, std::string>> seen;
   std::set<std::string> have;
   for (std::size_t r = 0; r < t.rows.size(); ++r) {
-    if (t.kinds[r][static_cast<std::size_t>(c)] == 'n') continue;  // rows without an x are not drawn
+    if (t.kinds[r][static_cast<std::size_t>(c)] == data::CellKind::kNull) continue;  // rows without an x are not drawn
     const std::string s = TextAt(t, r, c);
     if (!have.insert(s).second) continue;
     const auto v = NumberAt(t, r, c);
@@ -252,7 +252,7 @@ class Drawer {
       const auto y = NumberAt(t, r, yc);
       const std::size_t g = groups.Of(GroupOf(t, r, p.group));
       if (byx.size() <= g) byx.resize(g + 1), bypoint.resize(g + 1);
-      if (!y || t.kinds[r][static_cast<std::size_t>(xc)] == 'n') continue;
+      if (!y || t.kinds[r][static_cast<std::size_t>(xc)] == data::CellKind::kNull) continue;
       if (scatter) {
         const auto x = NumberAt(t, r, xc);
         if (!x) continue;
@@ -324,7 +324,7 @@ class Drawer {
       const auto& grp = r.groups[g];
       std::vector<std::string> parts;
       for (std::size_t i = 0; i < r.request.by.size(); ++i)
-        parts.push_back(r.request.by[i] + " = " + (grp.by[i].kind == 'n' ? "NULL" : grp.by[i].text));
+        parts.push_back(r.request.by[i] + " = " + (grp.by[i].kind == data::CellKind::kNull ? "NULL" : grp.by[i].text));
       const std::string label = parts.empty() ? "all points" : Join(parts, ", ");
       dat << "# " << label << ": all points\n";
       std::vector<std::pair<double, double>> front;
@@ -333,7 +333,7 @@ class Drawer {
         if (pt.rank != 1) continue;
         front.push_back({pt.objective[0].mean, pt.objective[1].mean});
         std::vector<std::string> over;
-        for (std::size_t i = 0; i < r.request.over.size(); ++i) over.push_back(pt.over[i].kind == 'n' ? "-" : pt.over[i].text);
+        for (std::size_t i = 0; i < r.request.over.size(); ++i) over.push_back(pt.over[i].kind == data::CellKind::kNull ? "-" : pt.over[i].text);
         const std::string xs = ShortNumber(pt.objective[0].mean, 4) + " ± " + ShortNumber(pt.objective[0].ci95, 4);
         const std::string ys = ShortNumber(pt.objective[1].mean, 4) + " ± " + ShortNumber(pt.objective[1].ci95, 4);
         f.table.rows.push_back({label, Join(over, ", "), xs, ys, std::to_string(pt.trials)});
@@ -372,7 +372,7 @@ class Drawer {
       const std::size_t g = groups.Of(GroupOf(t, r, p.group));
       if (cells.size() <= g) cells.resize(g + 1), sub.resize(g + 1);
       const auto z = NumberAt(t, r, zc);
-      if (!z || t.kinds[r][static_cast<std::size_t>(xc)] == 'n' || t.kinds[r][static_cast<std::size_t>(yc)] == 'n') continue;
+      if (!z || t.kinds[r][static_cast<std::size_t>(xc)] == data::CellKind::kNull || t.kinds[r][static_cast<std::size_t>(yc)] == data::CellKind::kNull) continue;
       cells[g][{TextAt(t, r, xc), TextAt(t, r, yc)}].push_back(*z);
       sub[g].rows.push_back(t.rows[r]);
       sub[g].kinds.push_back(t.kinds[r]);
@@ -578,7 +578,7 @@ std::string NowUtc() {
 bool Varies(const Table& t, int c) {
   std::set<std::string> v;
   for (std::size_t r = 0; r < t.rows.size() && v.size() < 2; ++r)
-    if (t.kinds[r][static_cast<std::size_t>(c)] != 'n') v.insert(*t.rows[r][static_cast<std::size_t>(c)]);
+    if (t.kinds[r][static_cast<std::size_t>(c)] != data::CellKind::kNull) v.insert(*t.rows[r][static_cast<std::size_t>(c)]);
   return v.size() > 1;
 }
 
@@ -707,7 +707,7 @@ ReportSummary WriteReport(const ReportOptions& opt, ReportObserver& observer) {
       const int c = Col(all, *m[0]);
       if (c < 0) continue;
       for (std::size_t r = 0; r < all.rows.size(); ++r)
-        if (all.kinds[r][static_cast<std::size_t>(c)] != 'n') {
+        if (all.kinds[r][static_cast<std::size_t>(c)] != data::CellKind::kNull) {
           metrics.push_back(*m[0]);
           break;
         }
@@ -781,7 +781,7 @@ ReportSummary WriteReport(const ReportOptions& opt, ReportObserver& observer) {
         cis.push_back(s.n ? std::optional<std::string>(Num(s.ci95)) : std::nullopt);
       }
       cells.insert(cells.end(), cis.begin(), cis.end());
-      csv.kinds.emplace_back(cells.size(), 't');
+      csv.kinds.emplace_back(cells.size(), data::CellKind::kText);
       csv.rows.push_back(std::move(cells));
       rows.push_back(std::move(row));
     }

@@ -1,5 +1,7 @@
 #include "homeo/report/table_format.h"
 
+#include "homeo/core/number_text.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -64,12 +66,7 @@ std::string JsonString(const std::string& s) {
 
 std::string JsonNumber(double v) {
   if (!std::isfinite(v)) return "null";
-  char buf[40];
-  for (int prec = 15; prec <= 17; ++prec) {
-    std::snprintf(buf, sizeof buf, "%.*g", prec, v);
-    if (std::strtod(buf, nullptr) == v) break;
-  }
-  return buf;
+  return ShortestText(v);
 }
 
 void PrintTable(const data::ResultsDb::Table& t, const std::string& format, std::ostream& out) {
@@ -87,11 +84,11 @@ void PrintTable(const data::ResultsDb::Table& t, const std::string& format, std:
       for (std::size_t i = 0; i < t.columns.size(); ++i) {
         out << (i ? ", " : "") << JsonString(t.columns[i]) << ": ";
         const auto& c = t.rows[k][i];
-        const char kind = t.kinds[k][i];
+        const data::CellKind kind = t.kinds[k][i];
         if (!c)
           out << "null";
         else
-          out << (kind == 'i' || kind == 'r' ? *c : JsonString(*c));
+          out << (kind == data::CellKind::kInteger || kind == data::CellKind::kReal ? *c : JsonString(*c));
       }
       out << "}";
     }

@@ -36,6 +36,9 @@ struct TrialRecord {
   std::vector<std::pair<std::string, double>> metrics;  ///< NaN is stored as NULL
 };
 
+/// The kind of a query result cell.
+enum class CellKind : char { kInteger = 'i', kReal = 'r', kText = 't', kNull = 'n' };
+
 /// Counts of trials by status among the active (current-plan) trials.
 struct StatusCounts {
   std::int64_t pending = 0, done = 0, failed = 0;
@@ -112,8 +115,8 @@ class ResultsDb {
   struct Table {
     std::vector<std::string> columns;
     std::vector<std::vector<std::optional<std::string>>> rows;
-    /// Per cell: 'i' integer, 'r' finite real, 't' text (or non-finite real), 'n' NULL.
-    std::vector<std::vector<char>> kinds;
+    /// Per cell: its kind (a non-finite real is text: "Inf", "NaN").
+    std::vector<std::vector<CellKind>> kinds;
   };
   Table Query(const std::string& sql);
 

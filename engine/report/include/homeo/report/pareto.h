@@ -30,10 +30,10 @@ struct ParetoRequest {
   std::vector<std::string> candidates;  ///< the paths a default `over` is chosen from (empty: all)
 };
 
-/// One cell of the results view as text with its kind ('i', 'r', 't', 'n' as in ResultsDb::Table).
+/// One cell of the results view as text with its kind.
 struct Cell {
   std::string text;
-  char kind = 'n';
+  data::CellKind kind = data::CellKind::kNull;
 };
 
 struct ParetoPoint {

@@ -9,6 +9,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -145,10 +146,7 @@ class Writer final : public TrajectorySink {
           (m.record.failed ? nfailed_ : done_).fetch_add(1);
           break;
         }
-        if (!in_txn_) {
-          db_->Begin();
-          in_txn_ = true;
-        }
+        if (!txn_) txn_.emplace(*db_);  // one transaction per batch of finished trials
         db_->Record(m.record);
         pending_.push_back(m.record.failed);
         break;
@@ -161,9 +159,9 @@ class Writer final : public TrajectorySink {
     }
   }
   void CommitBatch() {
-    if (!in_txn_) return;
-    db_->Commit();
-    in_txn_ = false;
+    if (!txn_) return;
+    txn_->Commit();
+    txn_.reset();
     for (bool f : pending_) (f ? nfailed_ : done_).fetch_add(1);
     pending_.clear();
   }
@@ -212,7 +210,7 @@ class Writer final : public TrajectorySink {
   BoundedQueue<WriterMsg> queue_{256};
   std::thread thread_;
   std::map<std::string, std::unique_ptr<data::TrajectoryFile>> files_;
-  bool in_txn_ = false;
+  std::optional<data::Transaction> txn_;  ///< open while a batch is being recorded
   std::vector<bool> pending_;
   std::atomic<std::int64_t> done_{0}, nfailed_{0};
   mutable std::mutex mu_;
