@@ -141,7 +141,7 @@ int RunBench(double seconds, const std::string& filter) {
       std::printf("%-44s %14.0f %10s\n", name.c_str(), r, "-");
     std::fflush(stdout);
   };
-  // Reference: LpzRobots' homeokinetic step on this machine kind (ROBOTS.md).
+  // Reference: LpzRobots' homeokinetic step on this machine kind (docs/robots.md).
   row("homeokinetic step 1x1", [&] { return ControllerRate(1, 1, seconds); }, 0);
   row("homeokinetic step 4x4", [&] { return ControllerRate(4, 4, seconds); }, 470000);
   row("homeokinetic step 12x12", [&] { return ControllerRate(12, 12, seconds); }, 75000);
@@ -156,7 +156,7 @@ int RunBench(double seconds, const std::string& filter) {
     row("homeokinetic step 4x4, model rtrl q=" + std::to_string(q),
         [&] { return ControllerRate(4, 4, seconds, "rtrl", q); }, 0);
   const std::string all = std::to_string(cores) + " threads";
-  // Reference: ROBOTS.md, LpzRobots' trial with the homeokinetic controller, one core (0: none).
+  // Reference: docs/robots.md, LpzRobots' trial with the homeokinetic controller, one core (0: none).
   const std::map<std::string, double> trial_reference = {{"rover", 69000}, {"sphere", 164000}, {"hexapod", 2100}};
   // Reference: a bare ODE four-wheel car on a heightfield with dWorldStep, one core.
   const std::map<std::string, double> physics_reference = {{"rover", 99000}};
@@ -187,7 +187,7 @@ int RunBench(double seconds, const std::string& filter) {
   }
   std::printf("(trial rows: control steps/s of whole trials, homeokinetic controller + linear model;\n"
               " physics rows: control periods/s of the world alone, zero motor commands, no controller;\n"
-              " reference: ROBOTS.md, this machine kind: LpzRobots' homeokinetic step alone, its rover (Sox),\n"
+              " reference: docs/robots.md, this machine kind: LpzRobots' homeokinetic step alone, its rover (Sox),\n"
               " sphere and hexapod trials with the homeokinetic controller, one core, no logging, and a bare\n"
               " ODE four-wheel car on a heightfield)\n");
   return 0;

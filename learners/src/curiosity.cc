@@ -57,7 +57,7 @@ void CuriosityController::Step(const Eigen::VectorXd& x, Eigen::VectorXd& y) {
       const Eigen::VectorXd& mu_o = mu_hist_[then];
       const Eigen::VectorXd& x_t = x_hist_[now];
       const Eigen::VectorXd& x_o = x_hist_[then];
-      // ascent on D (ERRATA sign): ΔC = f ε (μ_t x_{t−1}ᵀ − μ_{t−θ} x_{t−θ−1}ᵀ), Δh = f ε (μ_t − μ_{t−θ})
+      // ascent on D (docs/equations.md sign): ΔC = f ε (μ_t x_{t−1}ᵀ − μ_{t−θ} x_{t−θ−1}ᵀ), Δh = f ε (μ_t − μ_{t−θ})
       for (Eigen::Index j = 0; j < C_.cols(); ++j)
         for (Eigen::Index i = 0; i < C_.rows(); ++i)
           C_(i, j) += Clip(e * (mu_t(i) * x_t(j) - mu_o(i) * x_o(j)), p_.clip_c);

@@ -1,4 +1,4 @@
-// Homeokinetic controller with linear motor-space model (thesis Sec 3.2.3), rules per ERRATA.md.
+// Homeokinetic controller with linear motor-space model (thesis Sec 3.2.3), rules per docs/equations.md.
 
 #include "homeo/learners/homeokinetic.h"
 
@@ -14,7 +14,7 @@ namespace {
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
 
-// Clips v to ±limit; limit 0 (or negative) means no clipping (ERRATA, LpzRobots regularisation).
+// Clips v to ±limit; limit 0 (or negative) means no clipping (docs/equations.md, LpzRobots regularisation).
 double Clip(double v, double limit) { return limit > 0.0 ? std::clamp(v, -limit, limit) : v; }
 
 // Workspaces of the gradient computation; all must be sized (m, m, n×m, n×n, n, m) before the call.
@@ -42,16 +42,16 @@ void GradientInto(const MatrixXd& C, const Eigen::Ref<const VectorXd>& h, const 
   w.ym.array() = w.ym.array().tanh();
   // G' = diag(1 − y²) for g = tanh (thesis eq 3.22)
   w.gp.array() = 1.0 - w.ym.array().square();
-  // L = M_y G' C + M_x; linear model: A G' C (+ S) (thesis eq 3.21, ERRATA "Jacobian")
+  // L = M_y G' C + M_x; linear model: A G' C (+ S) (thesis eq 3.21, docs/equations.md "Jacobian")
   w.ag.noalias() = My * w.gp.asDiagonal();
   sig.L.noalias() = w.ag * C;
   if (Mx != nullptr) sig.L += *Mx;
-  // L Lᵀ + λI, the regularised Gram matrix of the pseudo-inverse (ERRATA regularisation)
+  // L Lᵀ + λI, the regularised Gram matrix of the pseudo-inverse (docs/equations.md regularisation)
   w.gram.noalias() = sig.L * sig.L.transpose();
   w.gram.diagonal().array() += lambda;
   w.ldlt.compute(w.gram);
   if (sig.xi.data() != xi.data()) sig.xi = xi;
-  // η = L⁺ξ = Lᵀ(LLᵀ + λI)⁻¹ ξ (thesis eq 3.12 with the pseudo-inverse of ERRATA)
+  // η = L⁺ξ = Lᵀ(LLᵀ + λI)⁻¹ ξ (thesis eq 3.12 with the pseudo-inverse of docs/equations.md)
   w.tmp_n = w.ldlt.solve(xi);
   sig.eta.noalias() = sig.L.transpose() * w.tmp_n;
   // χ = (Lᵀ)⁺η = (LLᵀ + λI)⁻¹ L η (thesis eq 3.15)
@@ -60,27 +60,27 @@ void GradientInto(const MatrixXd& C, const Eigen::Ref<const VectorXd>& h, const 
   // μ = G' M_yᵀ χ (thesis eq 3.23)
   sig.mu.noalias() = My.transpose() * sig.chi;
   sig.mu.array() *= w.gp.array();
-  // ζ = C η (thesis eq 3.26 without the stray r, ERRATA)
+  // ζ = C η (thesis eq 3.26 without the stray r, docs/equations.md)
   sig.zeta.noalias() = C * sig.eta;
   // E = ηᵀη, the time-loop error (thesis eq 3.13)
   sig.tle = sig.eta.squaredNorm();
   // The model's curvature: τ_k = χᵀ (∂M_x/∂y_k) η + χᵀ (∂M_y/∂y_k) G'ζ (the ∂D'/∂C term of
-  // thesis eqs 4.18/4.19 that ERRATA says the printed rule drops; zero for motor-space models).
+  // thesis eqs 4.18/4.19 that docs/equations.md says the printed rule drops; zero for motor-space models).
   if (curved != nullptr) {
     w.tmp_m.array() = w.gp.array() * sig.zeta.array();
     curved->Curvature(sig.chi, sig.eta, w.tmp_m, sig.tau);
   } else {
     sig.tau.setZero();
   }
-  // −2 μ ⊙ ζ ⊙ y + G' τ: the G'' term (thesis eq 3.25, sign and indices per ERRATA) and the
+  // −2 μ ⊙ ζ ⊙ y + G' τ: the G'' term (thesis eq 3.25, sign and indices per docs/equations.md) and the
   // curvature term, both per unit of x in ΔC; ym reused
   w.ym.array() *= -2.0 * sig.mu.array() * sig.zeta.array();
   if (curved != nullptr) w.ym.array() += w.gp.array() * sig.tau.array();
-  // ΔC = ε_C (μ ηᵀ − 2 (μ ⊙ ζ ⊙ y) xᵀ [+ (G'τ) xᵀ]) (thesis eq 3.27 as corrected in ERRATA)
+  // ΔC = ε_C (μ ηᵀ − 2 (μ ⊙ ζ ⊙ y) xᵀ [+ (G'τ) xᵀ]) (thesis eq 3.27 as corrected in docs/equations.md)
   dC.noalias() = sig.mu * sig.eta.transpose();
   dC.noalias() += w.ym * x.transpose();
   dC *= eps_c;
-  // Δh = ε_C (−2 μ ⊙ ζ ⊙ y [+ G'τ]) (thesis eq 3.28 as corrected in ERRATA)
+  // Δh = ε_C (−2 μ ⊙ ζ ⊙ y [+ G'τ]) (thesis eq 3.28 as corrected in docs/equations.md)
   dh = eps_c * w.ym;
 }
 
@@ -133,7 +133,7 @@ HomeokineticController::HomeokineticController(const HomeokineticParams& p, std:
     throw std::invalid_argument("HomeokineticController: the model's n and m must match the controller's");
   const Eigen::Index n = p_.n;
   const Eigen::Index m = p_.m;
-  // C₀ = c_init · I, h₀ = h_init · 1 (ERRATA)
+  // C₀ = c_init · I, h₀ = h_init · 1 (docs/equations.md)
   C_ = p_.c_init * MatrixXd::Identity(m, n);
   h_ = MatrixXd::Constant(m, 1, p_.h_init);
   S_zero_ = MatrixXd::Zero(n, n);
@@ -206,7 +206,7 @@ void HomeokineticController::Step(const VectorXd& x, VectorXd& y) {
                                 std::to_string(x.size()) + ", expected " + std::to_string(p_.n));
   }
   if (have_prev_) {
-    // ξ_t = x_t − x̂_t, E_pred = ξᵀξ (thesis eq 3.29)
+    // ξ_t = x_t − x̂_t, E_pred = ξᵀξ (thesis eq 3.7)
     sig_.xi.noalias() = x - xhat_next_;
     pred_error_ = sig_.xi.squaredNorm();
 
@@ -216,13 +216,13 @@ void HomeokineticController::Step(const VectorXd& x, VectorXd& y) {
     GradientInto(C_, h_.col(0), model_->My(), model_->Mx(), model_->Curved() ? model_.get() : nullptr, x_prev_,
                  sig_.xi, p_.eps_c, p_.pinv_lambda, w, sig_, dC_, dh_);
     if (p_.eps_c != 0.0) {
-      // optional logarithmic error: scale by 0.1 / (ηᵀη + 0.001) (ERRATA regularisation)
+      // optional logarithmic error: scale by 0.1 / (ηᵀη + 0.001) (docs/equations.md regularisation)
       const double scale = p_.log_error ? 0.1 / (sig_.tle + 0.001) : 1.0;
-      // C ← C + clip(ΔC) (thesis eq 3.27, element clip per ERRATA)
+      // C ← C + clip(ΔC) (thesis eq 3.27, element clip per docs/equations.md)
       for (Eigen::Index j = 0; j < C_.cols(); ++j) {
         for (Eigen::Index i = 0; i < C_.rows(); ++i) C_(i, j) += Clip(scale * dC_(i, j), p_.clip_c);
       }
-      // h ← h + clip(Δh) (thesis eq 3.28, element clip per ERRATA)
+      // h ← h + clip(Δh) (thesis eq 3.28, element clip per docs/equations.md)
       if (p_.learn_bias) {
         for (Eigen::Index i = 0; i < h_.rows(); ++i) h_(i, 0) += Clip(scale * dh_(i), p_.clip_c);
       }

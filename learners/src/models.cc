@@ -1,4 +1,4 @@
-// Forward models: linear (gradient descent), RLS and echo-state network (thesis Ch. 3-4, ERRATA).
+// Forward models: linear (gradient descent), RLS, LWR, echo-state network and RTRL (thesis Ch. 3-4, docs/equations.md).
 
 #include <algorithm>
 #include <cmath>
@@ -23,7 +23,7 @@ void CheckShape(int n, int m, const char* who) {
                                 ", m=" + std::to_string(m) + ")");
 }
 
-// x̂ = A y + b (+ S x); ΔA = ε ξ yᵀ, Δb = ε ξ, ΔS = ε ξ xᵀ (thesis eqs 3.31/3.32, ERRATA).
+// x̂ = A y + b (+ S x); ΔA = ε ξ yᵀ, Δb = ε ξ, ΔS = ε ξ xᵀ (thesis eqs 3.31/3.32, docs/equations.md).
 class LinearModel final : public ForwardModel {
  public:
   LinearModel(const LinearModelParams& p, int n, int m) : p_(p), n_(n), m_(m) {
@@ -67,7 +67,7 @@ class LinearModel final : public ForwardModel {
 };
 
 // RLS on θ = [A b] with φ = [y; 1]: k = Pφ/(λ + φᵀPφ), θ ← θ + ξ kᵀ (a-priori ξ),
-// P ← (P − k φᵀ P)/λ, P₀ = I/δ (ERRATA "RLS").
+// P ← (P − k φᵀ P)/λ, P₀ = I/δ (docs/equations.md "RLS").
 class RlsModel final : public ForwardModel {
  public:
   RlsModel(const RlsModelParams& p, int n, int m) : p_(p), n_(n), m_(m) {
@@ -215,7 +215,7 @@ class LwrModel final : public ForwardModel {
   VectorXd y_lin_;
 };
 
-// Echo-state network, thesis eqs 4.3-4.4 with ERRATA (trained: output weights). The one-step
+// Echo-state network, thesis eqs 4.3-4.4 with docs/equations.md (trained: output weights). The one-step
 // map from the reservoir state s_prev of the last prediction:
 //   a = W^{xs} x + W^{ys} y + W^{ss} s_prev,  s = tanh(a),
 //   x̂ = W^{xo} x + W^{yo} y + W^{so} s + b.
@@ -304,7 +304,7 @@ class EsnModel final : public ForwardModel {
   }
   void Learn(const VectorXd& x_prev, const VectorXd& y_prev, const VectorXd&, const VectorXd& xi) override {
     if (p_.rls_readout) {
-      // RLS on the readout θ = [W^{xo} W^{yo} W^{so} b] with φ = [x; y; s; 1] (ERRATA "RLS" form)
+      // RLS on the readout θ = [W^{xo} W^{yo} W^{so} b] with φ = [x; y; s; 1] (docs/equations.md "RLS" form)
       phi_ << x_prev, y_prev, s_, 1.0;
       pphi_.noalias() = P_ * phi_;
       k_ = pphi_ / (p_.forgetting + phi_.dot(pphi_));

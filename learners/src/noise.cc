@@ -17,7 +17,7 @@ ColouredNoiseController::ColouredNoiseController(const ColouredNoiseParams& p, R
 }
 
 void ColouredNoiseController::Step(const Eigen::VectorXd& x, Eigen::VectorXd& y) {
-  // c ← (1 − 1/τ) c + n/√τ for every element of C, then of h (ERRATA, eq 4.20)
+  // c ← (1 − 1/τ) c + n/√τ for every element of C, then of h (docs/equations.md, eq 4.20)
   for (Eigen::Index j = 0; j < C_.cols(); ++j)
     for (Eigen::Index i = 0; i < C_.rows(); ++i)
       C_(i, j) = rho_ * C_(i, j) + gain_ * rng_.Uniform(-p_.amplitude, p_.amplitude);

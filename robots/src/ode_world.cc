@@ -30,7 +30,7 @@ OdeWorld::OdeWorld() {
   threading_ = dThreadingAllocateSelfThreadedImplementation();
   dWorldSetStepThreadingImplementation(world_, dThreadingImplementationGetFunctions(threading_),
                                        threading_);
-  // ROBOTS.md simulation loop settings.
+  // docs/robots.md simulation loop settings.
   dWorldSetERP(world_, 0.3);
   dWorldSetCFM(world_, 1e-4);
   dWorldSetContactMaxCorrectingVel(world_, 100.0);
@@ -69,7 +69,7 @@ dHeightfieldDataID OdeWorld::Own(dHeightfieldDataID d) {
   return Record(heightfields_, d, &dGeomHeightfieldDataDestroy);
 }
 
-// Contact joints between touching geoms, with the pair's material (ROBOTS.md formulas).
+// Contact joints between touching geoms, with the pair's material (docs/robots.md formulas).
 void OdeWorld::NearCallback(void* data, dGeomID a, dGeomID b) {
   auto* self = static_cast<OdeWorld*>(data);
   dBodyID ba = dGeomGetBody(a), bb = dGeomGetBody(b);

@@ -7,7 +7,7 @@
 
 namespace homeo::robots::detail {
 
-/// Contact material of a geom (ROBOTS.md): roughness r, hardness k, elasticity e, slip s.
+/// Contact material of a geom (docs/robots.md): roughness r, hardness k, elasticity e, slip s.
 struct Material {
   double roughness, hardness, elasticity, slip;
 };
@@ -15,9 +15,9 @@ inline constexpr Material kPlastic{0.8, 40.0, 0.5, 0.01};
 /// rubber(k): r 3, hardness k, e 0.95, s 0.
 constexpr Material Rubber(double hardness) { return {3.0, hardness, 0.95, 0.0}; }
 
-/// Owns a dWorld with its own self-threaded step implementation (DESIGN.md: worlds stepped in
+/// Owns a dWorld with its own self-threaded step implementation (docs/storage.md#ode-facts: worlds stepped in
 /// parallel crash without one each), plus the contact joint group, the collision space and every
-/// body, joint, geom and heightfield data handed to Own(). Settings per ROBOTS.md.
+/// body, joint, geom and heightfield data handed to Own(). Settings per docs/robots.md.
 ///
 /// A robot creates its ODE objects as before (the creation order, and the order geoms enter the
 /// space, decide ODE's collision and solver order, so they stay the robot's) and hands each to
@@ -46,7 +46,7 @@ class OdeWorld {
   /// Tags a geom with its contact material (read while stepping: the material must outlive the
   /// last Step()).
   static void SetMaterial(dGeomID g, const Material* m) { dGeomSetData(g, const_cast<Material*>(m)); }
-  /// Collides the space (if any) with the ROBOTS.md contact model, then one dWorldStep of dt
+  /// Collides the space (if any) with the docs/robots.md contact model, then one dWorldStep of dt
   /// seconds (deterministic across threads; QuickStep is not offered).
   void Step(double dt);
   /// Contact points kept per touching geom pair (1..10; default 10). Each costs three rows of

@@ -1,4 +1,4 @@
-// Proof by killing (DESIGN.md Storage): a sweep SIGKILLed at random moments and resumed each time
+// Proof by killing (docs/storage.md): a sweep SIGKILLed at random moments and resumed each time
 // ends with every trial done exactly once, an intact database, no temporary file, and metrics and
 // trajectories bit-identical to an uninterrupted run.
 

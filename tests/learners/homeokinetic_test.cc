@@ -1,4 +1,4 @@
-// Tests of the homeokinetic controller (thesis Sec 3.2.3-3.2.4, corrections per ERRATA.md).
+// Tests of the homeokinetic controller (thesis Sec 3.2.3-3.2.4, corrections per docs/equations.md).
 
 #include "homeo/learners/homeokinetic.h"
 
@@ -146,7 +146,7 @@ World MakeWorld(const Shape& s, Rng& rng) {
 }
 
 // -------------------------------------------------------------------------------------------
-// 1. Controller rule = −½ ∂E/∂C, −½ ∂E/∂h (ERRATA, eqs 3.27/3.28), finite differences.
+// 1. Controller rule = −½ ∂E/∂C, −½ ∂E/∂h (docs/equations.md, eqs 3.27/3.28), finite differences.
 
 TEST(HomeokineticGradient, MatchesFiniteDifferenceOfTimeLoopError) {
   Rng rng(12345);
@@ -330,7 +330,7 @@ TEST(HomeokineticGradient, RegularisedPseudoInverse) {
 }
 
 // -------------------------------------------------------------------------------------------
-// 2. Model update = −ε_A/2 ∂‖ξ‖²/∂(A, b, S) (ERRATA, eqs 3.31/3.32), finite differences.
+// 2. Model update = −ε_A/2 ∂‖ξ‖²/∂(A, b, S) (docs/equations.md, eqs 3.31/3.32), finite differences.
 
 TEST(HomeokineticModel, UpdateMatchesFiniteDifferenceOfPredictionError) {
   Rng rng(2024);
@@ -417,7 +417,7 @@ TEST(HomeokineticModel, FrozenWhenRatesAreZero) {
 }
 
 // -------------------------------------------------------------------------------------------
-// 3. Clipping and the logarithmic error (ERRATA regularisation).
+// 3. Clipping and the logarithmic error (docs/equations.md regularisation).
 
 TEST(HomeokineticRegularisation, HugeRatesAreClippedPerElement) {
   Rng rng(31);
@@ -497,7 +497,7 @@ TEST(HomeokineticRegularisation, LogErrorScalesControllerUpdate) {
 }
 
 // -------------------------------------------------------------------------------------------
-// 4. One-dimensional toy system (thesis Sec 3.2.4, ERRATA): x_{t+1} = α y_t + ζ_t.
+// 4. One-dimensional toy system (thesis Sec 3.2.4, docs/equations.md): x_{t+1} = α y_t + ζ_t.
 
 struct ToyResult {
   double mean_c = 0.0;
@@ -561,7 +561,7 @@ TEST(HomeokineticToy, CSettlesAboveBifurcationAndHOscillates) {
   EXPECT_TRUE(r.finite);
   EXPECT_GT(r.mean_c, 1.15);
   EXPECT_LT(r.mean_c, 1.30);
-  EXPECT_GT(r.mean_c, ToyFixedPointC());  // "slightly above 1.19" (ERRATA)
+  EXPECT_GT(r.mean_c, ToyFixedPointC());  // "slightly above 1.19" (docs/equations.md)
   EXPECT_GE(r.h_sign_changes, 20);
   EXPECT_GE(r.x_sign_changes, 20);
   EXPECT_LT(r.mean_abs_h, 0.2);  // h oscillates around 0, it does not run away

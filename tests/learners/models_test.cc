@@ -1,4 +1,4 @@
-// Forward models (thesis Ch. 4, ERRATA): Jacobians against finite differences of each model's
+// Forward models (thesis Ch. 4, docs/equations.md): Jacobians against finite differences of each model's
 // own one-step map, the generic homeokinetic update against the finite-difference gradient of
 // the time-loop error, RLS recovery and tracking, ESN spectral radius and echo-state washout.
 
@@ -402,7 +402,7 @@ TEST(Models, EveryModelLearnsInsideTheHomeokineticLoop) {
   }
 }
 
-// Coloured noise (ERRATA eq 4.20): lag-1 autocorrelation and variance of a parameter match the
+// Coloured noise (docs/equations.md eq 4.20): lag-1 autocorrelation and variance of a parameter match the
 // filter's stationary values within 3 %.
 TEST(ColouredNoise, Lag1AutocorrelationAndVarianceMatchTheFormula) {
   for (double tau : {1.0, 5.0, 20.0}) {
@@ -438,7 +438,7 @@ TEST(ColouredNoise, Lag1AutocorrelationAndVarianceMatchTheFormula) {
   }
 }
 
-// Curiosity (ERRATA sign): with θ = 1, τ = 1, no exploratory factor and a frozen model, the
+// Curiosity (docs/equations.md sign): with θ = 1, τ = 1, no exploratory factor and a frozen model, the
 // first controller update equals ε_C · ½ ∂D/∂C for D = E_1 − E_2, E_t = ‖x_t − M(x_{t−1},
 // tanh(C x_{t−1} + h))‖², by central differences: gradient ascent on the learning gain.
 TEST(Curiosity, UpdateAscendsTheLearningGain) {

@@ -1,4 +1,4 @@
-// The hexapod (ROBOTS.md, thesis Sec 3.2.5): servo law, rest, servo tracking, walking contact,
+// The hexapod (docs/robots.md, thesis Sec 3.2.5): servo law, rest, servo tracking, walking contact,
 // determinism.
 
 #include <gtest/gtest.h>
@@ -23,7 +23,7 @@ Eigen::VectorXd StateOf(const HexapodWorld& w) {
 }
 }  // namespace
 
-// The servo law of ROBOTS.md on hand-computed values.
+// The servo law of docs/robots.md on hand-computed values.
 TEST(HexapodServo, FollowsTheServoModel) {
   // Range [−0.9, 0.9]: u = 0.5 → target 0.45; error 0.45 − 0.1 = 0.35.
   ServoCommand c = Servo(0.5, 0.1, -0.9, 0.9, 1.5, 0.05, 10.0, 0.005);
@@ -44,7 +44,7 @@ TEST(HexapodServo, FollowsTheServoModel) {
 // Zero commands (every hip at mid-range) on flat ground and at α = 1: after settling, the trunk
 // stays upright and nothing explodes for 60 s. Stated drift tolerance: 1 cm on level ground (flat,
 // or a channel crossing at α = 1); 15 cm standing on a slope, where the contact model's
-// force-dependent slip (ROBOTS.md: plastic slip 0.01 m/(s·N)) lets the feet creep downhill at
+// force-dependent slip (docs/robots.md: plastic slip 0.01 m/(s·N)) lets the feet creep downhill at
 // ~slip × (tangential force per foot, ≈ 0.3 N) ≈ 3 mm/s at most.
 TEST(Hexapod, RestsStillOnFlatGroundAndOnTheSteepestTerrain) {
   PrepareThreadForPhysics();

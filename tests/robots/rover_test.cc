@@ -1,4 +1,4 @@
-// The rover on its terrain (ROBOTS.md, thesis Ch. 4): rest, traversability at every difficulty,
+// The rover on its terrain (docs/robots.md, thesis Ch. 4): rest, traversability at every difficulty,
 // determinism.
 
 #include <gtest/gtest.h>
@@ -48,7 +48,7 @@ TEST(Rover, RestsStillOnFlatGroundAndOnTheSteepestTerrain) {
   }
 }
 
-// Parked on a bump's slope at α = 1 the held wheels creep downhill: ROBOTS.md's contact slip is
+// Parked on a bump's slope at α = 1 the held wheels creep downhill: docs/robots.md's contact slip is
 // force-dependent (0.01 m/s per N). The rover stays upright and finite; the creep is reported.
 TEST(Rover, ParkedOnASlopeCreepsSlowlyAndStaysUpright) {
   PrepareThreadForPhysics();

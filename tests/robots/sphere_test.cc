@@ -1,4 +1,4 @@
-// The spherical robot with three internal masses (ROBOTS.md, thesis Sec 3.3).
+// The spherical robot with three internal masses (docs/robots.md, thesis Sec 3.3).
 
 #include <gtest/gtest.h>
 
@@ -47,7 +47,7 @@ TEST(Sphere, RestsStillWithTheMassesCentred) {
   }
 }
 
-// The servos follow their targets. The position servo (ROBOTS.md: KP = 100, force limited to KP)
+// The servos follow their targets. The position servo (docs/robots.md: KP = 100, force limited to KP)
 // is soft: a mass sags under its own weight by up to m·g/KP ≈ 0.1 m along a vertical axis, so the
 // stated tolerance is m·g/KP + 1 cm.
 TEST(Sphere, ServosFollowTheirTargets) {

@@ -1,4 +1,4 @@
-// model.kind = "esn": echo state network with a learned readout (thesis Sec 4.2.2).
+// model.kind = "esn": echo state network with a learned readout (thesis Sec 4.2.2.1).
 
 #include "homeo/kinds/registry.h"
 #include "homeo/learners/model.h"

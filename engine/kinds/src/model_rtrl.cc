@@ -1,4 +1,4 @@
-// model.kind = "rtrl": fully connected recurrent net learned by real-time recurrent learning (thesis Sec 4.2.3).
+// model.kind = "rtrl": fully connected recurrent net learned by real-time recurrent learning (thesis Sec 4.2.2.2).
 
 #include "homeo/kinds/registry.h"
 #include "homeo/learners/model.h"

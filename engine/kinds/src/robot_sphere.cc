@@ -16,7 +16,7 @@ void Visit(V& v, robots::SphereParams& p) {
   v.Real("travel", p.travel, 0.01, 0.35, "", "slider range ±travel·diameter (hard stops at 1.3× that)");
   v.Real("kp", p.kp, 0, 1e4, "N/m", "servo force = kp·(e + ki·∫e + kd·ė), limited to ±kp N");
   v.Real("ki", p.ki, 0, 1e3, "1/s",
-         "servo integral gain, relative to kp (0.005: kp·ki = 0.5 N/(m·s), ROBOTS.md's KI; at 0.5 the "
+         "servo integral gain, relative to kp (0.005: kp·ki = 0.5 N/(m·s), the reference simulator's KI, docs/robots.md; at 0.5 the "
          "integral cancels the masses' sag and a resting sphere rolls off on its own)");
   v.Real("kd", p.kd, 0, 1e3, "s", "servo derivative gain, relative to kp");
   v.Real("max_slider_speed", p.max_slider_speed, 0.01, 100, "m/s", "servo speed limit");

@@ -1,5 +1,5 @@
 #pragma once
-// results.sqlite (DESIGN.md Storage): WAL, one writer connection, batched transactions,
+// results.sqlite (docs/storage.md): WAL, one writer connection, batched transactions,
 // readers open read-only. The schema is documented in docs/schema.md.
 
 #include <cstdint>

@@ -1,5 +1,5 @@
 #pragma once
-// One HDF5 file per trial (DESIGN.md Storage): extendible, chunked, shuffle + deflate datasets
+// One HDF5 file per trial (docs/storage.md): extendible, chunked, shuffle + deflate datasets
 // of doubles, written as <path>.tmp, flushed, closed and renamed into place by Commit().
 
 #include <cstdint>

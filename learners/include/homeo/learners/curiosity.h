@@ -1,5 +1,5 @@
 #pragma once
-// Curiosity controller (thesis Sec 3.3, signs per ERRATA): y = tanh(C x + h) ascends the
+// Curiosity controller (thesis Sec 3.3, signs per docs/equations.md): y = tanh(C x + h) ascends the
 // learning gain D_t = ⟨E_{t−θ}⟩ − ⟨E_t⟩ of its forward model, E = ‖ξ‖², ⟨·⟩ an exponential
 // average with time constant τ:
 //   ΔC = f ε_C (μ_t x_{t−1}ᵀ − μ_{t−θ} x_{t−θ−1}ᵀ),  Δh = f ε_C (μ_t − μ_{t−θ}),

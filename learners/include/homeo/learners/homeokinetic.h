@@ -1,7 +1,7 @@
 #pragma once
 // Standard homeokinetic controller (thesis Sec 3.2.3), generic over its forward model
 // (homeo/learners/model.h); with the linear motor-space model x̂_{t+1} = A y_t + b (+ S x_t when
-// extended) the update rules are those of ERRATA.md.
+// extended) the update rules are those of docs/equations.md.
 
 #include <Eigen/Dense>
 #include <memory>
@@ -11,7 +11,7 @@
 
 namespace homeo::learners {
 
-/// Parameters of the homeokinetic controller and its linear model. Defaults follow ERRATA.md
+/// Parameters of the homeokinetic controller and its linear model. Defaults follow docs/equations.md
 /// (LpzRobots' regularisation); every field is a spec key (controller.* / model.*).
 struct HomeokineticParams {
   int n = 1;                 ///< sensors

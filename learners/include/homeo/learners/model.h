@@ -56,7 +56,7 @@ class ForwardModel {
 };
 
 /// Linear motor-space model x̂ = A y + b (+ S x), gradient descent (thesis eqs 3.19, 3.31, 3.32
-/// per ERRATA), each update element clipped to ±clip (0: none).
+/// per docs/equations.md), each update element clipped to ±clip (0: none).
 struct LinearModelParams {
   double eps_a = 0.1;     ///< learning rate ε_A (0 freezes A, b, S)
   double a_init = 1.0;    ///< A₀ = a_init · I (n×m)
@@ -67,14 +67,14 @@ struct LinearModelParams {
 };
 
 /// Recursive least squares for the motor-space map x̂ = A y + b (bias by an augmented constant
-/// input), forgetting factor λ, P₀ = δ⁻¹ I (thesis Sec 4.2.1.1, standard form per ERRATA).
+/// input), forgetting factor λ, P₀ = δ⁻¹ I (thesis Sec 4.2.1.1, standard form per docs/equations.md).
 struct RlsModelParams {
   double forgetting = 0.999;  ///< λ ∈ (0, 1]
   double delta = 0.01;        ///< P₀ = I / δ
   double a_init = 1.0;        ///< A₀ = a_init · I
 };
 
-/// Locally weighted regression (thesis Sec 4.2.1.2, ERRATA): for a query y, sample k of the last
+/// Locally weighted regression (thesis Sec 4.2.1.2, docs/equations.md): for a query y, sample k of the last
 /// `window` samples weighs w_k = exp(−‖y − y_k‖²/(2σ²)); θ = [A b]ᵀ solves the weighted ridge
 /// problem (Σ w_k φ_k φ_kᵀ + λI) θ = Σ w_k φ_k x_kᵀ + λ θ₀ with φ = [y; 1] and the prior
 /// θ₀ = [a_init·I 0]ᵀ (what the model predicts before it has data); x̂ = θᵀ φ_q. M_y is the
@@ -87,7 +87,7 @@ struct LwrModelParams {
   double a_init = 1.0;    ///< prior slope θ₀
 };
 
-/// Echo-state network (thesis Sec 4.2.2, eqs 4.3-4.4 with ERRATA): reservoir
+/// Echo-state network (thesis Sec 4.2.2.1, eqs 4.3-4.4 with docs/equations.md): reservoir
 /// s_t = tanh(W^{xs} x_t + W^{ys} y_t + W^{ss} s_{t−1}) with fixed random weights, output
 /// x̂ = W^{xo} x + W^{yo} y + W^{so} s learned online by gradient descent.
 struct EsnModelParams {
@@ -103,8 +103,8 @@ struct EsnModelParams {
   double delta = 0.01;          ///< RLS readout: P₀ = I/δ
 };
 
-/// Fully connected recurrent network trained by real-time recurrent learning (thesis Sec 4.2.3
-/// and 4.5.2, ERRATA): hidden units h_t = tanh(W [x_t; y_t; h_{t−1}; 1]), linear outputs
+/// Fully connected recurrent network trained by real-time recurrent learning (thesis Sec 4.2.2.2
+/// and 4.5.2, docs/equations.md): hidden units h_t = tanh(W [x_t; y_t; h_{t−1}; 1]), linear outputs
 /// x̂ = W^{xo} x + W^{yo} y + V h + b (no output feedback, the thesis's modification). All of
 /// W, V, W^{xo}, W^{yo}, b descend the gradient of ½‖ξ‖²; W's through the RTRL sensitivities
 /// ∂h/∂W, which cost O(q⁴) per step.

@@ -1,5 +1,5 @@
 #pragma once
-// Coloured-noise controller (thesis Sec 4.4, formula per ERRATA eq 4.20): the parameters of
+// Coloured-noise controller (thesis Sec 4.4, formula per docs/equations.md eq 4.20): the parameters of
 // y = tanh(C x + h) are coloured noise, no model. Every element c of C and h follows
 //   c_{t+1} = (1 − 1/τ) c_t + n_t / √τ,  n_t uniform in (−amplitude, amplitude),
 // τ ≥ 1 in control steps (τ = 1: white; larger: more strongly coloured). Stationary lag-1

@@ -1,5 +1,5 @@
 #pragma once
-// Hexapod (ROBOTS.md, thesis Sec 3.2.5 and 5.5.2.2): a box trunk with six legs; each hip a
+// Hexapod (docs/robots.md, thesis Sec 3.2.5 and 5.5.2.2): a box trunk with six legs; each hip a
 // universal joint driven by a two-axis servo (up/down, front/back), 12 DoF; passive spring knees
 // and tarsi; rubber feet. Sensors are the 12 hip angles scaled to [−1, 1].
 
@@ -12,7 +12,7 @@
 
 namespace homeo::robots {
 
-/// Servo model of ROBOTS.md (thesis eqs 2.19, 2.20) for a joint axis with range [min, max]:
+/// Servo model of docs/robots.md (thesis eqs 2.19, 2.20) for a joint axis with range [min, max]:
 /// target = min + (u + 1)(max − min)/2; commanded velocity = (V/2)·error, capped so that it
 /// cannot overshoot within one physics step; torque limit = F·tanh(|2·error/(max − min)| + damp).
 struct ServoCommand {
@@ -43,9 +43,9 @@ struct HexapodParams {
   double tarsus_stiffness = 0.3;///< N·m/rad, passive tarsus spring held at 0
   double tarsus_damping = 0.005;///< N·m·s/rad (explicit: must stay below ~2·I/dt of the tarsus)
   double tarsus_limit = 0.8;    ///< rad, tarsus range ± (hard stops)
-  double gravity = 6.0;         ///< m/s², as in the reference simulation (ROBOTS.md): the hip
+  double gravity = 6.0;         ///< m/s², as in the reference simulation (docs/robots.md): the hip
                                 ///< servos are soft, at 9.81 the trunk sags ~0.2 of the range
-  int substeps = 2;             ///< physics steps per control step (ROBOTS.md: control every 2nd)
+  int substeps = 2;             ///< physics steps per control step (docs/robots.md: control every 2nd)
   double sensor_noise = 0.05;   ///< amplitude of uniform noise added to each sensor
   bool hang = false;            ///< trunk held fixed in the air, feet 0.3 m above the ground
   double x0 = 0.0, y0 = 0.0;    ///< m, start position of the trunk centre

@@ -1,5 +1,5 @@
 #pragma once
-// ODE pendulum (thesis Sec 3.2.5.1, ROBOTS.md): point-like mass m on a massless arm of length l,
+// ODE pendulum (thesis Sec 3.2.5.1, docs/robots.md): point-like mass m on a massless arm of length l,
 // hinge at the origin about the y axis, θ = 0 upright, θ = ±π hanging. Torque motor
 // (torque = max_torque·y with max_torque < m g l), as in LpzRobots' own pendulum example
 // (dω/dt = −sin φ − μω + maxForce·y, maxForce = 0.5 in units of m g l, sensor noise 0.1).

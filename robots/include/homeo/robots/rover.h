@@ -1,5 +1,5 @@
 #pragma once
-// Four-wheeled rover (ROBOTS.md "FourWheeled"/"Nimm4", thesis Ch. 4) in a walled square arena
+// Four-wheeled rover (docs/robots.md "FourWheeled"/"Nimm4", thesis Ch. 4) in a walled square arena
 // whose floor is an ODE heightfield of regular bumps; difficulty α ∈ [0, 1] scales their height.
 
 #include <memory>

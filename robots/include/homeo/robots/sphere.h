@@ -1,5 +1,5 @@
 #pragma once
-// Spherical robot with three internal masses on sliders (ROBOTS.md, thesis Sec 3.3): a light
+// Spherical robot with three internal masses on sliders (docs/robots.md, thesis Sec 3.3): a light
 // shell rolls when the masses move its centre of gravity; servo position control of the masses.
 
 #include <memory>
@@ -18,7 +18,7 @@ struct SphereParams {
   double travel = 0.2;        ///< slider range ±travel·diameter; hard stops at 1.3× that
   double kp = 100.0;          ///< servo force = kp·(e + ki·∫e + kd·ė), limited to ±kp (N)
   double ki = 0.005;          ///< integral gain relative to kp (1/s): kp·ki = 0.5 N/(m·s) is
-                              ///< ROBOTS.md's KI; ki = 0.5 (kp·ki = 50) cancels the masses' sag so
+                              ///< the reference simulator's KI, docs/robots.md; ki = 0.5 (kp·ki = 50) cancels the masses' sag so
                               ///< exactly that the resting sphere is unstable and rolls off on its own
   double kd = 0.1;            ///< derivative gain relative to kp (s)
   double max_slider_speed = 10.0;  ///< m/s
