@@ -18,7 +18,12 @@ double Mean::Value() const {
 }
 
 GridCoverage::GridCoverage(double x0, double x1, int nx, double y0, double y1, int ny)
-    : x0_(x0), x1_(x1), y0_(y0), y1_(y1), nx_(nx), ny_(ny),
+    : x0_(x0),
+      x1_(x1),
+      y0_(y0),
+      y1_(y1),
+      nx_(nx),
+      ny_(ny),
       counts_(static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny), 0) {}
 
 static int Cell(double v, double lo, double hi, int n) {
@@ -33,9 +38,7 @@ void GridCoverage::Add(double x, double y) {
   if (c++ == 0) ++visited_count_;
 }
 
-double GridCoverage::Fraction() const {
-  return static_cast<double>(visited_count_) / static_cast<double>(CellCount());
-}
+double GridCoverage::Fraction() const { return static_cast<double>(visited_count_) / static_cast<double>(CellCount()); }
 
 void FullTurns::Add(double theta) {
   if (!std::isfinite(theta)) return;

@@ -149,8 +149,7 @@ class Stmt {
     Throw(sqlite3_errcode(db_), "SQLite: " + std::string(sqlite3_errmsg(db_)));
   }
   void Run() {
-    while (Step()) {
-    }
+    while (Step()) {}
     Reset();
   }
   void Reset() {
@@ -212,10 +211,8 @@ ResultsDb& ResultsDb::operator=(ResultsDb&&) noexcept = default;
 ResultsDb ResultsDb::OpenWriter(const std::string& path) {
   auto impl = std::make_unique<Impl>();
   impl->writer = true;
-  if (sqlite3_open_v2(path.c_str(), &impl->db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE,
-                      nullptr) != SQLITE_OK)
-    throw StorageError("cannot open " + path + ": " +
-                       (impl->db ? sqlite3_errmsg(impl->db) : "out of memory"));
+  if (sqlite3_open_v2(path.c_str(), &impl->db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr) != SQLITE_OK)
+    throw StorageError("cannot open " + path + ": " + (impl->db ? sqlite3_errmsg(impl->db) : "out of memory"));
   sqlite3_busy_timeout(impl->db, 10000);
   impl->Exec("PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL; PRAGMA foreign_keys=ON;");
   ResultsDb db(std::move(impl));
@@ -239,8 +236,7 @@ ResultsDb ResultsDb::OpenReader(const std::string& path) {
   if (!std::filesystem::exists(path)) throw StorageError(path + " does not exist");
   auto impl = std::make_unique<Impl>();
   if (sqlite3_open_v2(path.c_str(), &impl->db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK)
-    throw StorageError("cannot open " + path + ": " +
-                       (impl->db ? sqlite3_errmsg(impl->db) : "out of memory"));
+    throw StorageError("cannot open " + path + ": " + (impl->db ? sqlite3_errmsg(impl->db) : "out of memory"));
   sqlite3_busy_timeout(impl->db, 10000);
   return ResultsDb(std::move(impl));
 }
@@ -274,21 +270,28 @@ static std::string Now(sqlite3* db) {
   return s.Text(0);
 }
 
-void ResultsDb::RegisterPlan(const std::string& study, std::int64_t study_seed,
-                             const std::string& spec_hash, const std::string& spec_text,
-                             const std::vector<PlannedTrial>& trials,
+void ResultsDb::RegisterPlan(const std::string& study, std::int64_t study_seed, const std::string& spec_hash,
+                             const std::string& spec_text, const std::vector<PlannedTrial>& trials,
                              const std::vector<std::string>& metric_names) {
   sqlite3* db = impl_->db;
   Transaction tx(*this);
   {
     const std::string now = Now(db);
     Stmt(db, "INSERT OR IGNORE INTO specs(hash, submitted_at, text) VALUES (?, ?, ?)")
-        .Bind(1, spec_hash).Bind(2, now).Bind(3, spec_text).Run();
+        .Bind(1, spec_hash)
+        .Bind(2, now)
+        .Bind(3, spec_text)
+        .Run();
     Stmt(db,
          "INSERT INTO studies(name, seed, spec_hash, created_at, updated_at) VALUES (?, ?, ?, ?, ?) "
          "ON CONFLICT(name) DO UPDATE SET seed = excluded.seed, spec_hash = excluded.spec_hash, "
          "updated_at = excluded.updated_at")
-        .Bind(1, study).Bind(2, study_seed).Bind(3, spec_hash).Bind(4, now).Bind(5, now).Run();
+        .Bind(1, study)
+        .Bind(2, study_seed)
+        .Bind(3, spec_hash)
+        .Bind(4, now)
+        .Bind(5, now)
+        .Run();
     impl_->Exec("UPDATE trials SET active = 0;");
     Stmt ins(db,
              "INSERT INTO trials(key, point, repetition, seed, status, active, spec_hash) "
@@ -296,8 +299,11 @@ void ResultsDb::RegisterPlan(const std::string& study, std::int64_t study_seed,
              "ON CONFLICT(key) DO UPDATE SET active = 1, point = excluded.point");
     Stmt par(db, "INSERT OR REPLACE INTO parameters(trial_key, path, value) VALUES (?, ?, ?)");
     for (const auto& t : trials) {
-      ins.Bind(1, t.key).Bind(2, std::int64_t{t.point}).Bind(3, std::int64_t{t.repetition})
-          .Bind(4, t.seed).Bind(5, spec_hash);
+      ins.Bind(1, t.key)
+          .Bind(2, std::int64_t{t.point})
+          .Bind(3, std::int64_t{t.repetition})
+          .Bind(4, t.seed)
+          .Bind(5, spec_hash);
       ins.Run();
       for (const auto& [path, value] : t.parameters) {
         par.Bind(1, t.key).Bind(2, path).Bind(3, value);
@@ -319,13 +325,14 @@ void ResultsDb::RegisterPlan(const std::string& study, std::int64_t study_seed,
     }
     std::string view =
         "CREATE VIEW results AS SELECT t.key AS key, t.status AS status, t.repetition AS "
-        "repetition, t.seed AS seed, t.wall_time AS wall_time, t.steps AS steps, t.error AS error, t.error_step AS error_step";
+        "repetition, t.seed AS seed, t.wall_time AS wall_time, t.steps AS steps, t.error AS error, t.error_step AS "
+        "error_step";
     for (const auto& p : paths)
-      view += ",\n  (SELECT value FROM parameters WHERE trial_key = t.key AND path = " +
-              QuoteLiteral(p) + ") AS " + QuoteIdent(p);
+      view += ",\n  (SELECT value FROM parameters WHERE trial_key = t.key AND path = " + QuoteLiteral(p) + ") AS " +
+              QuoteIdent(p);
     for (const auto& n : names)
-      view += ",\n  (SELECT value FROM metrics WHERE trial_key = t.key AND name = " +
-              QuoteLiteral(n) + ") AS " + QuoteIdent(n);
+      view += ",\n  (SELECT value FROM metrics WHERE trial_key = t.key AND name = " + QuoteLiteral(n) + ") AS " +
+              QuoteIdent(n);
     view += "\nFROM trials t WHERE t.active = 1 ORDER BY t.point, t.repetition;";
     impl_->Exec("DROP VIEW IF EXISTS results;");
     impl_->Exec(view);
@@ -415,9 +422,10 @@ void ResultsDb::RecordRows(const TrialRecord& r) {
 }
 
 void ResultsDb::Event(const std::string& kind, const std::string& message) {
-  Stmt(impl_->db,
-       "INSERT INTO events(time, kind, message) VALUES (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'), ?, ?)")
-      .Bind(1, kind).Bind(2, message).Run();
+  Stmt(impl_->db, "INSERT INTO events(time, kind, message) VALUES (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'), ?, ?)")
+      .Bind(1, kind)
+      .Bind(2, message)
+      .Run();
 }
 
 StatusCounts ResultsDb::Counts() {
@@ -458,9 +466,19 @@ void ResultsDb::ReplacePareto(const std::string& name, const std::vector<ParetoR
              "reference, hypervolume, created_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, "
              "strftime('%Y-%m-%dT%H:%M:%SZ', 'now'))");
     for (const auto& r : rows) {
-      ins.Bind(1, name).Bind(2, r.group).Bind(3, r.point).Bind(4, r.objective).Bind(5, r.sense)
-          .Bind(6, std::int64_t{r.rank}).Bind(7, r.trials).Bind(8, r.n).Bind(9, r.mean).Bind(10, r.sd)
-          .Bind(11, r.ci95).Bind(12, r.reference).Bind(13, r.hypervolume);
+      ins.Bind(1, name)
+          .Bind(2, r.group)
+          .Bind(3, r.point)
+          .Bind(4, r.objective)
+          .Bind(5, r.sense)
+          .Bind(6, std::int64_t{r.rank})
+          .Bind(7, r.trials)
+          .Bind(8, r.n)
+          .Bind(9, r.mean)
+          .Bind(10, r.sd)
+          .Bind(11, r.ci95)
+          .Bind(12, r.reference)
+          .Bind(13, r.hypervolume);
       ins.Run();
     }
   }
@@ -471,8 +489,7 @@ ResultsDb::Table ResultsDb::Query(const std::string& sql) {
   Table t;
   Stmt s(impl_->db, sql);
   if (!s.get()) throw QueryError("no SQL statement in \"" + sql + "\"");
-  if (!s.tail().empty())
-    throw QueryError("one statement at a time: \"" + s.tail() + "\" follows the first");
+  if (!s.tail().empty()) throw QueryError("one statement at a time: \"" + s.tail() + "\" follows the first");
   if (!impl_->writer && !sqlite3_stmt_readonly(s.get()))
     throw QueryError("the connection is read-only and this statement would write: " + sql);
   const int n = sqlite3_column_count(s.get());

@@ -22,7 +22,12 @@ namespace {
 std::string SystemReason() {
   const int e = errno;
   switch (e) {
-    case ENOSPC: case EFBIG: case EDQUOT: case EROFS: case EIO: case EACCES:
+    case ENOSPC:
+    case EFBIG:
+    case EDQUOT:
+    case EROFS:
+    case EIO:
+    case EACCES:
       return std::string(" (") + std::strerror(e) + ")";
     default:
       return "";
@@ -150,16 +155,14 @@ void WriteStringAttribute(hid_t obj, const char* name, const std::string& value)
   Check(H5Tset_size(type.get(), value.empty() ? 1 : value.size()), "H5Tset_size");
   Check(H5Tset_cset(type.get(), H5T_CSET_UTF8), "H5Tset_cset");
   Hid space(H5Screate(H5S_SCALAR), H5Sclose, "H5Screate");
-  Hid attr(H5Acreate2(obj, name, type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose,
-           "H5Acreate2");
+  Hid attr(H5Acreate2(obj, name, type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose, "H5Acreate2");
   const char* data = value.empty() ? "" : value.c_str();
   Check(H5Awrite(attr.get(), type.get(), data), "H5Awrite");
 }
 
 void WriteU64Attribute(hid_t obj, const char* name, std::uint64_t value) {
   Hid space(H5Screate(H5S_SCALAR), H5Sclose, "H5Screate");
-  Hid attr(H5Acreate2(obj, name, H5T_NATIVE_UINT64, space.get(), H5P_DEFAULT, H5P_DEFAULT),
-           H5Aclose, "H5Acreate2");
+  Hid attr(H5Acreate2(obj, name, H5T_NATIVE_UINT64, space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose, "H5Acreate2");
   Check(H5Awrite(attr.get(), H5T_NATIVE_UINT64, &value), "H5Awrite");
 }
 
@@ -184,8 +187,7 @@ struct TrajectoryFile::Impl {
   bool committed = false;
 };
 
-TrajectoryFile::TrajectoryFile(const std::string& final_path,
-                               const std::vector<SeriesSpec>& series,
+TrajectoryFile::TrajectoryFile(const std::string& final_path, const std::vector<SeriesSpec>& series,
                                const TrajectoryAttributes& attrs, int deflate_level)
     : impl_(std::make_unique<Impl>()), final_path_(final_path) {
   errno = 0;
@@ -193,8 +195,8 @@ TrajectoryFile::TrajectoryFile(const std::string& final_path,
   impl_->tmp_path = final_path + ".tmp";
   // No object timestamps: identical trials give identical files.
   Hid fcpl(H5Pcreate(H5P_FILE_CREATE), H5Pclose, "H5Pcreate");
-  impl_->file = Hid(H5Fcreate(impl_->tmp_path.c_str(), H5F_ACC_TRUNC, fcpl.get(), H5P_DEFAULT),
-                    H5Fclose, ("create " + impl_->tmp_path).c_str());
+  impl_->file = Hid(H5Fcreate(impl_->tmp_path.c_str(), H5F_ACC_TRUNC, fcpl.get(), H5P_DEFAULT), H5Fclose,
+                    ("create " + impl_->tmp_path).c_str());
   hid_t f = impl_->file.get();
   WriteStringAttribute(f, "key", attrs.key);
   WriteU64Attribute(f, "seed", attrs.seed);
@@ -228,12 +230,10 @@ TrajectoryFile::TrajectoryFile(const std::string& final_path,
     Check(H5Pset_shuffle(dcpl.get()), "H5Pset_shuffle");
     if (deflate_level > 0) Check(H5Pset_deflate(dcpl.get(), deflate_level), "H5Pset_deflate");
     Check(H5Pset_obj_track_times(dcpl.get(), false), "H5Pset_obj_track_times");
-    out.dataset = Hid(H5Dcreate2(f, s.name.c_str(), H5T_IEEE_F64LE, space.get(), lcpl.get(),
-                                 dcpl.get(), H5P_DEFAULT),
+    out.dataset = Hid(H5Dcreate2(f, s.name.c_str(), H5T_IEEE_F64LE, space.get(), lcpl.get(), dcpl.get(), H5P_DEFAULT),
                       H5Dclose, ("create dataset " + s.name).c_str());
     if (!s.unit.empty()) WriteStringAttribute(out.dataset.get(), "unit", s.unit);
-    if (!s.column_names.empty())
-      WriteStringAttribute(out.dataset.get(), "columns", Join(s.column_names));
+    if (!s.column_names.empty()) WriteStringAttribute(out.dataset.get(), "columns", Join(s.column_names));
     impl_->series.push_back(std::move(out));
   }
   Check(H5Fflush(f, H5F_SCOPE_GLOBAL), "H5Fflush");
@@ -249,8 +249,7 @@ TrajectoryFile::~TrajectoryFile() {
 
 void TrajectoryFile::Append(const TrajectoryChunk& chunk) {
   errno = 0;
-  if (chunk.data.size() != impl_->series.size())
-    throw StorageError("trajectory chunk has the wrong number of series");
+  if (chunk.data.size() != impl_->series.size()) throw StorageError("trajectory chunk has the wrong number of series");
   for (std::size_t i = 0; i < chunk.data.size(); ++i) {
     auto& s = impl_->series[i];
     const auto& d = chunk.data[i];
@@ -268,8 +267,7 @@ void TrajectoryFile::Append(const TrajectoryChunk& chunk) {
       continue;
     }
     if (d.empty()) continue;
-    if (d.size() % s.row_size != 0)
-      throw StorageError("trajectory chunk for " + s.spec.name + " is not whole rows");
+    if (d.size() % s.row_size != 0) throw StorageError("trajectory chunk for " + s.spec.name + " is not whole rows");
     const hsize_t n = d.size() / s.row_size;
     const bool snapshot = s.spec.rows > 0;
     const int rank = snapshot ? 3 : (s.spec.columns == 1 && s.spec.column_names.empty() ? 1 : 2);
@@ -279,11 +277,9 @@ void TrajectoryFile::Append(const TrajectoryChunk& chunk) {
     Hid fspace(H5Dget_space(s.dataset.get()), H5Sclose, "H5Dget_space");
     hsize_t start[3] = {s.count, 0, 0};
     hsize_t count[3] = {n, new_dims[1], new_dims[2]};
-    Check(H5Sselect_hyperslab(fspace.get(), H5S_SELECT_SET, start, nullptr, count, nullptr),
-          "H5Sselect_hyperslab");
+    Check(H5Sselect_hyperslab(fspace.get(), H5S_SELECT_SET, start, nullptr, count, nullptr), "H5Sselect_hyperslab");
     Hid mspace(H5Screate_simple(rank, count, nullptr), H5Sclose, "H5Screate_simple");
-    Check(H5Dwrite(s.dataset.get(), H5T_NATIVE_DOUBLE, mspace.get(), fspace.get(), H5P_DEFAULT,
-                   d.data()),
+    Check(H5Dwrite(s.dataset.get(), H5T_NATIVE_DOUBLE, mspace.get(), fspace.get(), H5P_DEFAULT, d.data()),
           ("write " + s.spec.name).c_str());
     s.count += n;
   }
@@ -372,8 +368,7 @@ void EncodeFullChunks(TrajectoryChunk& chunk, const std::vector<SeriesSpec>& ser
 std::vector<double> ReadDataset(const std::string& path, const std::string& dataset,
                                 std::vector<std::uint64_t>* dims_out) {
   QuietHdf5();
-  Hid file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose,
-           ("open " + path).c_str());
+  Hid file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose, ("open " + path).c_str());
   Hid ds(H5Dopen2(file.get(), dataset.c_str(), H5P_DEFAULT), H5Dclose,
          ("open dataset " + dataset + " in " + path).c_str());
   Hid space(H5Dget_space(ds.get()), H5Sclose, "H5Dget_space");
@@ -384,19 +379,15 @@ std::vector<double> ReadDataset(const std::string& path, const std::string& data
   std::size_t total = 1;
   for (auto d : dims) total *= d;
   std::vector<double> out(total);
-  if (total > 0)
-    Check(H5Dread(ds.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()),
-          "H5Dread");
+  if (total > 0) Check(H5Dread(ds.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()), "H5Dread");
   if (dims_out) dims_out->assign(dims.begin(), dims.end());
   return out;
 }
 
 std::string ReadRootAttribute(const std::string& path, const std::string& name) {
   QuietHdf5();
-  Hid file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose,
-           ("open " + path).c_str());
-  Hid attr(H5Aopen(file.get(), name.c_str(), H5P_DEFAULT), H5Aclose,
-           ("open attribute " + name).c_str());
+  Hid file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose, ("open " + path).c_str());
+  Hid attr(H5Aopen(file.get(), name.c_str(), H5P_DEFAULT), H5Aclose, ("open attribute " + name).c_str());
   Hid type(H5Aget_type(attr.get()), H5Tclose, "H5Aget_type");
   const std::size_t size = H5Tget_size(type.get());
   std::string s(size, '\0');

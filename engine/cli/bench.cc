@@ -66,22 +66,26 @@ double TrialRate(const std::string& spec_text, int threads, double seconds, bool
   std::unique_ptr<Writer> writer;
   if (record) {
     fs::create_directories(dir);
-    writer = std::make_unique<Writer>([dir](const std::string& key) { return (dir / (key + ".h5")).string(); }, nullptr);
+    writer =
+        std::make_unique<Writer>([dir](const std::string& key) { return (dir / (key + ".h5")).string(); }, nullptr);
   }
   const auto t0 = Clock::now();
   tbb::task_arena arena(threads);
   arena.execute([&] {
-    tbb::parallel_for(0, threads, [&](int) {
-      robots::PrepareThreadForPhysics();
-      TrialOptions o;
-      o.study = &spec.study;
-      o.record = record;
-      Trial t = trial;
-      while (Elapsed(t0) < seconds) {
-        t.key = trial.key + "-" + std::to_string(counter++);
-        steps += RunTrial(t, o, writer.get()).steps;
-      }
-    }, tbb::static_partitioner());
+    tbb::parallel_for(
+        0, threads,
+        [&](int) {
+          robots::PrepareThreadForPhysics();
+          TrialOptions o;
+          o.study = &spec.study;
+          o.record = record;
+          Trial t = trial;
+          while (Elapsed(t0) < seconds) {
+            t.key = trial.key + "-" + std::to_string(counter++);
+            steps += RunTrial(t, o, writer.get()).steps;
+          }
+        },
+        tbb::static_partitioner());
   });
   if (writer) {
     writer->Stop();
@@ -101,22 +105,25 @@ double PhysicsRate(const std::string& spec_text, int threads, double seconds) {
   const auto t0 = Clock::now();
   tbb::task_arena arena(threads);
   arena.execute([&] {
-    tbb::parallel_for(0, threads, [&](int i) {
-      robots::PrepareThreadForPhysics();
-      Rng rng(static_cast<std::uint64_t>(i) + 1);
-      auto world = trial.config.robot->MakeWorld(rng);
-      Eigen::VectorXd x(world->SensorCount());
-      const Eigen::VectorXd y = Eigen::VectorXd::Zero(world->MotorCount());
-      std::int64_t n = 0;
-      while (Elapsed(t0) < seconds) {
-        for (int k = 0; k < 64; ++k) {
-          world->Sense(x);
-          world->Act(y);
-        }
-        n += 64;
-      }
-      steps += n;
-    }, tbb::static_partitioner());
+    tbb::parallel_for(
+        0, threads,
+        [&](int i) {
+          robots::PrepareThreadForPhysics();
+          Rng rng(static_cast<std::uint64_t>(i) + 1);
+          auto world = trial.config.robot->MakeWorld(rng);
+          Eigen::VectorXd x(world->SensorCount());
+          const Eigen::VectorXd y = Eigen::VectorXd::Zero(world->MotorCount());
+          std::int64_t n = 0;
+          while (Elapsed(t0) < seconds) {
+            for (int k = 0; k < 64; ++k) {
+              world->Sense(x);
+              world->Act(y);
+            }
+            n += 64;
+          }
+          steps += n;
+        },
+        tbb::static_partitioner());
   });
   return static_cast<double>(steps.load()) / Elapsed(t0);
 }
@@ -142,18 +149,24 @@ int RunBench(double seconds, const std::string& filter) {
     std::fflush(stdout);
   };
   // Reference: LpzRobots' homeokinetic step on this machine kind (docs/robots.md).
-  row("homeokinetic step 1x1", [&] { return ControllerRate(1, 1, seconds); }, 0);
-  row("homeokinetic step 4x4", [&] { return ControllerRate(4, 4, seconds); }, 470000);
-  row("homeokinetic step 12x12", [&] { return ControllerRate(12, 12, seconds); }, 75000);
+  row(
+      "homeokinetic step 1x1", [&] { return ControllerRate(1, 1, seconds); }, 0);
+  row(
+      "homeokinetic step 4x4", [&] { return ControllerRate(4, 4, seconds); }, 470000);
+  row(
+      "homeokinetic step 12x12", [&] { return ControllerRate(12, 12, seconds); }, 75000);
   for (const auto& model : ModelKinds()) {
     if (model->name == "linear") continue;
     const std::string mk = model->name;
-    row("homeokinetic step 4x4, model " + mk, [&] { return ControllerRate(4, 4, seconds, mk); }, 0);
-    row("homeokinetic step 12x12, model " + mk, [&] { return ControllerRate(12, 12, seconds, mk); }, 0);
+    row(
+        "homeokinetic step 4x4, model " + mk, [&] { return ControllerRate(4, 4, seconds, mk); }, 0);
+    row(
+        "homeokinetic step 12x12, model " + mk, [&] { return ControllerRate(12, 12, seconds, mk); }, 0);
   }
   // How large can RTRL go at 100 Hz (thesis Sec 4.5.2: 15 units in real time)?
   for (int q : {15, 30, 60, 80, 100})
-    row("homeokinetic step 4x4, model rtrl q=" + std::to_string(q),
+    row(
+        "homeokinetic step 4x4, model rtrl q=" + std::to_string(q),
         [&] { return ControllerRate(4, 4, seconds, "rtrl", q); }, 0);
   const std::string all = std::to_string(cores) + " threads";
   // Reference: docs/robots.md, LpzRobots' trial with the homeokinetic controller, one core (0: none).
@@ -168,28 +181,41 @@ int RunBench(double seconds, const std::string& filter) {
   for (const auto& kind : RobotKinds()) {
     const std::string k = kind->name, spec = BenchSpec(k);
     const double tref = ref(trial_reference, k);
-    row("trial " + k + ", 1 thread", [&] { return TrialRate(spec, 1, seconds, false); }, tref);
-    row("trial " + k + " + HDF5 every step, 1 thread", [&] { return TrialRate(spec, 1, seconds, true); }, tref);
-    row("trial " + k + ", " + all, [&] { return TrialRate(spec, cores, seconds, false); }, 0);
-    row("trial " + k + " + HDF5 every step, " + all, [&] { return TrialRate(spec, cores, seconds, true); }, 0);
+    row(
+        "trial " + k + ", 1 thread", [&] { return TrialRate(spec, 1, seconds, false); }, tref);
+    row(
+        "trial " + k + " + HDF5 every step, 1 thread", [&] { return TrialRate(spec, 1, seconds, true); }, tref);
+    row(
+        "trial " + k + ", " + all, [&] { return TrialRate(spec, cores, seconds, false); }, 0);
+    row(
+        "trial " + k + " + HDF5 every step, " + all, [&] { return TrialRate(spec, cores, seconds, true); }, 0);
     if (k == "rover" || k == "hexapod") {
       for (const auto& model : ModelKinds())
         if (model->name != "linear")
-          row("trial " + k + ", model " + model->name + ", 1 thread",
-              [&] { return TrialRate(BenchSpec(k, "[model]\nkind = \"" + model->name + "\"\n"), 1, seconds, false); }, 0);
+          row(
+              "trial " + k + ", model " + model->name + ", 1 thread",
+              [&] { return TrialRate(BenchSpec(k, "[model]\nkind = \"" + model->name + "\"\n"), 1, seconds, false); },
+              0);
       for (const auto& ctrl : ControllerKinds())
         if (ctrl->name != "homeokinetic")
-          row("trial " + k + ", " + ctrl->name + " controller, 1 thread",
-              [&] { return TrialRate(BenchSpec(k, "[controller]\nkind = \"" + ctrl->name + "\"\n"), 1, seconds, false); }, 0);
+          row(
+              "trial " + k + ", " + ctrl->name + " controller, 1 thread",
+              [&] {
+                return TrialRate(BenchSpec(k, "[controller]\nkind = \"" + ctrl->name + "\"\n"), 1, seconds, false);
+              },
+              0);
     }
-    row("physics " + k + ", 1 thread", [&] { return PhysicsRate(spec, 1, seconds); }, ref(physics_reference, k));
-    row("physics " + k + ", " + all, [&] { return PhysicsRate(spec, cores, seconds); }, 0);
+    row(
+        "physics " + k + ", 1 thread", [&] { return PhysicsRate(spec, 1, seconds); }, ref(physics_reference, k));
+    row(
+        "physics " + k + ", " + all, [&] { return PhysicsRate(spec, cores, seconds); }, 0);
   }
-  std::printf("(trial rows: control steps/s of whole trials, homeokinetic controller + linear model;\n"
-              " physics rows: control periods/s of the world alone, zero motor commands, no controller;\n"
-              " reference: docs/robots.md, this machine kind: LpzRobots' homeokinetic step alone, its rover (Sox),\n"
-              " sphere and hexapod trials with the homeokinetic controller, one core, no logging, and a bare\n"
-              " ODE four-wheel car on a heightfield)\n");
+  std::printf(
+      "(trial rows: control steps/s of whole trials, homeokinetic controller + linear model;\n"
+      " physics rows: control periods/s of the world alone, zero motor commands, no controller;\n"
+      " reference: docs/robots.md, this machine kind: LpzRobots' homeokinetic step alone, its rover (Sox),\n"
+      " sphere and hexapod trials with the homeokinetic controller, one core, no logging, and a bare\n"
+      " ODE four-wheel car on a heightfield)\n");
   return 0;
 }
 

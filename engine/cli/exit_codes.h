@@ -23,7 +23,6 @@ int ExitCodeFor(const std::exception_ptr& error);
 /// The line printed for an error: "error: " + the message, after a prefix by kind: none for bad
 /// input (its message says what), `context` (e.g. "query: ") for SQL errors, "storage: " for
 /// storage errors; with `context_for_other`, `context` for storage and any other error too.
-std::string ErrorLine(const std::exception_ptr& error, const std::string& context = "",
-                      bool context_for_other = false);
+std::string ErrorLine(const std::exception_ptr& error, const std::string& context = "", bool context_for_other = false);
 
 }  // namespace homeo::cli

@@ -58,16 +58,14 @@ exit codes: 0 all done; 1 storage or internal error; 2 bad input (spec or comman
             3 finished but some trials failed; 130 interrupted.
 )";
 
-
 int Usage(const std::string& error) {
   std::cerr << "error: " << error << "\n(see 'homeo --help')\n";
   return kExitBadInput;
 }
 
 /// Parses a sub-command's options; returns false and sets `code` on --help or error.
-bool Parse(const std::vector<std::string>& args, po::options_description& desc,
-           po::positional_options_description& pos, po::variables_map& vm, const char* usage,
-           int& code) {
+bool Parse(const std::vector<std::string>& args, po::options_description& desc, po::positional_options_description& pos,
+           po::variables_map& vm, const char* usage, int& code) {
   desc.add_options()("help,h", "show this help");
   try {
     // No abbreviations: "--ma" is an error, not a guess (pareto reads --max/--min in order).
@@ -104,8 +102,10 @@ std::vector<std::string> SplitList(const std::string& s) {
     cur.clear();
   };
   for (char c : s) {
-    if (c == ',') flush();
-    else cur += c;
+    if (c == ',')
+      flush();
+    else
+      cur += c;
   }
   flush();
   return out;
@@ -117,15 +117,17 @@ std::vector<Objective> ObjectivesInOrder(const std::vector<std::string>& args) {
   for (std::size_t i = 0; i < args.size(); ++i) {
     for (const auto& [flag, sense] : {std::pair<std::string, int>{"--max", 1}, {"--min", -1}}) {
       std::string value;
-      if (args[i] == flag && i + 1 < args.size()) value = args[i + 1];
-      else if (args[i].rfind(flag + "=", 0) == 0) value = args[i].substr(flag.size() + 1);
-      else continue;
+      if (args[i] == flag && i + 1 < args.size())
+        value = args[i + 1];
+      else if (args[i].rfind(flag + "=", 0) == 0)
+        value = args[i].substr(flag.size() + 1);
+      else
+        continue;
       for (const auto& name : SplitList(value)) out.push_back({name, sense});
     }
   }
   return out;
 }
-
 
 /// Leaves with `code`. After a storage error HDF5 may hold a file it can no longer flush, and its
 /// at-exit shutdown would retry (and was seen to crash); by then every store of ours is closed and
@@ -157,7 +159,7 @@ class SignalScope {
  public:
   SignalScope() {
     g_signals = 0;
-    struct sigaction sa{};
+    struct sigaction sa {};
     sa.sa_handler = OnSignal;
     sigemptyset(&sa.sa_mask);
     sigaction(SIGINT, &sa, &old_int_);
@@ -171,7 +173,8 @@ class SignalScope {
   SignalScope& operator=(const SignalScope&) = delete;
 
  private:
-  struct sigaction old_int_{}, old_term_{};
+  struct sigaction old_int_ {
+  }, old_term_{};
 };
 
 int RunCommand(const RunRequest& request, const std::string& program, bool quiet) {
@@ -209,8 +212,8 @@ int PlanCommand(const std::string& spec_path, int rows, std::int64_t max_trials)
     const auto& trials = plan.trials;
     int points = trials.empty() ? 0 : trials.back().point + 1;
     std::cout << "study \"" << spec.study.name << "\": " << trials.size() << " trials (" << points
-              << " parameter points x " << spec.study.repetitions << " repetitions), "
-              << spec.study.duration << " s simulated each\n";
+              << " parameter points x " << spec.study.repetitions << " repetitions), " << spec.study.duration
+              << " s simulated each\n";
     if (trials.empty()) return kExitOk;
     // Columns: key, repetition, seed, robot.kind, then every swept path; widths fit the rows shown.
     std::vector<std::string> header = {"key", "rep", "seed", "robot.kind"};
@@ -369,12 +372,12 @@ int main(int argc, char** argv) {
       else
         d.add_options()("spec", po::value(&o.spec_path)->required(), "study spec (TOML)")(
             "out,o", po::value(&o.out_dir), "run directory (default runs/<study name>)");
-      d.add_options()("threads,j", po::value(&o.threads)->default_value(0), "worker threads (0: all cores)")
-          ("max-trials", po::value(&o.max_trials)->default_value(100000), "refuse larger sweeps")
-          ("retry-failed", po::bool_switch(&o.retry_failed), "run failed trials again")
-          ("grace", po::value(&o.grace_seconds)->default_value(10.0),
-           "after SIGINT/SIGTERM, seconds running trials may take to finish before they are left pending")
-          ("quiet,q", po::bool_switch(&quiet), "no progress output");
+      d.add_options()("threads,j", po::value(&o.threads)->default_value(0), "worker threads (0: all cores)")(
+          "max-trials", po::value(&o.max_trials)->default_value(100000), "refuse larger sweeps")(
+          "retry-failed", po::bool_switch(&o.retry_failed), "run failed trials again")(
+          "grace", po::value(&o.grace_seconds)->default_value(10.0),
+          "after SIGINT/SIGTERM, seconds running trials may take to finish before they are left pending")(
+          "quiet,q", po::bool_switch(&quiet), "no progress output");
       pos.add(resume ? "dir" : "spec", 1);
       if (!Parse(args, d, pos, vm,
                  resume ? "homeo resume DIR [--threads N]" : "homeo run SPEC [--threads N] [--out DIR]", code))
@@ -395,9 +398,9 @@ int main(int argc, char** argv) {
       std::string spec;
       int rows = 20;
       std::int64_t max_trials = 100000;
-      d.add_options()("spec", po::value(&spec)->required(), "study spec (TOML)")
-          ("rows,n", po::value(&rows)->default_value(20), "rows to print")
-          ("max-trials", po::value(&max_trials)->default_value(100000), "refuse larger sweeps");
+      d.add_options()("spec", po::value(&spec)->required(), "study spec (TOML)")(
+          "rows,n", po::value(&rows)->default_value(20), "rows to print")(
+          "max-trials", po::value(&max_trials)->default_value(100000), "refuse larger sweeps");
       pos.add("spec", 1);
       if (!Parse(args, d, pos, vm, "homeo plan SPEC [--rows N]", code)) return code;
       return PlanCommand(spec, rows, max_trials);
@@ -418,9 +421,9 @@ int main(int argc, char** argv) {
         if (a.rfind("--", 0) == 0 && a.find_first_of(" \t\n") != std::string::npos) a = " " + a;
       po::options_description d("query options");
       std::string dir, sql, format = "table";
-      d.add_options()("dir", po::value(&dir)->required(), "run directory")
-          ("sql", po::value(&sql)->required(), "one SQL statement (read-only)")
-          ("format,f", po::value(&format)->default_value("table"), "table, csv or json");
+      d.add_options()("dir", po::value(&dir)->required(), "run directory")("sql", po::value(&sql)->required(),
+                                                                           "one SQL statement (read-only)")(
+          "format,f", po::value(&format)->default_value("table"), "table, csv or json");
       pos.add("dir", 1).add("sql", 1);
       if (!Parse(qargs, d, pos, vm, "homeo query DIR \"SQL\" [--format table|csv|json]", code)) return code;
       if (sql.rfind(" --", 0) == 0) sql.erase(0, 1);
@@ -431,18 +434,21 @@ int main(int argc, char** argv) {
       ParetoCommand c;
       std::vector<std::string> maxes, mins;
       std::string by, over, ref;
-      d.add_options()("dir", po::value(&c.dir)->required(), "run directory")
-          ("max", po::value(&maxes)->composing(), "objective to maximise (a metric; repeat or comma-separate)")
-          ("min", po::value(&mins)->composing(), "objective to minimise")
-          ("by", po::value(&by), "parameters whose values split the points into groups, one front each (comma-separated)")
-          ("over", po::value(&over), "parameters that make a point (default: every parameter the spec sweeps that takes "
-                                     "two values among the trials with every objective, except --by)")
-          ("ref", po::value(&ref), "reference point for the hypervolume, one value per objective in the order given "
-                                   "(default: derived, 10 % of the range beyond the worst point)")
-          ("where", po::value(&c.request.where), "only trials for which this SQL condition on the results view holds")
-          ("format,f", po::value(&c.format)->default_value("table"), "table, csv or json")
-          ("name", po::value(&c.name), "name of this analysis in the pareto table (default: its description)")
-          ("no-store", "do not store the fronts in the pareto table (leaves results.sqlite untouched)");
+      d.add_options()("dir", po::value(&c.dir)->required(), "run directory")(
+          "max", po::value(&maxes)->composing(), "objective to maximise (a metric; repeat or comma-separate)")(
+          "min", po::value(&mins)->composing(), "objective to minimise")(
+          "by", po::value(&by),
+          "parameters whose values split the points into groups, one front each (comma-separated)")(
+          "over", po::value(&over),
+          "parameters that make a point (default: every parameter the spec sweeps that takes "
+          "two values among the trials with every objective, except --by)")(
+          "ref", po::value(&ref),
+          "reference point for the hypervolume, one value per objective in the order given "
+          "(default: derived, 10 % of the range beyond the worst point)")(
+          "where", po::value(&c.request.where), "only trials for which this SQL condition on the results view holds")(
+          "format,f", po::value(&c.format)->default_value("table"), "table, csv or json")(
+          "name", po::value(&c.name), "name of this analysis in the pareto table (default: its description)")(
+          "no-store", "do not store the fronts in the pareto table (leaves results.sqlite untouched)");
       pos.add("dir", 1);
       if (!Parse(args, d, pos, vm,
                  "homeo pareto DIR --max coverage --min pred_error [--by P,...] [--over P,...] [--ref A,B] "
@@ -458,8 +464,7 @@ int main(int argc, char** argv) {
         double x = 0;
         try {
           x = std::stod(v, &used);
-        } catch (const std::exception&) {
-        }
+        } catch (const std::exception&) {}
         if (used != v.size() || !std::isfinite(x)) return Usage("--ref: \"" + v + "\" is not a number");
         c.request.reference.push_back(x);
       }
@@ -470,10 +475,10 @@ int main(int argc, char** argv) {
       po::options_description d("report options");
       ReportOptions o;
       bool quiet = false;
-      d.add_options()("dir", po::value(&o.dir)->required(), "run directory")
-          ("out,o", po::value(&o.out), "output directory (default DIR/report)")
-          ("gnuplot", po::value(&o.gnuplot)->default_value("gnuplot"), "the gnuplot program")
-          ("quiet,q", po::bool_switch(&quiet), "no progress output");
+      d.add_options()("dir", po::value(&o.dir)->required(), "run directory")("out,o", po::value(&o.out),
+                                                                             "output directory (default DIR/report)")(
+          "gnuplot", po::value(&o.gnuplot)->default_value("gnuplot"), "the gnuplot program")(
+          "quiet,q", po::bool_switch(&quiet), "no progress output");
       pos.add("dir", 1);
       if (!Parse(args, d, pos, vm,
                  "homeo report DIR [--out DIR/report]\n\n"
@@ -487,8 +492,8 @@ int main(int argc, char** argv) {
       po::options_description d("bench options");
       double seconds = 1.0;
       std::string filter;
-      d.add_options()("seconds,s", po::value(&seconds)->default_value(1.0), "measuring time per row")
-          ("filter", po::value(&filter), "only rows whose name contains this text");
+      d.add_options()("seconds,s", po::value(&seconds)->default_value(1.0), "measuring time per row")(
+          "filter", po::value(&filter), "only rows whose name contains this text");
       if (!Parse(args, d, pos, vm, "homeo bench [--seconds S] [--filter TEXT]", code)) return code;
       if (!(seconds > 0)) return Usage("--seconds must be > 0");
       return RunBench(seconds, filter);

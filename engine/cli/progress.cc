@@ -11,9 +11,12 @@ std::string FormatDuration(double s) {
   if (!std::isfinite(s) || s < 0) return "--";
   char buf[32];
   const long t = static_cast<long>(s + 0.5);
-  if (t >= 3600) std::snprintf(buf, sizeof buf, "%ldh%02ldm", t / 3600, (t / 60) % 60);
-  else if (t >= 60) std::snprintf(buf, sizeof buf, "%ldm%02lds", t / 60, t % 60);
-  else std::snprintf(buf, sizeof buf, "%lds", t);
+  if (t >= 3600)
+    std::snprintf(buf, sizeof buf, "%ldh%02ldm", t / 3600, (t / 60) % 60);
+  else if (t >= 60)
+    std::snprintf(buf, sizeof buf, "%ldm%02lds", t / 60, t % 60);
+  else
+    std::snprintf(buf, sizeof buf, "%lds", t);
   return buf;
 }
 
@@ -27,9 +30,8 @@ void ProgressPrinter::Started(const engine::RunStart& s) {
     std::cerr << "note: " << rc.broken.size()
               << " done trial(s) have a missing or unreadable trajectory file; running them again\n";
   if (!quiet_)
-    std::cerr << "homeo: study \"" << s.study << "\": " << s.total << " trials, " << s.already
-              << " already finished, " << s.todo << " to run on " << s.threads << " thread(s) -> " << s.dir.string()
-              << "\n";
+    std::cerr << "homeo: study \"" << s.study << "\": " << s.total << " trials, " << s.already << " already finished, "
+              << s.todo << " to run on " << s.threads << " thread(s) -> " << s.dir.string() << "\n";
   last_ = std::chrono::steady_clock::now();
 }
 

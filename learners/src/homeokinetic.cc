@@ -19,12 +19,12 @@ double Clip(double v, double limit) { return limit > 0.0 ? std::clamp(v, -limit,
 
 // Workspaces of the gradient computation; all must be sized (m, m, n×m, n×n, n, m) before the call.
 struct GradientWork {
-  VectorXd& ym;    // m
-  VectorXd& gp;    // m
-  MatrixXd& ag;    // n×m
-  MatrixXd& gram;  // n×n
-  VectorXd& tmp_n; // n
-  VectorXd& tmp_m; // m
+  VectorXd& ym;     // m
+  VectorXd& gp;     // m
+  MatrixXd& ag;     // n×m
+  MatrixXd& gram;   // n×n
+  VectorXd& tmp_n;  // n
+  VectorXd& tmp_m;  // m
   Eigen::LDLT<MatrixXd>& ldlt;
 };
 
@@ -32,10 +32,9 @@ struct GradientWork {
 // (n×n or null) at (x, y = tanh(Cx + h)); `curved` supplies the model's curvature term τ (null:
 // none). Writes sig (L, xi, eta, chi, mu, zeta, tau, tle), dC (m×n) and dh (m). No heap
 // allocation when every output is already sized.
-void GradientInto(const MatrixXd& C, const Eigen::Ref<const VectorXd>& h, const MatrixXd& My,
-                  const MatrixXd* Mx, const ForwardModel* curved, const Eigen::Ref<const VectorXd>& x,
-                  const Eigen::Ref<const VectorXd>& xi, double eps_c, double lambda,
-                  GradientWork& w, HomeokineticSignals& sig, MatrixXd& dC, VectorXd& dh) {
+void GradientInto(const MatrixXd& C, const Eigen::Ref<const VectorXd>& h, const MatrixXd& My, const MatrixXd* Mx,
+                  const ForwardModel* curved, const Eigen::Ref<const VectorXd>& x, const Eigen::Ref<const VectorXd>& xi,
+                  double eps_c, double lambda, GradientWork& w, HomeokineticSignals& sig, MatrixXd& dC, VectorXd& dh) {
   // y = g(z), z = C x + h (thesis eq 3.18 and the definition below eq 3.22)
   w.ym.noalias() = C * x;
   w.ym += h;
@@ -87,8 +86,8 @@ void GradientInto(const MatrixXd& C, const Eigen::Ref<const VectorXd>& h, const 
 // GradientInto with freshly sized workspaces and outputs (tests and one-off callers; Step keeps
 // its own preallocated ones).
 void GradientAllocating(const MatrixXd& C, const VectorXd& h, const MatrixXd& My, const MatrixXd* Mx,
-                        const ForwardModel* curved, const VectorXd& x, const VectorXd& xi, double eps_c,
-                        double lambda, MatrixXd& dC, VectorXd& dh, HomeokineticSignals* sig) {
+                        const ForwardModel* curved, const VectorXd& x, const VectorXd& xi, double eps_c, double lambda,
+                        MatrixXd& dC, VectorXd& dh, HomeokineticSignals* sig) {
   const Eigen::Index m = C.rows(), n = C.cols();
   VectorXd ym(m), gp(m), tmp_n(n), tmp_m(m);
   MatrixXd ag(n, m), gram(n, n);
@@ -110,8 +109,8 @@ void GradientAllocating(const MatrixXd& C, const VectorXd& h, const MatrixXd& My
 
 const HomeokineticParams& Validated(const HomeokineticParams& p) {
   if (p.n < 1 || p.m < 1) {
-    throw std::invalid_argument("HomeokineticController: n and m must be >= 1 (got n=" +
-                                std::to_string(p.n) + ", m=" + std::to_string(p.m) + ")");
+    throw std::invalid_argument("HomeokineticController: n and m must be >= 1 (got n=" + std::to_string(p.n) +
+                                ", m=" + std::to_string(p.m) + ")");
   }
   if (!(p.pinv_lambda >= 0.0)) {
     throw std::invalid_argument("HomeokineticController: pinv_lambda must be >= 0");
@@ -174,11 +173,9 @@ const MatrixXd& HomeokineticController::S() const {
   return S_zero_;
 }
 
-void HomeokineticController::ControllerGradient(const MatrixXd& C, const VectorXd& h,
-                                                const MatrixXd& A, const MatrixXd* S,
-                                                const VectorXd& x, const VectorXd& xi,
-                                                double eps_c, double lambda, MatrixXd& dC,
-                                                VectorXd& dh, HomeokineticSignals* sig) {
+void HomeokineticController::ControllerGradient(const MatrixXd& C, const VectorXd& h, const MatrixXd& A,
+                                                const MatrixXd* S, const VectorXd& x, const VectorXd& xi, double eps_c,
+                                                double lambda, MatrixXd& dC, VectorXd& dh, HomeokineticSignals* sig) {
   const Eigen::Index m = C.rows();
   const Eigen::Index n = C.cols();
   if (h.size() != m || A.rows() != n || A.cols() != m || x.size() != n || xi.size() != n ||
@@ -188,9 +185,9 @@ void HomeokineticController::ControllerGradient(const MatrixXd& C, const VectorX
   GradientAllocating(C, h, A, S, nullptr, x, xi, eps_c, lambda, dC, dh, sig);
 }
 
-void HomeokineticController::ModelGradient(const MatrixXd& C, const VectorXd& h, ForwardModel& model,
-                                           const VectorXd& x, const VectorXd& xi, double eps_c, double lambda,
-                                           MatrixXd& dC, VectorXd& dh, HomeokineticSignals* sig) {
+void HomeokineticController::ModelGradient(const MatrixXd& C, const VectorXd& h, ForwardModel& model, const VectorXd& x,
+                                           const VectorXd& xi, double eps_c, double lambda, MatrixXd& dC, VectorXd& dh,
+                                           HomeokineticSignals* sig) {
   const Eigen::Index m = C.rows(), n = C.cols();
   if (h.size() != m || x.size() != n || xi.size() != n || model.n() != n || model.m() != m)
     throw std::invalid_argument("HomeokineticController::ModelGradient: size mismatch");
@@ -202,8 +199,8 @@ void HomeokineticController::ModelGradient(const MatrixXd& C, const VectorXd& h,
 
 void HomeokineticController::Step(const VectorXd& x, VectorXd& y) {
   if (x.size() != p_.n) {
-    throw std::invalid_argument("HomeokineticController::Step: sensor vector has size " +
-                                std::to_string(x.size()) + ", expected " + std::to_string(p_.n));
+    throw std::invalid_argument("HomeokineticController::Step: sensor vector has size " + std::to_string(x.size()) +
+                                ", expected " + std::to_string(p_.n));
   }
   if (have_prev_) {
     // ξ_t = x_t − x̂_t, E_pred = ξᵀξ (thesis eq 3.7)
@@ -213,8 +210,8 @@ void HomeokineticController::Step(const VectorXd& x, VectorXd& y) {
     // Controller update first, at (x_{t−1}, z_{t−1} = C x_{t−1} + h) with the old model, which
     // is linearised there (its last Predict).
     GradientWork w{ym_, gp_, ag_, gram_, tmp_n_, tmp_m_, ldlt_};
-    GradientInto(C_, h_.col(0), model_->My(), model_->Mx(), model_->Curved() ? model_.get() : nullptr, x_prev_,
-                 sig_.xi, p_.eps_c, p_.pinv_lambda, w, sig_, dC_, dh_);
+    GradientInto(C_, h_.col(0), model_->My(), model_->Mx(), model_->Curved() ? model_.get() : nullptr, x_prev_, sig_.xi,
+                 p_.eps_c, p_.pinv_lambda, w, sig_, dC_, dh_);
     if (p_.eps_c != 0.0) {
       // optional logarithmic error: scale by 0.1 / (ηᵀη + 0.001) (docs/equations.md regularisation)
       const double scale = p_.log_error ? 0.1 / (sig_.tle + 0.001) : 1.0;

@@ -72,7 +72,8 @@ class RlsModel final : public ForwardModel {
  public:
   RlsModel(const RlsModelParams& p, int n, int m) : p_(p), n_(n), m_(m) {
     CheckShape(n, m, "rls model");
-    if (!(p_.forgetting > 0.0 && p_.forgetting <= 1.0)) throw std::invalid_argument("rls model: forgetting must be in (0, 1]");
+    if (!(p_.forgetting > 0.0 && p_.forgetting <= 1.0))
+      throw std::invalid_argument("rls model: forgetting must be in (0, 1]");
     if (!(p_.delta > 0.0)) throw std::invalid_argument("rls model: delta must be > 0");
     A_ = p_.a_init * MatrixXd::Identity(n, m);
     b_ = MatrixXd::Zero(n, 1);
@@ -104,7 +105,9 @@ class RlsModel final : public ForwardModel {
     P_ /= p_.forgetting;
     P_ = 0.5 * (P_ + P_.transpose()).eval();
   }
-  std::vector<NamedMatrix> Parameters() const override { return {{"model/A", &A_}, {"model/b", &b_}, {"model/P", &P_}}; }
+  std::vector<NamedMatrix> Parameters() const override {
+    return {{"model/A", &A_}, {"model/b", &b_}, {"model/P", &P_}};
+  }
   bool Finite() const override { return A_.allFinite() && b_.allFinite() && P_.allFinite(); }
 
  private:
@@ -200,10 +203,10 @@ class LwrModel final : public ForwardModel {
     VectorXd phi(q);
     phi << y, 1.0;
     const VectorXd v = ldlt.solve(phi);
-    const MatrixXd E = X - theta.transpose() * Y;                         // n×c residuals
+    const MatrixXd E = X - theta.transpose() * Y;                                    // n×c residuals
     const VectorXd s = (Y.transpose() * v).cwiseProduct(w) / (p_.sigma * p_.sigma);  // c
     // Σ_k e_k s_k (y_k − y)ᵀ
-    const MatrixXd D = Y.topRows(m_).colwise() - y;                      // m×c
+    const MatrixXd D = Y.topRows(m_).colwise() - y;  // m×c
     my.noalias() += E * s.asDiagonal() * D.transpose();
   }
 
@@ -255,7 +258,8 @@ class EsnModel final : public ForwardModel {
     Mx_ = Wxo_;
     tmp_ = MatrixXd::Zero(n, q);
     if (p_.rls_readout) {
-      if (!(p_.forgetting > 0.0 && p_.forgetting <= 1.0)) throw std::invalid_argument("esn model: forgetting must be in (0, 1]");
+      if (!(p_.forgetting > 0.0 && p_.forgetting <= 1.0))
+        throw std::invalid_argument("esn model: forgetting must be in (0, 1]");
       if (!(p_.delta > 0.0)) throw std::invalid_argument("esn model: delta must be > 0");
       const int f = n + m + q + 1;
       P_ = MatrixXd::Identity(f, f) / p_.delta;
@@ -342,12 +346,12 @@ class EsnModel final : public ForwardModel {
  private:
   EsnModelParams p_;
   int n_, m_;
-  MatrixXd Wxs_, Wys_, Wss_;       // fixed
-  MatrixXd Wxo_, Wyo_, Wso_, b_;   // trained
-  MatrixXd P_;                     // RLS readout
+  MatrixXd Wxs_, Wys_, Wss_;      // fixed
+  MatrixXd Wxo_, Wyo_, Wso_, b_;  // trained
+  MatrixXd P_;                    // RLS readout
   VectorXd phi_, pphi_, k_;
-  VectorXd s_, s_prev_;            // state after the last prediction, and the one it started from
-  VectorXd a_, sl_, d1_, d2_;      // at the linearisation point
+  VectorXd s_, s_prev_;        // state after the last prediction, and the one it started from
+  VectorXd a_, sl_, d1_, d2_;  // at the linearisation point
   mutable VectorXd u_, v_;
   MatrixXd My_, Mx_, tmp_;
 };

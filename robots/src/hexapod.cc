@@ -10,8 +10,8 @@
 
 namespace homeo::robots {
 
-ServoCommand Servo(double u, double angle, double min, double max, double power, double damping,
-                   double max_velocity, double dt) {
+ServoCommand Servo(double u, double angle, double min, double max, double power, double damping, double max_velocity,
+                   double dt) {
   const double range = max - min;
   const double target = min + (std::clamp(u, -1.0, 1.0) + 1.0) * range / 2;
   const double err = target - angle;
@@ -119,9 +119,9 @@ HexapodWorld::HexapodWorld(const HexapodParams& p, Rng& rng) : p_(p), rng_(rng),
                           dir(0, s * c, -sn), &m.plastic);
     m.shin[li] = Capsule(m.world, space, segment_mass, p_.leg_radius, half_leg,
                          at(z, lx, s * reach, -half_leg * sn - half_leg / 2), dir(0, 0, -1), &m.plastic);
-    m.tarsus[li] = Capsule(m.world, space, tarsus_mass, kTarsusRadius, p_.tarsus_length,
-                           at(z, lx, s * reach, -half_leg * sn - half_leg - p_.tarsus_length / 2), dir(0, 0, -1),
-                           &m.rubber);
+    m.tarsus[li] =
+        Capsule(m.world, space, tarsus_mass, kTarsusRadius, p_.tarsus_length,
+                at(z, lx, s * reach, -half_leg * sn - half_leg - p_.tarsus_length / 2), dir(0, 0, -1), &m.rubber);
     // Hip: axis 1 fixed in the trunk (vertical: front/back swing), axis 2 fixed in the thigh
     // (along the trunk: up/down). Signs make +angle mean "foot forward" and "leg up" on both sides.
     dJointID h = m.world.Own(dJointCreateUniversal(w, nullptr));
@@ -154,7 +154,8 @@ HexapodWorld::HexapodWorld(const HexapodParams& p, Rng& rng) : p_(p), rng_(rng),
 HexapodWorld::~HexapodWorld() = default;
 
 std::vector<std::string> HexapodWorld::SensorNames() const {
-  static const char* legs[kLegs] = {"front_left", "front_right", "middle_left", "middle_right", "rear_left", "rear_right"};
+  static const char* legs[kLegs] = {"front_left",   "front_right", "middle_left",
+                                    "middle_right", "rear_left",   "rear_right"};
   std::vector<std::string> v;
   for (const char* l : legs) {
     v.push_back(std::string(l) + "_updown");
@@ -178,7 +179,9 @@ double HexapodWorld::HipAngle(int leg, int axis) const {
   return axis == 0 ? dJointGetUniversalAngle2(h) : dJointGetUniversalAngle1(h);
 }
 
-double HexapodWorld::KneeAngle(int leg) const { return dJointGetHingeAngle(impl_->knee[static_cast<std::size_t>(leg)]); }
+double HexapodWorld::KneeAngle(int leg) const {
+  return dJointGetHingeAngle(impl_->knee[static_cast<std::size_t>(leg)]);
+}
 
 std::array<double, 3> HexapodWorld::FootPosition(int leg) const {
   dVector3 p;
@@ -210,8 +213,8 @@ void HexapodWorld::Act(const Eigen::VectorXd& y) {
       dJointSetUniversalParam(m.hip[li], dParamFMax2, ud.max_torque);
       // Passive joints: damped springs held at 0, as explicit torques. (As ODE motors like the
       // reference's they would add 12 bounded rows to dWorldStep's LCP: 3.5× the step time.)
-      dJointAddHingeTorque(m.knee[li], -p_.knee_stiffness * KneeAngle(l) -
-                                           p_.knee_damping * dJointGetHingeAngleRate(m.knee[li]));
+      dJointAddHingeTorque(m.knee[li],
+                           -p_.knee_stiffness * KneeAngle(l) - p_.knee_damping * dJointGetHingeAngleRate(m.knee[li]));
       dJointAddHingeTorque(m.ankle[li], -p_.tarsus_stiffness * dJointGetHingeAngle(m.ankle[li]) -
                                             p_.tarsus_damping * dJointGetHingeAngleRate(m.ankle[li]));
     }

@@ -28,8 +28,7 @@ OdeWorld::OdeWorld() {
   PrepareThreadForPhysics();
   world_ = dWorldCreate();
   threading_ = dThreadingAllocateSelfThreadedImplementation();
-  dWorldSetStepThreadingImplementation(world_, dThreadingImplementationGetFunctions(threading_),
-                                       threading_);
+  dWorldSetStepThreadingImplementation(world_, dThreadingImplementationGetFunctions(threading_), threading_);
   // docs/robots.md simulation loop settings.
   dWorldSetERP(world_, 0.3);
   dWorldSetCFM(world_, 1e-4);
@@ -40,7 +39,7 @@ OdeWorld::OdeWorld() {
 dSpaceID OdeWorld::space() {
   if (!space_) {
     space_ = dSimpleSpaceCreate(nullptr);  // worlds have few geoms: 15-20% faster than a hash space
-    dSpaceSetCleanup(space_, 0);  // owned geoms are destroyed by ~OdeWorld, before the space
+    dSpaceSetCleanup(space_, 0);           // owned geoms are destroyed by ~OdeWorld, before the space
     contacts_ = dJointGroupCreate(0);
   }
   return space_;

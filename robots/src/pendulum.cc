@@ -12,8 +12,7 @@ struct PendulumWorld::Impl {
   dJointID hinge = nullptr;
 };
 
-PendulumWorld::PendulumWorld(const PendulumParams& p, Rng& rng)
-    : p_(p), rng_(rng), impl_(std::make_unique<Impl>()) {
+PendulumWorld::PendulumWorld(const PendulumParams& p, Rng& rng) : p_(p), rng_(rng), impl_(std::make_unique<Impl>()) {
   dWorldID w = impl_->world.id();
   dWorldSetGravity(w, 0, 0, -p_.gravity);
   impl_->bob = impl_->world.Own(dBodyCreate(w));
@@ -71,8 +70,7 @@ void PendulumWorld::State(Eigen::VectorXd& s) const {
 std::optional<WorldFault> PendulumWorld::Check() const {
   const dReal* pos = dBodyGetPosition(impl_->bob);
   const double w = Omega();
-  if (!std::isfinite(pos[0]) || !std::isfinite(pos[1]) || !std::isfinite(pos[2]) ||
-      !std::isfinite(w))
+  if (!std::isfinite(pos[0]) || !std::isfinite(pos[1]) || !std::isfinite(pos[2]) || !std::isfinite(w))
     return WorldFault{"pendulum state is not finite"};
   if (std::abs(w) > p_.max_speed) return WorldFault{"pendulum angular speed exceeds max_speed"};
   const double r = std::sqrt(pos[0] * pos[0] + pos[1] * pos[1] + pos[2] * pos[2]);

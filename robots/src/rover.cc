@@ -32,7 +32,9 @@ RoverWorld::RoverWorld(const RoverParams& p, Rng& rng) : p_(p), rng_(rng), impl_
 
   // Body: capsule along x. Wheels: spheres on hinges about the body's y axis.
   const double cy = std::cos(p_.yaw0), sy = std::sin(p_.yaw0);
-  auto world_of = [&](double bx, double by) { return std::array<double, 2>{p_.x0 + cy * bx - sy * by, p_.y0 + sy * bx + cy * by}; };
+  auto world_of = [&](double bx, double by) {
+    return std::array<double, 2>{p_.x0 + cy * bx - sy * by, p_.y0 + sy * bx + cy * by};
+  };
   const double z0 = TerrainHeight(p_.x0, p_.y0) + p_.wheel_radius + 0.133 + 0.01;
   m.body = m.world.Own(dBodyCreate(w));
   dMass mass;
@@ -47,7 +49,8 @@ RoverWorld::RoverWorld(const RoverParams& p, Rng& rng) : p_(p), rng_(rng), impl_
   dRFromAxisAndAngle(to_x, 0, 1, 0, std::numbers::pi / 2);  // capsule axis z -> body x
   dGeomSetOffsetRotation(cap, to_x);
   detail::OdeWorld::SetMaterial(cap, &m.plastic);  // the body is plastic
-  const double offsets[4][2] = {{p_.length / 2, 0.30}, {p_.length / 2, -0.30}, {-p_.length / 2, 0.30}, {-p_.length / 2, -0.30}};
+  const double offsets[4][2] = {
+      {p_.length / 2, 0.30}, {p_.length / 2, -0.30}, {-p_.length / 2, 0.30}, {-p_.length / 2, -0.30}};
   for (int i = 0; i < 4; ++i) {
     const auto xy = world_of(offsets[i][0], offsets[i][1]);
     const double zw = z0 - 0.133;

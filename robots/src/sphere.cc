@@ -11,7 +11,7 @@ namespace homeo::robots {
 
 struct SphereWorld::Impl {
   detail::Material plastic = detail::kPlastic;  // outlives the world, whose geoms point to it
-  detail::OdeWorld world;  // owns every body, joint and geom below, the terrain's too
+  detail::OdeWorld world;                       // owns every body, joint and geom below, the terrain's too
   std::unique_ptr<detail::Terrain> terrain;
   dGeomID shell_geom = nullptr;
   dBodyID shell = nullptr;
@@ -56,7 +56,9 @@ SphereWorld::SphereWorld(const SphereParams& p, Rng& rng) : p_(p), rng_(rng), im
 
 SphereWorld::~SphereWorld() = default;
 
-double SphereWorld::SliderPosition(int i) const { return dJointGetSliderPosition(impl_->sliders[static_cast<std::size_t>(i)]); }
+double SphereWorld::SliderPosition(int i) const {
+  return dJointGetSliderPosition(impl_->sliders[static_cast<std::size_t>(i)]);
+}
 
 void SphereWorld::Sense(Eigen::VectorXd& x) {
   const dReal* R = dBodyGetRotation(impl_->shell);  // row-major 3×4
@@ -100,7 +102,8 @@ std::optional<WorldFault> SphereWorld::Check() const {
   const dReal* v = dBodyGetLinearVel(impl_->shell);
   for (int i = 0; i < 3; ++i)
     if (!std::isfinite(pos[i]) || !std::isfinite(v[i])) return WorldFault{"sphere state is not finite"};
-  if (std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) > p_.max_speed) return WorldFault{"sphere speed exceeds max_speed"};
+  if (std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) > p_.max_speed)
+    return WorldFault{"sphere speed exceeds max_speed"};
   if (!impl_->terrain->Inside(pos[0], pos[1], 1.0)) return WorldFault{"sphere left the arena"};
   if (pos[2] < impl_->terrain->Height(pos[0], pos[1])) return WorldFault{"sphere fell through the ground"};
   return std::nullopt;

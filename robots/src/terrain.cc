@@ -25,8 +25,8 @@ Terrain::Terrain(OdeWorld& world, const TerrainParams& p) : p_(p) {
       hmax = std::max(hmax, h);
     }
   dHeightfieldDataID data = world.Own(dGeomHeightfieldDataCreate());
-  dGeomHeightfieldDataBuildDouble(data, heights.data(), 1, p_.arena_size, p_.arena_size, samples, samples, 1.0,
-                                  0.0, 1.0, 0);
+  dGeomHeightfieldDataBuildDouble(data, heights.data(), 1, p_.arena_size, p_.arena_size, samples, samples, 1.0, 0.0,
+                                  1.0, 0);
   dGeomHeightfieldDataSetBounds(data, 0.0, hmax);
   dGeomID hf = world.Own(dCreateHeightfield(space, data, 1));
   dMatrix3 r;

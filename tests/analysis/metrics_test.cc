@@ -28,8 +28,8 @@ TEST(GridCoverage, CountsCellsOnceAndClampsOutside) {
   g.Add(0.2, 0.2);  // same cell
   EXPECT_EQ(g.VisitedCells(), 1);
   g.Add(0.9, 0.9);
-  g.Add(5.0, 5.0);    // clamped into the same corner cell
-  g.Add(-1.0, 0.1);   // clamped into (0, 0)
+  g.Add(5.0, 5.0);   // clamped into the same corner cell
+  g.Add(-1.0, 0.1);  // clamped into (0, 0)
   EXPECT_EQ(g.VisitedCells(), 2);
   EXPECT_DOUBLE_EQ(g.Fraction(), 2.0 / 16.0);
   g.Add(0.5, 0.0);  // boundary value belongs to the upper cell
@@ -101,8 +101,8 @@ TEST(RoverMetrics, PathAlongACellBoundaryCountsOneSideOnly) {
 TEST(RoverMetrics, LeavingAndReenteringACellCountsItOnce) {
   Track t;
   for (int k = 0; k < 5; ++k) {
-    for (int i = 0; i <= 100; ++i) t.Add(1.0 + 2.0 * i / 100.0, 1.0);   // cell (0,0) -> (1,0)
-    for (int i = 0; i <= 100; ++i) t.Add(3.0 - 2.0 * i / 100.0, 1.0);   // and back
+    for (int i = 0; i <= 100; ++i) t.Add(1.0 + 2.0 * i / 100.0, 1.0);  // cell (0,0) -> (1,0)
+    for (int i = 0; i <= 100; ++i) t.Add(3.0 - 2.0 * i / 100.0, 1.0);  // and back
   }
   EXPECT_EQ(t.grid.VisitedCells(), 2);
   EXPECT_NEAR(t.path.Value(), 20.0, 1e-9);

@@ -55,9 +55,7 @@ TEST(TrajectoryFile, WritesTmpThenRenamesOnCommit) {
 TEST(TrajectoryFile, AbandonedFileLeavesNothing) {
   const fs::path d = Tmp("abandon");
   const std::string path = (d / "k.h5").string();
-  {
-    TrajectoryFile f(path, Layout(), {"k", 1, "s", "{}", "0.1", "m1"});
-  }
+  { TrajectoryFile f(path, Layout(), {"k", 1, "s", "{}", "0.1", "m1"}); }
   EXPECT_TRUE(fs::is_empty(d));
 }
 
@@ -112,8 +110,8 @@ TEST(TrajectoryFile, ProducerEncodedChunksReadBackExactly) {
   const fs::path d = Tmp("encoded");
   const std::string path = (d / "e.h5").string();
   const int rows = 64;
-  std::vector<SeriesSpec> layout = {{"t", 0, 1, "s", {}, rows}, {"x", 0, 3, "", {"a", "b", "c"}, rows},
-                                    {"controller/C", 1, 2, "", {}}};
+  std::vector<SeriesSpec> layout = {
+      {"t", 0, 1, "s", {}, rows}, {"x", 0, 3, "", {"a", "b", "c"}, rows}, {"controller/C", 1, 2, "", {}}};
   std::vector<double> all_t, all_x;
   {
     TrajectoryFile f(path, layout, {"e", 1, "s", "{}", "", ""});

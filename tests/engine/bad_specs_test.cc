@@ -76,5 +76,6 @@ TEST(BadSpecs, ResumeOfADirectoryWithoutAStudy) {
   EXPECT_EQ(r.code, 2);
   r = Homeo("run x.toml --threads many", wd);
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.output.find("error: the argument ('many') for option '--threads' is invalid"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("error: the argument ('many') for option '--threads' is invalid"), std::string::npos)
+      << r.output;
 }

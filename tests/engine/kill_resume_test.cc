@@ -64,8 +64,8 @@ TEST(KillResume, RandomSigkillsLoseAndDuplicateNothing) {
     waitpid(pid, &status, 0);
     ASSERT_TRUE(WIFSIGNALED(status)) << "exited on its own: " << ReadAll(d / "log");
     ++kills;
-    done_after_kill.push_back(std::to_string(
-        Count(fs::path(run) / "results.sqlite", "SELECT count(*) FROM trials WHERE status = 'done'")));
+    done_after_kill.push_back(
+        std::to_string(Count(fs::path(run) / "results.sqlite", "SELECT count(*) FROM trials WHERE status = 'done'")));
   }
   std::string progress;
   for (const auto& n : done_after_kill) progress += n + " ";
@@ -80,14 +80,14 @@ TEST(KillResume, RandomSigkillsLoseAndDuplicateNothing) {
   EXPECT_EQ(Sql(db, "SELECT status, count(*), count(DISTINCT key) FROM trials GROUP BY status"),
             (Rows{{"done", "48", "48"}}));
   EXPECT_EQ(Sql(db, "SELECT count(*) FROM metrics")[0][0], std::to_string(24 * 2 + 24 * 3));
-  for (const auto& e : fs::recursive_directory_iterator(run))
-    EXPECT_NE(e.path().extension(), ".tmp") << e.path();
+  for (const auto& e : fs::recursive_directory_iterator(run)) EXPECT_NE(e.path().extension(), ".tmp") << e.path();
 
   // Bit-identical to an uninterrupted run of the same spec.
   const std::string ref = (d / "ref").string();
   ASSERT_EQ(Homeo("run " + spec + " --out " + ref + " --threads 2 -q").code, 0);
-  const std::string q = "SELECT t.key, t.status, m.name, m.value FROM trials t JOIN metrics m "
-                        "ON m.trial_key = t.key ORDER BY 1, 3";
+  const std::string q =
+      "SELECT t.key, t.status, m.name, m.value FROM trials t JOIN metrics m "
+      "ON m.trial_key = t.key ORDER BY 1, 3";
   EXPECT_EQ(Sql(db, q), Sql(fs::path(ref) / "results.sqlite", q));
   const auto a = AllTrajectories(run), b = AllTrajectories(ref);
   ASSERT_EQ(a.size(), 48u);

@@ -65,9 +65,10 @@ TEST(Layering, EveryLibraryIncludesOnlyLibrariesBelowIt) {
       for (const auto& inc : Includes(e.path())) {
         const std::string used = inc.substr(0, inc.find('/'));
         EXPECT_TRUE(known.count(used)) << e.path() << " includes homeo/" << inc << ": no such library";
-        if (used != lib.name)
+        if (used != lib.name) {
           EXPECT_TRUE(lib.may_use.count(used)) << e.path() << " (library " << lib.name << ") includes homeo/" << inc
                                                << ": " << used << " is not below " << lib.name;
+        }
       }
     }
   }

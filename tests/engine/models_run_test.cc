@@ -122,7 +122,8 @@ set = { "controller.kind" = "noise" }
     ASSERT_EQ(r.code, 0) << r.output;
   }
   const std::string q =
-      "SELECT t.key, t.status, m.name, m.value FROM trials t JOIN metrics m ON m.trial_key = t.key ORDER BY t.key, m.name";
+      "SELECT t.key, t.status, m.name, m.value FROM trials t JOIN metrics m ON m.trial_key = t.key ORDER BY t.key, "
+      "m.name";
   const Rows a = Sql(d / "1" / "results.sqlite", q), b = Sql(d / "2" / "results.sqlite", q);
   EXPECT_EQ(a.size(), 12u * 3u);
   EXPECT_EQ(a, b);

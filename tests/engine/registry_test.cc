@@ -154,7 +154,8 @@ TEST(Registry, AKindIsGoneWhenItsRegistrationEndsAndNamesAreUnique) {
     const KindRegistration r = RegisterRobotKind(SpringKind());
     EXPECT_NE(FindRobotKind("spring"), nullptr);
     EXPECT_THROW((void)RegisterRobotKind(SpringKind()), std::logic_error);
-    EXPECT_THROW((void)RegisterRobotKind(MakeKind<RobotKind, Spring>("robot", "rover", [](auto& v, auto& p) { VisitSpring(v, p); })),
+    EXPECT_THROW((void)RegisterRobotKind(
+                     MakeKind<RobotKind, Spring>("robot", "rover", [](auto& v, auto& p) { VisitSpring(v, p); })),
                  std::logic_error);
   }
   EXPECT_EQ(FindRobotKind("spring"), nullptr);

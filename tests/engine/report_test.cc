@@ -40,9 +40,11 @@ fs::path* Golden::root_ = nullptr;
 /// Means per point of the rover's homeokinetic trials, computed here with SQL only.
 std::map<std::string, std::pair<double, double>> RoverMeans(const fs::path& db) {
   std::map<std::string, std::pair<double, double>> out;
-  for (const auto& r : Sql(db, "SELECT \"controller.eps_c\" || ',' || \"model.eps_a\" || ',' || \"robot.terrain.difficulty\", "
-                               "avg(coverage), avg(pred_error) FROM results WHERE status = 'done' AND coverage IS NOT NULL "
-                               "AND pred_error IS NOT NULL GROUP BY 1"))
+  for (const auto& r :
+       Sql(db,
+           "SELECT \"controller.eps_c\" || ',' || \"model.eps_a\" || ',' || \"robot.terrain.difficulty\", "
+           "avg(coverage), avg(pred_error) FROM results WHERE status = 'done' AND coverage IS NOT NULL "
+           "AND pred_error IS NOT NULL GROUP BY 1"))
     out[r[0]] = {std::stod(r[1]), std::stod(r[2])};
   return out;
 }
@@ -57,9 +59,10 @@ TEST_F(Golden, QueryRefusesEveryWriteBeforeRunningItAndChangesNothing) {
   const std::string dump = "SELECT count(*), sum(length(key)) FROM trials";
   const auto counts = Sql(db, dump);
   const std::string extra = (*root_ / "extra.sqlite").string();
-  for (const std::string& sql : std::vector<std::string>{"DELETE FROM trials", "UPDATE trials SET status = 'pending'", "INSERT INTO meta VALUES ('x', 'y')",
-        "DROP VIEW results", "CREATE TABLE t(x)", "PRAGMA user_version = 7", "VACUUM INTO '" + extra + "'",
-        "REPLACE INTO meta VALUES ('schema_version', '9')"}) {
+  for (const std::string& sql : std::vector<std::string>{
+           "DELETE FROM trials", "UPDATE trials SET status = 'pending'", "INSERT INTO meta VALUES ('x', 'y')",
+           "DROP VIEW results", "CREATE TABLE t(x)", "PRAGMA user_version = 7", "VACUUM INTO '" + extra + "'",
+           "REPLACE INTO meta VALUES ('schema_version', '9')"}) {
     const auto r = Homeo("query " + Run().string() + " \"" + sql + "\"");
     EXPECT_EQ(r.code, 2) << sql;
     EXPECT_EQ(r.output, "error: query: the connection is read-only and this statement would write: " + sql + "\n");
@@ -88,7 +91,8 @@ TEST_F(Golden, QueryRefusesEveryWriteBeforeRunningItAndChangesNothing) {
 }
 
 TEST_F(Golden, SchemaDocEveryExampleQueryRuns) {
-  ASSERT_EQ(Homeo("pareto " + Run().string() + " --max coverage --min pred_error --by model.kind --name fronts").code, 0);
+  ASSERT_EQ(Homeo("pareto " + Run().string() + " --max coverage --min pred_error --by model.kind --name fronts").code,
+            0);
   const std::string doc = ReadFile(fs::path(HOMEO_SOURCE_DIR) / "docs/schema.md");
   const auto thesis = doc.find("## The thesis's questions in SQL");
   ASSERT_NE(thesis, std::string::npos);
@@ -103,7 +107,8 @@ TEST_F(Golden, SchemaDocEveryExampleQueryRuns) {
       const std::string sql = block.substr(s, e - s + 1);
       s = e + 2;
       std::string escaped;
-      for (char c : sql) escaped += (c == '"' || c == '\\' || c == '$' || c == '`') ? std::string("\\") + c : std::string(1, c);
+      for (char c : sql)
+        escaped += (c == '"' || c == '\\' || c == '$' || c == '`') ? std::string("\\") + c : std::string(1, c);
       const auto r = Homeo("query " + Run().string() + " \"" + escaped + "\" --format csv");
       EXPECT_EQ(r.code, 0) << sql << "\n" << r.output;
       ++statements;
@@ -130,13 +135,15 @@ TEST_F(Golden, ParetoRanksMatchDominanceComputedFromSqlAndAreStored) {
   for (const auto& [k, a] : means) {
     bool dominated = false;
     for (const auto& [k2, b] : means)
-      dominated = dominated || (b.first >= a.first && b.second <= a.second && (b.first > a.first || b.second < a.second));
+      dominated =
+          dominated || (b.first >= a.first && b.second <= a.second && (b.first > a.first || b.second < a.second));
     if (!dominated) front.insert(k);
   }
-  const auto stored = Sql(Run() / "results.sqlite",
-                          "SELECT json_extract(point, '$.\"controller.eps_c\"') || ',' || json_extract(point, '$.\"model.eps_a\"') "
-                          "|| ',' || json_extract(point, '$.\"robot.terrain.difficulty\"'), rank, mean, n, trials "
-                          "FROM pareto WHERE analysis = 't1' AND objective = 'coverage'");
+  const auto stored =
+      Sql(Run() / "results.sqlite",
+          "SELECT json_extract(point, '$.\"controller.eps_c\"') || ',' || json_extract(point, '$.\"model.eps_a\"') "
+          "|| ',' || json_extract(point, '$.\"robot.terrain.difficulty\"'), rank, mean, n, trials "
+          "FROM pareto WHERE analysis = 't1' AND objective = 'coverage'");
   std::set<std::string> stored_front;
   for (const auto& row : stored) {
     if (row[1] == "1") stored_front.insert(row[0]);
@@ -157,15 +164,17 @@ TEST_F(Golden, ParetoRanksMatchDominanceComputedFromSqlAndAreStored) {
 TEST_F(Golden, ParetoUsesOnlyTrialsWithEveryObjective) {
   const auto r = Homeo("pareto " + Run().string() + " --max state_coverage --min pred_error --format csv --no-store");
   ASSERT_EQ(r.code, 0) << r.output;
-  const auto sql = Sql(Run() / "results.sqlite",
-                       "SELECT \"controller.eps_c\", \"model.eps_a\", avg(pred_error), count(*) FROM results WHERE status = 'done' "
-                       "AND \"robot.kind\" = 'pendulum' GROUP BY 1, 2");
+  const auto sql =
+      Sql(Run() / "results.sqlite",
+          "SELECT \"controller.eps_c\", \"model.eps_a\", avg(pred_error), count(*) FROM results WHERE status = 'done' "
+          "AND \"robot.kind\" = 'pendulum' GROUP BY 1, 2");
   ASSERT_EQ(sql.size(), 4u);
   std::istringstream in(r.output);
   std::string header, line;
   std::getline(in, header);
-  EXPECT_EQ(header, "controller.eps_c,model.eps_a,rank,trials,state_coverage_mean,state_coverage_sd,state_coverage_ci95,"
-                    "state_coverage_n,pred_error_mean,pred_error_sd,pred_error_ci95,pred_error_n,hypervolume");
+  EXPECT_EQ(header,
+            "controller.eps_c,model.eps_a,rank,trials,state_coverage_mean,state_coverage_sd,state_coverage_ci95,"
+            "state_coverage_n,pred_error_mean,pred_error_sd,pred_error_ci95,pred_error_n,hypervolume");
   int rows = 0;
   while (std::getline(in, line)) {
     if (line.rfind("reference:", 0) == 0) continue;  // stderr, merged by Homeo()
@@ -194,8 +203,9 @@ TEST_F(Golden, ParetoUsesOnlyTrialsWithEveryObjective) {
 }
 
 TEST_F(Golden, ParetoGroupsCarryHypervolumeAgainstTheGivenReference) {
-  const auto r = Homeo("pareto " + Run().string() +
-                       " --max coverage --min pred_error --by robot.terrain.difficulty --ref 0,1 --format json --no-store");
+  const auto r =
+      Homeo("pareto " + Run().string() +
+            " --max coverage --min pred_error --by robot.terrain.difficulty --ref 0,1 --format json --no-store");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("\"reference\": [0, 1], \"reference_derived\": false"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("{\"by\": {\"robot.terrain.difficulty\": 0.0}"), std::string::npos) << r.output;
@@ -203,10 +213,12 @@ TEST_F(Golden, ParetoGroupsCarryHypervolumeAgainstTheGivenReference) {
   // With the reference at (0, 1) a single front point (c, e) dominates c · (1 − e); check the
   // hypervolume of each group against the staircase of its front computed here.
   for (const char* alpha : {"0.0", "1.0"}) {
-    auto pts = Sql(Run() / "results.sqlite",
-                   std::string("SELECT avg(coverage), avg(pred_error) FROM results WHERE status = 'done' AND pred_error IS NOT NULL "
-                               "AND coverage IS NOT NULL AND \"robot.terrain.difficulty\" = ") + alpha +
-                       " GROUP BY \"controller.eps_c\", \"model.eps_a\"");
+    auto pts =
+        Sql(Run() / "results.sqlite",
+            std::string(
+                "SELECT avg(coverage), avg(pred_error) FROM results WHERE status = 'done' AND pred_error IS NOT NULL "
+                "AND coverage IS NOT NULL AND \"robot.terrain.difficulty\" = ") +
+                alpha + " GROUP BY \"controller.eps_c\", \"model.eps_a\"");
     std::vector<std::pair<double, double>> v;  // (error, coverage)
     for (const auto& p : pts) v.push_back({std::stod(p[1]), std::stod(p[0])});
     std::sort(v.begin(), v.end());
@@ -234,8 +246,10 @@ TEST_F(Golden, ParetoBadInputExitsTwoWithItsReason) {
   const std::vector<Case> cases = {
       {"--max coverag --min pred_error",
        "error: pareto: \"coverag\" is not a metric of this run (did you mean \"coverage\"?); metrics and other numeric "
-       "columns: wall_time, steps, coverage, full_turns, mean_speed, path_length, pred_error, sign_changes, state_coverage\n"},
-      {"--max coverage --min pred_error --by model.knd", "error: pareto: \"model.knd\" is not a parameter of this run (did you mean \"model.kind\"?); parameters: "},
+       "columns: wall_time, steps, coverage, full_turns, mean_speed, path_length, pred_error, sign_changes, "
+       "state_coverage\n"},
+      {"--max coverage --min pred_error --by model.knd",
+       "error: pareto: \"model.knd\" is not a parameter of this run (did you mean \"model.kind\"?); parameters: "},
       {"--max coverage --min pred_error --ref 1", "error: pareto: --ref has 1 values for 2 objectives\n"},
       {"--max coverage --min pred_error --ref 1,x", "error: --ref: \"x\" is not a number\n(see 'homeo --help')\n"},
       {"--max coverage --min coverage", "error: pareto: objective \"coverage\" is given twice\n"},
@@ -244,8 +258,10 @@ TEST_F(Golden, ParetoBadInputExitsTwoWithItsReason) {
        "error: pareto: no done trial has a value of every objective (no done trials match --where)\n"},
       {"", "error: pareto needs at least one objective: --max NAME or --min NAME\n(see 'homeo --help')\n"},
       {"--ma coverage --min pred_error", "error: unrecognised option '--ma'\n"},
-      {"--max coverage --min pred_error --where \"1) OR (1\"", "error: pareto: condition \"1) OR (1\": unbalanced parentheses\n"},
-      {"--max coverage --min pred_error --where \"1 -- x\"", "error: pareto: condition \"1 -- x\": no comments in a condition\n"},
+      {"--max coverage --min pred_error --where \"1) OR (1\"",
+       "error: pareto: condition \"1) OR (1\": unbalanced parentheses\n"},
+      {"--max coverage --min pred_error --where \"1 -- x\"",
+       "error: pareto: condition \"1 -- x\": no comments in a condition\n"},
   };
   for (const auto& c : cases) {
     const auto r = Homeo("pareto " + d + " " + c.args);
@@ -256,7 +272,8 @@ TEST_F(Golden, ParetoBadInputExitsTwoWithItsReason) {
   const fs::path broken = *root_ / "broken";
   fs::create_directories(broken);
   std::ofstream(broken / "results.sqlite") << std::string(4096, 'x');
-  for (const std::string& cmd : {"pareto " + broken.string() + " --max coverage", "query " + broken.string() + " \"SELECT count(*) FROM trials\""}) {
+  for (const std::string& cmd : {"pareto " + broken.string() + " --max coverage",
+                                 "query " + broken.string() + " \"SELECT count(*) FROM trials\""}) {
     const auto b = Homeo(cmd);
     EXPECT_EQ(b.code, 1) << cmd;
     EXPECT_EQ(b.output.substr(0, 16), "error: storage: ") << b.output;
@@ -277,8 +294,10 @@ std::string Structure(const std::string& md) {
   bool in_table = false;
   while (std::getline(in, line)) {
     const bool table = line.rfind("|", 0) == 0;
-    if (line.rfind("#", 0) == 0 || line.rfind("![", 0) == 0 || (table && !in_table)) out += line + "\n";
-    else if (line.rfind("- ", 0) == 0) out += line.substr(0, line.find(':')) + "\n";  // provenance keys
+    if (line.rfind("#", 0) == 0 || line.rfind("![", 0) == 0 || (table && !in_table))
+      out += line + "\n";
+    else if (line.rfind("- ", 0) == 0)
+      out += line.substr(0, line.find(':')) + "\n";  // provenance keys
     in_table = table;
   }
   // Trial keys in panel titles are content hashes; keep them (they are part of the golden run).
@@ -329,16 +348,20 @@ TEST_F(Golden, ReportHasTheGoldenStructureEscapesSpecTextAndNamesItsProvenance) 
   // Spec text is text: the description, the declared plot's title and the spec listing.
   EXPECT_EQ(html.find("<b>tags</b>"), std::string::npos);
   EXPECT_EQ(html.find("<i>coverage</i>"), std::string::npos);
-  EXPECT_NE(html.find("Golden study of the report test: &lt;b&gt;tags&lt;/b&gt; &amp; &quot;quotes&quot; are text, not HTML"),
+  EXPECT_NE(
+      html.find("Golden study of the report test: &lt;b&gt;tags&lt;/b&gt; &amp; &quot;quotes&quot; are text, not HTML"),
+      std::string::npos);
+  EXPECT_NE(html.find("&lt;i&gt;coverage&lt;/i&gt; &amp; path length: &#39;every&#39; &quot;rover&quot; point"),
             std::string::npos);
-  EXPECT_NE(html.find("&lt;i&gt;coverage&lt;/i&gt; &amp; path length: &#39;every&#39; &quot;rover&quot; point"), std::string::npos);
   // The declared plot's title reached gnuplot intact (single quotes doubled in the script).
-  EXPECT_NE(ReadFile(out / "plots/01-scatter-coverage.svg").find("<text>&lt;i>coverage&lt;/i> &amp; path length: 'every' \"rover\" point</text>"),
+  EXPECT_NE(ReadFile(out / "plots/01-scatter-coverage.svg")
+                .find("<text>&lt;i>coverage&lt;/i> &amp; path length: 'every' \"rover\" point</text>"),
             std::string::npos);
   // Provenance: the spec hash of the run, and the versions.
   const std::string hash = Sql(Run() / "results.sqlite", "SELECT spec_hash FROM studies")[0][0];
   EXPECT_NE(html.find("<li>spec hash: " + hash + "</li>"), std::string::npos);
-  for (const char* key : {"<li>homeo: 0.", "<li>ODE: ", "<li>HDF5: 1.", "<li>SQLite: 3.", "<li>gnuplot: gnuplot ", "<li>host: ", "<li>date: 20"})
+  for (const char* key : {"<li>homeo: 0.", "<li>ODE: ", "<li>HDF5: 1.", "<li>SQLite: 3.", "<li>gnuplot: gnuplot ",
+                          "<li>host: ", "<li>date: 20"})
     EXPECT_NE(html.find(key), std::string::npos) << key;
   // The points table has every parameter point (18) and the CSV the same.
   const std::string csv = ReadFile(out / "points.csv");
@@ -355,10 +378,12 @@ TEST_F(Golden, ReportOfADeclaredPlotThatCannotBeDrawnSaysWhyAndExitsTwo) {
   std::ofstream(copy / "study.toml") << spec;
   const auto r = Homeo("report " + copy.string() + " -q");
   EXPECT_EQ(r.code, 2) << r.output;
-  EXPECT_NE(r.output.find("error: report: plot 2 (x[3] against t): \"x[3]\": dataset x has 1 columns\n"), std::string::npos)
+  EXPECT_NE(r.output.find("error: report: plot 2 (x[3] against t): \"x[3]\": dataset x has 1 columns\n"),
+            std::string::npos)
       << r.output;
   const std::string html = ReadFile(copy / "report/index.html");
-  EXPECT_NE(html.find("<p class=\"error\">Not drawn: &quot;x[3]&quot;: dataset x has 1 columns</p>"), std::string::npos);
+  EXPECT_NE(html.find("<p class=\"error\">Not drawn: &quot;x[3]&quot;: dataset x has 1 columns</p>"),
+            std::string::npos);
   // The other plots are still drawn.
   EXPECT_TRUE(fs::exists(copy / "report/plots/03-line-pred-error.svg"));
 }
@@ -373,8 +398,9 @@ TEST_F(Golden, ReportOfARunWithNothingDoneYetIsWrittenWithNotes) {
   sqlite3_close(db);
   const auto r = Homeo("report " + copy.string() + " -q");
   EXPECT_EQ(r.code, 0) << r.output;
-  EXPECT_NE(r.output.find("note: report: plot 1 (<i>coverage</i> & path length: 'every' \"rover\" point): no done trials match "
-                          "\"robot.kind\" = 'rover'\n"),
+  EXPECT_NE(r.output.find(
+                "note: report: plot 1 (<i>coverage</i> & path length: 'every' \"rover\" point): no done trials match "
+                "\"robot.kind\" = 'rover'\n"),
             std::string::npos)
       << r.output;
   const std::string html = ReadFile(copy / "report/index.html");
@@ -386,7 +412,8 @@ TEST_F(Golden, ReportWithoutGnuplotKeepsItsDataAndSaysWhatIsMissing) {
   const fs::path out = *root_ / "nognuplot";
   const auto r = Homeo("report " + Run().string() + " --out " + out.string() + " -q --gnuplot /nonexistent/gnuplot");
   EXPECT_EQ(r.code, 1) << r.output;
-  EXPECT_NE(r.output.find("error: report: gnuplot not found (\"/nonexistent/gnuplot\"; Debian package gnuplot-nox, installed by scripts/setup)\n"),
+  EXPECT_NE(r.output.find("error: report: gnuplot not found (\"/nonexistent/gnuplot\"; Debian package gnuplot-nox, "
+                          "installed by scripts/setup)\n"),
             std::string::npos)
       << r.output;
   EXPECT_TRUE(fs::exists(out / "plots/02-line-pred-error.dat"));
@@ -410,7 +437,8 @@ TEST_F(Golden, ReportRendersInHeadlessChromium) {
   ASSERT_GE(images, 14);
   const fs::path profile = *root_ / "chromium-profile";
   fs::create_directories(profile);
-  const std::string common = std::string(chromium) + " --headless --no-sandbox --disable-gpu --user-data-dir=" + profile.string() +
+  const std::string common = std::string(chromium) +
+                             " --headless --no-sandbox --disable-gpu --user-data-dir=" + profile.string() +
                              " --enable-logging=stderr --v=0 --virtual-time-budget=10000 ";
   const std::string url = "file://" + fs::absolute(out / "index.html").string();
   const fs::path dom = *root_ / "dom.html", log = *root_ / "chromium.log";

@@ -32,10 +32,11 @@ set = { "robot.kind" = "pendulum", "controller.c_init" = 0.1 }
 
 TEST(EndToEnd, SameStudyOnOneAndTwoThreadsIsBitIdentical) {
   const fs::path d = TempDir("threads");
-  Write(d / "s.toml", std::string(kSmall) +
-                         "[[sweep.variants]]\nset = { \"robot.kind\" = \"rover\", \"robot.terrain.difficulty\" = 0.5 }\n"
-                         "[[sweep.variants]]\nset = { \"robot.kind\" = \"sphere\" }\n"
-                         "[[sweep.variants]]\nset = { \"robot.kind\" = \"hexapod\", \"robot.terrain.difficulty\" = 0.5 }\n");
+  Write(d / "s.toml",
+        std::string(kSmall) +
+            "[[sweep.variants]]\nset = { \"robot.kind\" = \"rover\", \"robot.terrain.difficulty\" = 0.5 }\n"
+            "[[sweep.variants]]\nset = { \"robot.kind\" = \"sphere\" }\n"
+            "[[sweep.variants]]\nset = { \"robot.kind\" = \"hexapod\", \"robot.terrain.difficulty\" = 0.5 }\n");
   const auto r1 = Homeo("run " + (d / "s.toml").string() + " --threads 1 --out " + (d / "one").string());
   ASSERT_EQ(r1.code, 0) << r1.output;
   const auto r2 = Homeo("run " + (d / "s.toml").string() + " --threads 2 --out " + (d / "two").string());
@@ -44,7 +45,8 @@ TEST(EndToEnd, SameStudyOnOneAndTwoThreadsIsBitIdentical) {
       "SELECT t.key, t.status, m.name, m.value FROM trials t JOIN metrics m ON m.trial_key = t.key "
       "ORDER BY t.key, m.name";
   const Rows a = Sql(d / "one" / "results.sqlite", q), b = Sql(d / "two" / "results.sqlite", q);
-  ASSERT_EQ(a.size(), 4u * 2u + 4u * 3u + 4u * 4u + 4u * 7u + 4u * 5u);  // metrics: toy1d 2, pendulum 3, rover 4, sphere 7, hexapod 5
+  ASSERT_EQ(a.size(), 4u * 2u + 4u * 3u + 4u * 4u + 4u * 7u +
+                          4u * 5u);  // metrics: toy1d 2, pendulum 3, rover 4, sphere 7, hexapod 5
   EXPECT_EQ(a, b);
   int files = 0;
   for (const auto& e : fs::directory_iterator(d / "one" / "trajectories")) {
@@ -65,7 +67,8 @@ TEST(EndToEnd, SameStudyOnOneAndTwoThreadsIsBitIdentical) {
 
 TEST(EndToEnd, QuickStartRunsAndIsReadableWithoutHomeo) {
   const fs::path d = TempDir("quickstart");
-  const auto r = Homeo("run " + std::string(HOMEO_SOURCE_DIR) + "/studies/quickstart.toml --out " + (d / "qs").string());
+  const auto r =
+      Homeo("run " + std::string(HOMEO_SOURCE_DIR) + "/studies/quickstart.toml --out " + (d / "qs").string());
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("results: " + (d / "qs" / "results.sqlite").string()), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("example query:"), std::string::npos);
@@ -104,12 +107,12 @@ TEST(EndToEnd, QuickStartRunsAndIsReadableWithoutHomeo) {
   EXPECT_TRUE(ds.count("model/A") && ds.count("model/b") && ds.count("controller/h") && ds.count("xhat"));
   EXPECT_TRUE(std::isnan(ds.at("xhat")[0]));  // no prediction before the first step
   // No temporary files left.
-  for (const auto& e : fs::recursive_directory_iterator(d / "qs"))
-    EXPECT_NE(e.path().extension(), ".tmp") << e.path();
+  for (const auto& e : fs::recursive_directory_iterator(d / "qs")) EXPECT_NE(e.path().extension(), ".tmp") << e.path();
 
   // Running again does nothing and changes nothing.
   const Rows before = Sql(d / "qs" / "results.sqlite", "SELECT key, pred_error FROM results");
-  const auto again = Homeo("run " + std::string(HOMEO_SOURCE_DIR) + "/studies/quickstart.toml --out " + (d / "qs").string());
+  const auto again =
+      Homeo("run " + std::string(HOMEO_SOURCE_DIR) + "/studies/quickstart.toml --out " + (d / "qs").string());
   ASSERT_EQ(again.code, 0) << again.output;
   EXPECT_NE(again.output.find("36 already finished, 0 to run"), std::string::npos) << again.output;
   EXPECT_EQ(before, Sql(d / "qs" / "results.sqlite", "SELECT key, pred_error FROM results"));
@@ -129,7 +132,8 @@ TEST(EndToEnd, ResumeRunsOnlyWhatIsMissing) {
   const auto r = Homeo("run " + (d / "s.toml").string() + " --out " + (d / "r").string());
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("note: 2 done trial(s) have a missing or unreadable trajectory file; running them again"),
-            std::string::npos) << r.output;
+            std::string::npos)
+      << r.output;
   EXPECT_NE(r.output.find("6 already finished, 2 to run"), std::string::npos) << r.output;
   EXPECT_TRUE(fs::exists(lost));
   EXPECT_EQ(AllDatasets(cut).at("t").size(), 2000u);
@@ -220,7 +224,8 @@ TEST(EndToEnd, QueryIsReadOnly) {
   EXPECT_EQ(w.code, 2);
   EXPECT_EQ(w.output, "error: query: the connection is read-only and this statement would write: DELETE FROM trials\n");
   EXPECT_EQ(Sql(d / "q" / "results.sqlite", "SELECT count(*) FROM trials")[0][0], "1");
-  const auto c = Homeo("query " + (d / "q").string() + " \"SELECT status, \\\"robot.kind\\\" FROM results\" --format csv");
+  const auto c =
+      Homeo("query " + (d / "q").string() + " \"SELECT status, \\\"robot.kind\\\" FROM results\" --format csv");
   EXPECT_EQ(c.code, 0);
   EXPECT_EQ(c.output, "status,robot.kind\ndone,toy1d\n");
 }
@@ -272,8 +277,8 @@ TEST(EndToEnd, SecondRunOnABusyDirectoryRefusesNamingThePid) {
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   const auto r = Homeo("run " + (d / "s.toml").string() + " --out " + (d / "r").string());
   EXPECT_EQ(r.code, 2);
-  EXPECT_EQ(r.output, "error: " + (d / "r").string() + " is in use by another homeo process (pid " +
-                          std::to_string(pid) + ")\n");
+  EXPECT_EQ(r.output,
+            "error: " + (d / "r").string() + " is in use by another homeo process (pid " + std::to_string(pid) + ")\n");
   // Readers work while it runs.
   const auto st = Homeo("status " + (d / "r").string());
   EXPECT_EQ(st.code, 0) << st.output;
@@ -348,7 +353,8 @@ TEST(EndToEnd, EditedSpecReusesUnchangedTrialsAndReportsTheChange) {
   const fs::path d = TempDir("edited");
   Write(d / "s.toml", kSmall);
   ASSERT_EQ(Homeo("run " + (d / "s.toml").string() + " -q --out " + (d / "r").string()).code, 0);
-  const Rows before = Sql(d / "r" / "results.sqlite", "SELECT key, pred_error FROM results WHERE \"controller.eps_c\" = 0.1");
+  const Rows before =
+      Sql(d / "r" / "results.sqlite", "SELECT key, pred_error FROM results WHERE \"controller.eps_c\" = 0.1");
   std::string edited = kSmall;
   edited.replace(edited.find("[0.05, 0.1]"), 11, "[0.1, 0.2, 0.3]");
   Write(d / "s.toml", edited);
@@ -356,9 +362,11 @@ TEST(EndToEnd, EditedSpecReusesUnchangedTrialsAndReportsTheChange) {
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("the spec changed since the last run in " + (d / "r").string() +
                           ": 8 trials added, 4 removed, 4 unchanged (finished ones are kept)"),
-            std::string::npos) << r.output;
+            std::string::npos)
+      << r.output;
   EXPECT_NE(r.output.find("12 trials, 4 already finished, 8 to run"), std::string::npos) << r.output;
-  EXPECT_EQ(before, Sql(d / "r" / "results.sqlite", "SELECT key, pred_error FROM results WHERE \"controller.eps_c\" = 0.1"));
+  EXPECT_EQ(before,
+            Sql(d / "r" / "results.sqlite", "SELECT key, pred_error FROM results WHERE \"controller.eps_c\" = 0.1"));
   EXPECT_EQ(Sql(d / "r" / "results.sqlite", "SELECT count(*) FROM results")[0][0], "12");
   EXPECT_EQ(Sql(d / "r" / "results.sqlite", "SELECT count(*) FROM specs")[0][0], "2");  // both versions kept
 }

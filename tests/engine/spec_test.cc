@@ -124,16 +124,14 @@ set = { "robot.kind" = "pendulum", "robot.mass" = 2.0 }
 )");
   ASSERT_EQ(trials.size(), 3u * 2u + 3u);
   for (const auto& t : trials)
-    EXPECT_EQ(std::get<double>(t.params.at("model.eps_a")),
-              10.0 * std::get<double>(t.params.at("controller.eps_c")));
+    EXPECT_EQ(std::get<double>(t.params.at("model.eps_a")), 10.0 * std::get<double>(t.params.at("controller.eps_c")));
   EXPECT_EQ(std::get<std::string>(trials.back().params.at("robot.kind")), "pendulum");
   EXPECT_EQ(std::get<double>(trials.back().params.at("robot.mass")), 2.0);
   EXPECT_EQ(trials.back().point, 8);
 }
 
 TEST(Expand, RefusesTooManyTrials) {
-  EXPECT_EQ(ErrorOf(std::string(kBase).replace(std::string(kBase).find("repetitions = 2"), 15,
-                                               "repetitions = 100000")),
+  EXPECT_EQ(ErrorOf(std::string(kBase).replace(std::string(kBase).find("repetitions = 2"), 15, "repetitions = 100000")),
             "s.toml:8:2: sweep: expected at most 100000 trials (raise it with --max-trials), found "
             "600000");
 }
@@ -160,7 +158,8 @@ TEST(SpecErrors, MessagesNameLocationKeyExpectedAndFound) {
             "s.toml:6:1: robot.alpha: expected a key of robot.kind = \"pendulum\", found a key of "
             "robot.kind = \"toy1d\"");
   EXPECT_EQ(ErrorOf("[study]\nname = \"x\"\n[robot]\nkind = \"pendulumm\"\n"),
-            "s.toml:4:8: robot.kind: expected one of \"toy1d\", \"pendulum\", \"rover\", \"sphere\", \"hexapod\", found string "
+            "s.toml:4:8: robot.kind: expected one of \"toy1d\", \"pendulum\", \"rover\", \"sphere\", \"hexapod\", "
+            "found string "
             "\"pendulumm\" (did you mean \"pendulum\"?)");
   EXPECT_EQ(ErrorOf("[study]\nname = \"x\"\nrepetitons = 2\n"),
             "s.toml:3:1: study.repetitons: unknown key (did you mean \"repetitions\"?)");
@@ -207,7 +206,8 @@ TEST(Docs, SpecReferenceIsUpToDate) {
 }
 
 TEST(Docs, EveryStudyInTheRepositoryParses) {
-  for (const char* s : {"quickstart.toml", "rover-terrain.toml", "rover-terrain-quick.toml", "sphere.toml", "sphere-quick.toml"}) {
+  for (const char* s :
+       {"quickstart.toml", "rover-terrain.toml", "rover-terrain-quick.toml", "sphere.toml", "sphere-quick.toml"}) {
     const auto spec = ParseSpecFile(std::string(HOMEO_SOURCE_DIR) + "/studies/" + s);
     EXPECT_GT(Expand(spec).size(), 0u) << s;
   }
@@ -215,11 +215,13 @@ TEST(Docs, EveryStudyInTheRepositoryParses) {
 
 TEST(Expand, HugeSweepsAreRefusedWithoutOverflow) {
   std::string text = "[study]\nname = \"h\"\nrepetitions = 100000\n[sweep.grid]\n";
-  for (const char* path : {"controller.eps_c", "controller.c_init", "controller.h_init", "model.eps_a", "model.a_init"}) {
+  for (const char* path :
+       {"controller.eps_c", "controller.c_init", "controller.h_init", "model.eps_a", "model.a_init"}) {
     text += std::string("\"") + path + "\" = [";
     for (int i = 0; i < 700; ++i) text += (i ? ", " : "") + std::to_string(i / 1000.0);
     text += "]\n";
   }
-  EXPECT_EQ(ErrorOf(text), "s.toml:4:2: sweep: expected at most 100000 trials (raise it with --max-trials), found "
-                           "more than 9.2e18");
+  EXPECT_EQ(ErrorOf(text),
+            "s.toml:4:2: sweep: expected at most 100000 trials (raise it with --max-trials), found "
+            "more than 9.2e18");
 }

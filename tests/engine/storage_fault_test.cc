@@ -70,7 +70,8 @@ TEST(StorageFaults, DiskFullGivesACleanErrorAndTheDirectoryResumesWhenSpaceIsBac
   const fs::path mnt = d / "disk";
   fs::create_directories(mnt);
   if (mount("tmpfs", mnt.c_str(), "tmpfs", 0, "size=6m") != 0)
-    GTEST_SKIP() << "cannot mount a tmpfs here (" << std::strerror(errno) << "); the file-size test covers failed writes";
+    GTEST_SKIP() << "cannot mount a tmpfs here (" << std::strerror(errno)
+                 << "); the file-size test covers failed writes";
   struct Unmount {
     fs::path p;
     ~Unmount() { umount2(p.c_str(), MNT_DETACH); }

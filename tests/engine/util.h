@@ -45,9 +45,7 @@ inline fs::path TempDir(const std::string& name) {
   return d;
 }
 
-inline void Write(const fs::path& p, const std::string& text) {
-  std::ofstream(p) << text;
-}
+inline void Write(const fs::path& p, const std::string& text) { std::ofstream(p) << text; }
 
 using Rows = std::vector<std::vector<std::string>>;
 

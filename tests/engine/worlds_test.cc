@@ -33,7 +33,8 @@ kind = "pendulum"
 eps_c = 0.1
 [model]
 eps_a = 0.1
-)", "swing.toml");
+)",
+                                  "swing.toml");
   const auto trials = Expand(spec);
   ASSERT_EQ(trials.size(), 8u);
   TrialOptions o;
@@ -59,7 +60,8 @@ kind = "pendulum"
 [controller]
 eps_c = 0.0
 c_init = 0.0
-)", "frozen.toml");
+)",
+                                  "frozen.toml");
   TrialOptions o;
   o.study = &spec.study;
   o.record = false;
@@ -78,7 +80,8 @@ warmup = 500.0
 kind = "toy1d"
 [controller]
 eps_c = 1.0
-)", "toy.toml");
+)",
+                                  "toy.toml");
   TrialOptions o;
   o.study = &spec.study;
   o.record = false;

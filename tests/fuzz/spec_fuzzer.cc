@@ -13,7 +13,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const homeo::engine::Spec spec = homeo::engine::ParseSpecText(text, "fuzz.toml");
     const auto trials = homeo::engine::Expand(spec, 2000);
     for (const auto& t : trials) (void)homeo::engine::ParamsJson(t.params);
-  } catch (const homeo::engine::SpecError&) {
-  }
+  } catch (const homeo::engine::SpecError&) {}
   return 0;
 }

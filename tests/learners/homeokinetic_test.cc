@@ -81,9 +81,7 @@ MatrixXd RandomMatrix(Rng& rng, int rows, int cols, double lo, double hi) {
   return r;
 }
 
-VectorXd RandomVector(Rng& rng, int size, double lo, double hi) {
-  return RandomMatrix(rng, size, 1, lo, hi).col(0);
-}
+VectorXd RandomVector(Rng& rng, int size, double lo, double hi) { return RandomMatrix(rng, size, 1, lo, hi).col(0); }
 
 double RelErr(const MatrixXd& analytic, const MatrixXd& reference) {
   return (analytic - reference).norm() / reference.norm();
@@ -91,8 +89,8 @@ double RelErr(const MatrixXd& analytic, const MatrixXd& reference) {
 
 // Reference time-loop error E = ‖L⁻¹ξ‖², L = A G'(Cx + h) C (+S), by a full-pivot LU solve
 // (independent of the implementation's regularised LDLT route).
-double TimeLoopError(const MatrixXd& C, const VectorXd& h, const MatrixXd& A, const MatrixXd* S,
-                     const VectorXd& x, const VectorXd& xi) {
+double TimeLoopError(const MatrixXd& C, const VectorXd& h, const MatrixXd& A, const MatrixXd* S, const VectorXd& x,
+                     const VectorXd& xi) {
   const VectorXd y = (C * x + h).array().tanh().matrix();
   const VectorXd gp = (1.0 - y.array().square()).matrix();
   MatrixXd L = A * gp.asDiagonal() * C;
@@ -102,9 +100,8 @@ double TimeLoopError(const MatrixXd& C, const VectorXd& h, const MatrixXd& A, co
 }
 
 // Central finite-difference gradient of E w.r.t. C and h.
-void TimeLoopErrorFdGradient(const MatrixXd& C, const VectorXd& h, const MatrixXd& A,
-                             const MatrixXd* S, const VectorXd& x, const VectorXd& xi,
-                             double step, MatrixXd& gC, VectorXd& gh) {
+void TimeLoopErrorFdGradient(const MatrixXd& C, const VectorXd& h, const MatrixXd& A, const MatrixXd* S,
+                             const VectorXd& x, const VectorXd& xi, double step, MatrixXd& gC, VectorXd& gh) {
   gC.resize(C.rows(), C.cols());
   gh.resize(h.size());
   for (Eigen::Index j = 0; j < C.cols(); ++j) {
@@ -112,8 +109,7 @@ void TimeLoopErrorFdGradient(const MatrixXd& C, const VectorXd& h, const MatrixX
       MatrixXd cp = C, cm = C;
       cp(i, j) += step;
       cm(i, j) -= step;
-      gC(i, j) = (TimeLoopError(cp, h, A, S, x, xi) - TimeLoopError(cm, h, A, S, x, xi)) /
-                 (2.0 * step);
+      gC(i, j) = (TimeLoopError(cp, h, A, S, x, xi) - TimeLoopError(cm, h, A, S, x, xi)) / (2.0 * step);
     }
   }
   for (Eigen::Index i = 0; i < h.size(); ++i) {
@@ -125,8 +121,8 @@ void TimeLoopErrorFdGradient(const MatrixXd& C, const VectorXd& h, const MatrixX
 }
 
 // Prediction error P = ‖x − (A y + b + S x_prev)‖².
-double PredError(const MatrixXd& A, const VectorXd& b, const MatrixXd* S, const VectorXd& x,
-                 const VectorXd& y_prev, const VectorXd& x_prev) {
+double PredError(const MatrixXd& A, const VectorXd& b, const MatrixXd* S, const VectorXd& x, const VectorXd& y_prev,
+                 const VectorXd& x_prev) {
   VectorXd xhat = A * y_prev + b;
   if (S != nullptr) xhat += *S * x_prev;
   return (x - xhat).squaredNorm();
@@ -157,13 +153,10 @@ TEST(HomeokineticGradient, MatchesFiniteDifferenceOfTimeLoopError) {
       for (int rep = 0; rep < 3; ++rep) {
         const double scale_c = rng.Uniform(0.8, 1.3);
         const double scale_a = rng.Uniform(0.7, 1.2);
-        const MatrixXd C = scale_c * MatrixXd::Identity(s.m, s.n) +
-                           RandomMatrix(rng, s.m, s.n, -0.1, 0.1);
+        const MatrixXd C = scale_c * MatrixXd::Identity(s.m, s.n) + RandomMatrix(rng, s.m, s.n, -0.1, 0.1);
         const VectorXd h = RandomVector(rng, s.m, -0.1, 0.1);
-        const MatrixXd A = scale_a * MatrixXd::Identity(s.n, s.m) +
-                           RandomMatrix(rng, s.n, s.m, -0.1, 0.1);
-        const MatrixXd S_mat = 0.05 * MatrixXd::Identity(s.n, s.n) +
-                               RandomMatrix(rng, s.n, s.n, -0.02, 0.02);
+        const MatrixXd A = scale_a * MatrixXd::Identity(s.n, s.m) + RandomMatrix(rng, s.n, s.m, -0.1, 0.1);
+        const MatrixXd S_mat = 0.05 * MatrixXd::Identity(s.n, s.n) + RandomMatrix(rng, s.n, s.n, -0.02, 0.02);
         const MatrixXd* S = extended ? &S_mat : nullptr;
         const VectorXd x = RandomVector(rng, s.n, -0.5, 0.5);
         const VectorXd xi = RandomVector(rng, s.n, -0.1, 0.1);
@@ -203,8 +196,7 @@ TEST(HomeokineticGradient, MatchesFiniteDifferenceOfTimeLoopError) {
 
 // Drives a controller for `steps` steps in a world; returns the next sensor vector x_t and
 // sets x_prev to x_{t−1} (the input of the last Step).
-VectorXd Drive(HomeokineticController& ctl, const World& world, Rng& rng, int steps,
-               VectorXd& x_prev) {
+VectorXd Drive(HomeokineticController& ctl, const World& world, Rng& rng, int steps, VectorXd& x_prev) {
   VectorXd x = RandomVector(rng, static_cast<int>(world.W.rows()), -0.5, 0.5);
   VectorXd y;
   for (int t = 0; t < steps; ++t) {
@@ -281,9 +273,8 @@ TEST(HomeokineticGradient, StepAgreesWithStaticHelper) {
           MatrixXd dC;
           VectorXd dh;
           HomeokineticSignals sig;
-          HomeokineticController::ControllerGradient(C0, h0, A0, extended ? &S0 : nullptr,
-                                                     x_prev, xi, p.eps_c, p.pinv_lambda, dC,
-                                                     dh, &sig);
+          HomeokineticController::ControllerGradient(C0, h0, A0, extended ? &S0 : nullptr, x_prev, xi, p.eps_c,
+                                                     p.pinv_lambda, dC, dh, &sig);
           ASSERT_LT((ctl.C() - C0 - dC).norm(), 1e-13 * (1.0 + dC.norm())) << "t=" << t;
           ASSERT_LT((ctl.h().col(0) - h0 - dh).norm(), 1e-13 * (1.0 + dh.norm())) << "t=" << t;
           const HomeokineticSignals& got = ctl.signals();
@@ -349,8 +340,7 @@ TEST(HomeokineticModel, UpdateMatchesFiniteDifferenceOfPredictionError) {
       const MatrixXd A0 = ctl.A(), S0 = ctl.S();
       const VectorXd b0 = ctl.b().col(0);
       const MatrixXd* S = extended ? &S0 : nullptr;
-      ASSERT_NEAR(PredError(A0, b0, S, x, y_last, x_prev), (x - ctl.Prediction()).squaredNorm(),
-                  1e-12);
+      ASSERT_NEAR(PredError(A0, b0, S, x, y_last, x_prev), (x - ctl.Prediction()).squaredNorm(), 1e-12);
       VectorXd y;
       ctl.Step(x, y);
       const MatrixXd dA = ctl.A() - A0;
@@ -363,8 +353,7 @@ TEST(HomeokineticModel, UpdateMatchesFiniteDifferenceOfPredictionError) {
           MatrixXd ap = A0, am = A0;
           ap(i, j) += step;
           am(i, j) -= step;
-          gA(i, j) = (PredError(ap, b0, S, x, y_last, x_prev) -
-                      PredError(am, b0, S, x, y_last, x_prev)) / (2.0 * step);
+          gA(i, j) = (PredError(ap, b0, S, x, y_last, x_prev) - PredError(am, b0, S, x, y_last, x_prev)) / (2.0 * step);
         }
       }
       VectorXd gb(b0.size());
@@ -372,8 +361,7 @@ TEST(HomeokineticModel, UpdateMatchesFiniteDifferenceOfPredictionError) {
         VectorXd bp = b0, bm = b0;
         bp(i) += step;
         bm(i) -= step;
-        gb(i) = (PredError(A0, bp, S, x, y_last, x_prev) - PredError(A0, bm, S, x, y_last, x_prev)) /
-                (2.0 * step);
+        gb(i) = (PredError(A0, bp, S, x, y_last, x_prev) - PredError(A0, bm, S, x, y_last, x_prev)) / (2.0 * step);
       }
       EXPECT_LT(RelErr(dA, -0.5 * p.eps_a * gA), 1e-6);
       EXPECT_LT(RelErr(db, -0.5 * p.eps_a * gb), 1e-6);
@@ -384,8 +372,8 @@ TEST(HomeokineticModel, UpdateMatchesFiniteDifferenceOfPredictionError) {
             MatrixXd sp = S0, sm = S0;
             sp(i, j) += step;
             sm(i, j) -= step;
-            gS(i, j) = (PredError(A0, b0, &sp, x, y_last, x_prev) -
-                        PredError(A0, b0, &sm, x, y_last, x_prev)) / (2.0 * step);
+            gS(i, j) =
+                (PredError(A0, b0, &sp, x, y_last, x_prev) - PredError(A0, b0, &sm, x, y_last, x_prev)) / (2.0 * step);
           }
         }
         EXPECT_LT(RelErr(dS, -0.5 * p.eps_a * gS), 1e-6);
@@ -437,8 +425,7 @@ TEST(HomeokineticRegularisation, HugeRatesAreClippedPerElement) {
       ctl.Step(RandomVector(rng, s.n, -0.8, 0.8), y);
       const double dc = (ctl.C() - C0).cwiseAbs().maxCoeff();
       const double dh = (ctl.h() - h0).cwiseAbs().maxCoeff();
-      const double da = std::max({(ctl.A() - A0).cwiseAbs().maxCoeff(),
-                                  (ctl.b() - b0).cwiseAbs().maxCoeff(),
+      const double da = std::max({(ctl.A() - A0).cwiseAbs().maxCoeff(), (ctl.b() - b0).cwiseAbs().maxCoeff(),
                                   (ctl.S() - S0).cwiseAbs().maxCoeff()});
       ASSERT_LE(dc, p.clip_c * (1.0 + 1e-12)) << "t=" << t;
       ASSERT_LE(dh, p.clip_c * (1.0 + 1e-12)) << "t=" << t;
@@ -552,9 +539,9 @@ double ToyFixedPointC() {
 TEST(HomeokineticToy, CSettlesAboveBifurcationAndHOscillates) {
   const int steps = 100000;  // 1000 simulated seconds at 100 steps/s
   const ToyResult r = RunToy(true, 1, steps);
-  std::cout << "[toy] learn_bias: mean c over the second half = " << r.mean_c
-            << ", mean |h| = " << r.mean_abs_h << ", h sign changes = " << r.h_sign_changes
-            << ", x sign changes = " << r.x_sign_changes << " (" << steps / 2 << " steps)\n";
+  std::cout << "[toy] learn_bias: mean c over the second half = " << r.mean_c << ", mean |h| = " << r.mean_abs_h
+            << ", h sign changes = " << r.h_sign_changes << ", x sign changes = " << r.x_sign_changes << " ("
+            << steps / 2 << " steps)\n";
   RecordProperty("toy_mean_c", std::to_string(r.mean_c));
   RecordProperty("toy_h_sign_changes", r.h_sign_changes);
   RecordProperty("toy_x_sign_changes", r.x_sign_changes);

@@ -224,8 +224,8 @@ TEST(Models, HomeokineticUpdateIsTheTimeLoopErrorGradientForEveryModel) {
 TEST(Models, RlsRecoversALinearMapAndTracksAChange) {
   Rng rng(5);
   const int n = 4, m = 4;
-  auto run = [&](double forgetting, const MatrixXd& A1, const VectorXd& b1, const MatrixXd& A2,
-                 const VectorXd& b2, int steps) {
+  auto run = [&](double forgetting, const MatrixXd& A1, const VectorXd& b1, const MatrixXd& A2, const VectorXd& b2,
+                 int steps) {
     RlsModelParams p;
     p.forgetting = forgetting;
     auto model = MakeRlsModel(p, n, m);

@@ -66,8 +66,8 @@ TEST(Hexapod, RestsStillOnFlatGroundAndOnTheSteepestTerrain) {
       const Eigen::VectorXd b = StateOf(w);
       ASSERT_TRUE(b.allFinite());
       const double drift = std::sqrt((b.head<3>() - a.head<3>()).squaredNorm());
-      std::cout << "alpha " << alpha << " x0 " << x0 << ": trunk height " << b[2] << " m, drift over 60 s "
-                << drift << " m\n";
+      std::cout << "alpha " << alpha << " x0 " << x0 << ": trunk height " << b[2] << " m, drift over 60 s " << drift
+                << " m\n";
       const bool level = alpha == 0.0 || x0 == 0.0;
       EXPECT_LT(drift, level ? 0.01 : 0.15) << "alpha " << alpha << " x0 " << x0;
       EXPECT_GT(b[2], 0.2) << "trunk on the ground";
@@ -156,7 +156,7 @@ TEST(Hexapod, ScriptedTripodGaitWalks) {
     for (int l = 0; l < 6; ++l) {
       const int side = l % 2, row = l / 2;
       const double g = ((row + side) % 2 == 0) ? 0.0 : std::numbers::pi;  // tripods FL,MR,RL / FR,ML,RR
-      y[2 * l] = 0.6 * std::sin(ph + g + std::numbers::pi / 2);  // up while swinging forward
+      y[2 * l] = 0.6 * std::sin(ph + g + std::numbers::pi / 2);           // up while swinging forward
       y[2 * l + 1] = 0.5 * std::sin(ph + g);
     }
     w.Act(y);

@@ -94,8 +94,9 @@ TEST(Rover, CrossesTheArenaAlongXAndYAtEveryDifficulty) {
           if (Pose(w)[axis] > 17.0) break;
         }
         const Eigen::VectorXd s = Pose(w);
-        std::cout << "alpha " << alpha << " along " << "xy"[axis] << " at offset " << offset << ": reached "
-                  << s[axis] << " m in " << t << " s, sideways " << s[1 - axis] - offset << " m\n";
+        std::cout << "alpha " << alpha << " along "
+                  << "xy"[axis] << " at offset " << offset << ": reached " << s[axis] << " m in " << t
+                  << " s, sideways " << s[1 - axis] - offset << " m\n";
         EXPECT_GT(s[axis], 17.0) << "alpha " << alpha << " axis " << axis << " offset " << offset;
         EXPECT_LT(std::abs(s[1 - axis] - offset), 10.0);  // never pushed into a side wall
       }

@@ -21,7 +21,8 @@ void Visit(V& v, learners::CuriosityParams& p) {
 class Curiosity final : public ControllerConfigOf<learners::CuriosityParams> {
  public:
   using ConfigOf::ConfigOf;
-  std::unique_ptr<learners::Controller> MakeController(int n, int m, const ModelConfig* model, Rng& rng) const override {
+  std::unique_ptr<learners::Controller> MakeController(int n, int m, const ModelConfig* model,
+                                                       Rng& rng) const override {
     learners::CuriosityParams p = params;
     p.n = n;
     p.m = m;

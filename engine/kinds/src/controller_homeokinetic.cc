@@ -1,4 +1,5 @@
-// controller.kind = "homeokinetic": homeokinesis, y = tanh(C·x + h), C and h descend the time-loop error (thesis Ch. 3; corrected rules in docs/equations.md).
+// controller.kind = "homeokinetic": homeokinesis, y = tanh(C·x + h), C and h descend the time-loop error (thesis Ch. 3;
+// corrected rules in docs/equations.md).
 
 #include "homeo/kinds/registry.h"
 #include "homeo/learners/homeokinetic.h"
@@ -12,8 +13,7 @@ void Visit(V& v, learners::HomeokineticParams& p) {
   v.Bool("learn_bias", p.learn_bias, "learn the controller bias h");
   v.Real("c_init", p.c_init, -10, 10, "", "initial controller matrix C_0 = c_init·I (m×n)");
   v.Real("h_init", p.h_init, -10, 10, "", "initial controller bias h_0 = h_init·1");
-  v.Real("pinv_lambda", p.pinv_lambda, 0, 1, "",
-         "λ added to L·Lᵀ in the pseudo-inverse L⁺ = Lᵀ(L·Lᵀ + λI)⁻¹");
+  v.Real("pinv_lambda", p.pinv_lambda, 0, 1, "", "λ added to L·Lᵀ in the pseudo-inverse L⁺ = Lᵀ(L·Lᵀ + λI)⁻¹");
   v.Real("clip", p.clip_c, 0, 100, "", "each element of ΔC and Δh is clipped to ±clip per step (0: off)");
   v.Bool("log_error", p.log_error, "logarithmic error: scale the controller update by 0.1/(ηᵀη + 0.001)");
 }
@@ -21,7 +21,8 @@ void Visit(V& v, learners::HomeokineticParams& p) {
 class Homeokinetic final : public ControllerConfigOf<learners::HomeokineticParams> {
  public:
   using ConfigOf::ConfigOf;
-  std::unique_ptr<learners::Controller> MakeController(int n, int m, const ModelConfig* model, Rng& rng) const override {
+  std::unique_ptr<learners::Controller> MakeController(int n, int m, const ModelConfig* model,
+                                                       Rng& rng) const override {
     learners::HomeokineticParams p = params;
     p.n = n;
     p.m = m;

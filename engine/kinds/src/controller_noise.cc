@@ -16,7 +16,8 @@ void Visit(V& v, learners::ColouredNoiseParams& p) {
 class Noise final : public ControllerConfigOf<learners::ColouredNoiseParams> {
  public:
   using ConfigOf::ConfigOf;
-  std::unique_ptr<learners::Controller> MakeController(int n, int m, const ModelConfig* /*model*/, Rng& rng) const override {
+  std::unique_ptr<learners::Controller> MakeController(int n, int m, const ModelConfig* /*model*/,
+                                                       Rng& rng) const override {
     learners::ColouredNoiseParams p = params;
     p.n = n;
     p.m = m;

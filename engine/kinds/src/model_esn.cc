@@ -15,7 +15,8 @@ void Visit(V& v, learners::EsnModelParams& p) {
   v.Real("eps_a", p.eps_a, 0, 100, "", "learning rate of the output weights W^xo, W^yo, W^so and bias b");
   v.Real("a_init", p.a_init, -10, 10, "", "initial W^yo = a_init·I; W^xo, W^so, b start at 0");
   v.Real("clip", p.clip, 0, 100, "", "each element of an output-weight update is clipped to ±clip per step (0: off)");
-  v.Bool("rls_readout", p.rls_readout, "learn the output weights by RLS instead of gradient descent (eps_a, clip unused)");
+  v.Bool("rls_readout", p.rls_readout,
+         "learn the output weights by RLS instead of gradient descent (eps_a, clip unused)");
   v.Real("forgetting", p.forgetting, 1e-3, 1, "", "RLS readout: forgetting factor λ");
   v.Real("delta", p.delta, 1e-9, 1e6, "", "RLS readout: P_0 = I/δ");
 }
@@ -30,6 +31,8 @@ class Esn final : public ModelConfigOf<learners::EsnModelParams> {
 
 }  // namespace
 
-ModelKind EsnModelKind() { return MakeKind<ModelKind, Esn>("model", "esn", [](auto& v, auto& p) { Visit(v, p); }); }
+ModelKind EsnModelKind() {
+  return MakeKind<ModelKind, Esn>("model", "esn", [](auto& v, auto& p) { Visit(v, p); });
+}
 
 }  // namespace homeo::engine::kinds

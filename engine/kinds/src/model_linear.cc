@@ -26,6 +26,8 @@ class Linear final : public ModelConfigOf<learners::LinearModelParams> {
 
 }  // namespace
 
-ModelKind LinearModelKind() { return MakeKind<ModelKind, Linear>("model", "linear", [](auto& v, auto& p) { Visit(v, p); }); }
+ModelKind LinearModelKind() {
+  return MakeKind<ModelKind, Linear>("model", "linear", [](auto& v, auto& p) { Visit(v, p); });
+}
 
 }  // namespace homeo::engine::kinds

@@ -24,6 +24,8 @@ class Lwr final : public ModelConfigOf<learners::LwrModelParams> {
 
 }  // namespace
 
-ModelKind LwrModelKind() { return MakeKind<ModelKind, Lwr>("model", "lwr", [](auto& v, auto& p) { Visit(v, p); }); }
+ModelKind LwrModelKind() {
+  return MakeKind<ModelKind, Lwr>("model", "lwr", [](auto& v, auto& p) { Visit(v, p); });
+}
 
 }  // namespace homeo::engine::kinds

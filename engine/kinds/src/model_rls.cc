@@ -23,6 +23,8 @@ class Rls final : public ModelConfigOf<learners::RlsModelParams> {
 
 }  // namespace
 
-ModelKind RlsModelKind() { return MakeKind<ModelKind, Rls>("model", "rls", [](auto& v, auto& p) { Visit(v, p); }); }
+ModelKind RlsModelKind() {
+  return MakeKind<ModelKind, Rls>("model", "rls", [](auto& v, auto& p) { Visit(v, p); });
+}
 
 }  // namespace homeo::engine::kinds

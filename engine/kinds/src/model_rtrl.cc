@@ -26,6 +26,8 @@ class Rtrl final : public ModelConfigOf<learners::RtrlModelParams> {
 
 }  // namespace
 
-ModelKind RtrlModelKind() { return MakeKind<ModelKind, Rtrl>("model", "rtrl", [](auto& v, auto& p) { Visit(v, p); }); }
+ModelKind RtrlModelKind() {
+  return MakeKind<ModelKind, Rtrl>("model", "rtrl", [](auto& v, auto& p) { Visit(v, p); });
+}
 
 }  // namespace homeo::engine::kinds

@@ -126,9 +126,7 @@ std::vector<std::shared_ptr<const RobotKind>> RobotKinds() { return Robots().All
 std::vector<std::shared_ptr<const ControllerKind>> ControllerKinds() { return Controllers().All(); }
 std::vector<std::shared_ptr<const ModelKind>> ModelKinds() { return Models().All(); }
 std::shared_ptr<const RobotKind> FindRobotKind(const std::string& name) { return Robots().Find(name); }
-std::shared_ptr<const ControllerKind> FindControllerKind(const std::string& name) {
-  return Controllers().Find(name);
-}
+std::shared_ptr<const ControllerKind> FindControllerKind(const std::string& name) { return Controllers().Find(name); }
 std::shared_ptr<const ModelKind> FindModelKind(const std::string& name) { return Models().Find(name); }
 std::uint64_t RegistryGeneration() { return g_generation.load(); }
 KindRegistration RegisterRobotKind(RobotKind kind) { return Robots().Add(std::move(kind)); }

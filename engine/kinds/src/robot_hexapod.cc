@@ -32,10 +32,12 @@ void Visit(V& v, robots::HexapodParams& p) {
   v.Real("tarsus_damping", p.tarsus_damping, 0, 0.015, "N·m·s/rad",
          "passive tarsus damping (explicit torque: larger values are unstable for the light tarsus)");
   v.Real("tarsus_limit", p.tarsus_limit, 0.05, 2.5, "rad", "tarsus range ± (hard stops)");
-  v.Real("gravity", p.gravity, 0, 100, "m/s²", "gravitational acceleration (6 as in the reference simulation, docs/robots.md)");
+  v.Real("gravity", p.gravity, 0, 100, "m/s²",
+         "gravitational acceleration (6 as in the reference simulation, docs/robots.md)");
   v.Int("substeps", p.substeps, 1, 20, "", "physics steps per 0.01 s control step (2: control every 2nd step)");
   v.Real("sensor_noise", p.sensor_noise, 0, 1, "", "amplitude of uniform noise added to every sensor");
-  v.Bool("hang", p.hang, "hold the trunk fixed in the air, feet 0.3 m above the ground (scaffolding, thesis Sec 3.2.5)");
+  v.Bool("hang", p.hang,
+         "hold the trunk fixed in the air, feet 0.3 m above the ground (scaffolding, thesis Sec 3.2.5)");
   v.Real("x0", p.x0, -200, 200, "m", "start position x of the trunk centre");
   v.Real("y0", p.y0, -200, 200, "m", "start position y of the trunk centre");
   v.Real("yaw0", p.yaw0, -3.141592653589793, 3.141592653589793, "rad", "start heading (0: forward along +x)");
@@ -62,7 +64,9 @@ class Hexapod final : public RobotConfigOf<robots::HexapodParams> {
 
 RobotKind HexapodRobotKind() {
   auto k = MakeKind<RobotKind, Hexapod>("robot", "hexapod", [](auto& v, auto& p) { Visit(v, p); });
-  k.plot = TrajectoryPlotDef{"pose[0]", {"pose[1]"}, true,
+  k.plot = TrajectoryPlotDef{"pose[0]",
+                             {"pose[1]"},
+                             true,
                              "hexapod: path over the arena with the visited coverage cells (thesis Fig 4.3)",
                              {"robot.terrain.difficulty"}};
   return k;

@@ -70,8 +70,8 @@ class Pendulum final : public RobotConfigOf<robots::PendulumParams> {
 
 RobotKind PendulumRobotKind() {
   auto k = MakeKind<RobotKind, Pendulum>("robot", "pendulum", [](auto& v, auto& p) { Visit(v, p); });
-  k.plot = TrajectoryPlotDef{"world/theta", {"world/omega"}, false,
-                             "Pendulum: the visited state space (θ, ω) (thesis Fig 3.6)", {}};
+  k.plot = TrajectoryPlotDef{
+      "world/theta", {"world/omega"}, false, "Pendulum: the visited state space (θ, ω) (thesis Fig 3.6)", {}};
   return k;
 }
 

@@ -31,9 +31,7 @@ class Rover final : public RobotConfigOf<robots::RoverParams> {
   std::unique_ptr<robots::World> MakeWorld(Rng& rng) const override {
     return std::make_unique<robots::RoverWorld>(params, rng);
   }
-  std::vector<MetricDef> Metrics() const override {
-    return {PlanarMetrics(*Coverage())};
-  }
+  std::vector<MetricDef> Metrics() const override { return {PlanarMetrics(*Coverage())}; }
   std::optional<CoverageGrid> Coverage() const override {
     return ArenaGrid(params.terrain, robots::RoverWorld::Diameter(params));
   }
@@ -43,7 +41,9 @@ class Rover final : public RobotConfigOf<robots::RoverParams> {
 
 RobotKind RoverRobotKind() {
   auto k = MakeKind<RobotKind, Rover>("robot", "rover", [](auto& v, auto& p) { Visit(v, p); });
-  k.plot = TrajectoryPlotDef{"pose[0]", {"pose[1]"}, true,
+  k.plot = TrajectoryPlotDef{"pose[0]",
+                             {"pose[1]"},
+                             true,
                              "rover: path over the arena with the visited coverage cells (thesis Fig 4.3)",
                              {"robot.terrain.difficulty"}};
   return k;

@@ -16,7 +16,8 @@ void Visit(V& v, robots::SphereParams& p) {
   v.Real("travel", p.travel, 0.01, 0.35, "", "slider range ±travel·diameter (hard stops at 1.3× that)");
   v.Real("kp", p.kp, 0, 1e4, "N/m", "servo force = kp·(e + ki·∫e + kd·ė), limited to ±kp N");
   v.Real("ki", p.ki, 0, 1e3, "1/s",
-         "servo integral gain, relative to kp (0.005: kp·ki = 0.5 N/(m·s), the reference simulator's KI, docs/robots.md; at 0.5 the "
+         "servo integral gain, relative to kp (0.005: kp·ki = 0.5 N/(m·s), the reference simulator's KI, "
+         "docs/robots.md; at 0.5 the "
          "integral cancels the masses' sag and a resting sphere rolls off on its own)");
   v.Real("kd", p.kd, 0, 1e3, "s", "servo derivative gain, relative to kp");
   v.Real("max_slider_speed", p.max_slider_speed, 0.01, 100, "m/s", "servo speed limit");
@@ -31,8 +32,7 @@ class Sphere final : public RobotConfigOf<robots::SphereParams> {
     return std::make_unique<robots::SphereWorld>(params, rng);
   }
   std::vector<MetricDef> Metrics() const override {
-    return {PlanarMetrics(*Coverage()),
-            MeanOfState("axis1_rate", "world/axis_rate", "w1", true),
+    return {PlanarMetrics(*Coverage()), MeanOfState("axis1_rate", "world/axis_rate", "w1", true),
             MeanOfState("axis2_rate", "world/axis_rate", "w2", true),
             MeanOfState("axis3_rate", "world/axis_rate", "w3", true)};
   }
@@ -45,7 +45,9 @@ class Sphere final : public RobotConfigOf<robots::SphereParams> {
 
 RobotKind SphereRobotKind() {
   auto k = MakeKind<RobotKind, Sphere>("robot", "sphere", [](auto& v, auto& p) { Visit(v, p); });
-  k.plot = TrajectoryPlotDef{"pose[0]", {"pose[1]"}, true,
+  k.plot = TrajectoryPlotDef{"pose[0]",
+                             {"pose[1]"},
+                             true,
                              "sphere: path over the arena with the visited coverage cells (thesis Fig 4.3)",
                              {"robot.terrain.difficulty"}};
   return k;

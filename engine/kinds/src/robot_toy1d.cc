@@ -39,8 +39,11 @@ class Toy1d final : public RobotConfigOf<robots::Toy1dParams> {
 
 RobotKind Toy1dRobotKind() {
   auto k = MakeKind<RobotKind, Toy1d>("robot", "toy1d", [](auto& v, auto& p) { Visit(v, p); });
-  k.plot = TrajectoryPlotDef{"t", {"x[0]", "controller/C[0,0]", "controller/h[0,0]"}, false,
-                             "Toy system: sensor x, controller c and h over time (thesis Fig 3.2)", {}};
+  k.plot = TrajectoryPlotDef{"t",
+                             {"x[0]", "controller/C[0,0]", "controller/h[0,0]"},
+                             false,
+                             "Toy system: sensor x, controller c and h over time (thesis Fig 3.2)",
+                             {}};
   return k;
 }
 

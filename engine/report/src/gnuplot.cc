@@ -15,9 +15,12 @@ namespace homeo::engine {
 std::string GnuplotQuote(const std::string& s) {
   std::string o = "'";
   for (char c : s) {
-    if (c == '\'') o += "''";
-    else if (c == '\n' || c == '\r') o += ' ';
-    else o += c;
+    if (c == '\'')
+      o += "''";
+    else if (c == '\n' || c == '\r')
+      o += ' ';
+    else
+      o += c;
   }
   return o + "'";
 }
@@ -25,8 +28,8 @@ std::string GnuplotQuote(const std::string& s) {
 /// Runs `program args...` in `cwd` (empty: here) and returns its exit code (127: not found,
 /// 128: killed). Its stdout goes to `*out` (discarded if null), its stderr to `err` (discarded if
 /// empty).
-int RunProgram(const std::string& program, const std::vector<std::string>& args, const fs::path& cwd,
-               std::string* out, const fs::path& err) {
+int RunProgram(const std::string& program, const std::vector<std::string>& args, const fs::path& cwd, std::string* out,
+               const fs::path& err) {
   int fd[2] = {-1, -1};
   if (out && pipe(fd) != 0) return 126;
   std::vector<char*> argv{const_cast<char*>(program.c_str())};
@@ -63,10 +66,12 @@ int RunProgram(const std::string& program, const std::vector<std::string>& args,
 std::string RunGnuplot(const std::string& gnuplot, const fs::path& dir, const std::string& script) {
   const fs::path cwd = fs::absolute(dir), err = cwd / (script + ".log");
   const int code = RunProgram(gnuplot, {script}, cwd, nullptr, err);
-  if (code == 127) return "gnuplot not found (\"" + gnuplot + "\"; Debian package gnuplot-nox, installed by scripts/setup)";
+  if (code == 127)
+    return "gnuplot not found (\"" + gnuplot + "\"; Debian package gnuplot-nox, installed by scripts/setup)";
   if (code != 0) {
     std::ifstream in(err);
-    return "gnuplot failed on " + script + ": " + std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    return "gnuplot failed on " + script + ": " +
+           std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   }
   fs::remove(err);
   return "";

@@ -17,9 +17,6 @@ namespace fs = std::filesystem;
 namespace homeo::engine {
 namespace {
 
-
-
-
 std::string CellJson(const Cell& c) {
   if (c.kind == data::CellKind::kNull) return "null";
   if (c.kind == data::CellKind::kInteger || c.kind == data::CellKind::kReal) return c.text;
@@ -33,14 +30,14 @@ std::string ObjectJson(const std::vector<std::string>& names, const std::vector<
   return out + "}";
 }
 
-
 const char* SenseName(int sense) { return sense > 0 ? "max" : "min"; }
 
 /// "model.kind = esn, robot.terrain.difficulty = 0.5" (or "all" without --by).
 std::string GroupLabel(const std::vector<std::string>& by, const std::vector<Cell>& cells) {
   if (by.empty()) return "all points";
   std::vector<std::string> parts;
-  for (std::size_t i = 0; i < by.size(); ++i) parts.push_back(by[i] + " = " + (cells[i].kind == data::CellKind::kNull ? "NULL" : cells[i].text));
+  for (std::size_t i = 0; i < by.size(); ++i)
+    parts.push_back(by[i] + " = " + (cells[i].kind == data::CellKind::kNull ? "NULL" : cells[i].text));
   return Join(parts);
 }
 
@@ -53,7 +50,8 @@ void CheckSqlCondition(const std::string& where) {
     if (c == '\'' || c == '"' || c == '`' || c == '[') {
       const char close = c == '[' ? ']' : c;
       const std::size_t end = where.find(close, i + 1);  // '' and "" inside just reopen
-      if (end == std::string::npos) throw data::QueryError("condition \"" + where + "\": unterminated " + std::string(1, c));
+      if (end == std::string::npos)
+        throw data::QueryError("condition \"" + where + "\": unterminated " + std::string(1, c));
       i = end;
     } else if (c == '-' && i + 1 < where.size() && where[i + 1] == '-') {
       throw data::QueryError("condition \"" + where + "\": no comments in a condition");
@@ -104,7 +102,8 @@ ParetoResult ComputePareto(data::ResultsDb& db, const ParetoRequest& request) {
   for (const auto* list : {&req.by, &req.over})
     for (const auto& p : *list) {
       check(p, params, "a parameter", "parameters");
-      if (!seen.insert(p).second) throw data::QueryError("\"" + p + "\" is given twice in --by, --over or the objectives");
+      if (!seen.insert(p).second)
+        throw data::QueryError("\"" + p + "\" is given twice in --by, --over or the objectives");
     }
 
   // One query: every parameter (to find what varies), then the objectives.
@@ -119,9 +118,7 @@ ParetoResult ComputePareto(data::ResultsDb& db, const ParetoRequest& request) {
   auto col = [&](const std::string& p) {
     return static_cast<std::size_t>(std::find(params.begin(), params.end(), p) - params.begin());
   };
-  auto cell = [&](std::size_t row, std::size_t c) {
-    return Cell{t.rows[row][c].value_or(""), t.kinds[row][c]};
-  };
+  auto cell = [&](std::size_t row, std::size_t c) { return Cell{t.rows[row][c].value_or(""), t.kinds[row][c]}; };
   // Only trials with a value of every objective enter the analysis; the others are counted.
   const std::size_t nobj = req.objectives.size();
   std::vector<std::size_t> rows;
@@ -134,8 +131,10 @@ ParetoResult ComputePareto(data::ResultsDb& db, const ParetoRequest& request) {
                                *t.rows[r][c] + "\" (trial row " + std::to_string(r + 1) + ")");
       complete = complete && t.kinds[r][c] != data::CellKind::kNull;
     }
-    if (complete) rows.push_back(r);
-    else ++res.left_out_trials;
+    if (complete)
+      rows.push_back(r);
+    else
+      ++res.left_out_trials;
   }
   if (req.over.empty()) {
     for (const auto& p : params) {
@@ -319,7 +318,9 @@ void PrintPareto(const ParetoResult& r, const std::string& format, std::ostream&
   auto add_rows = [&](const ParetoGroup& g, data::ResultsDb::Table& tab) {
     for (const auto& p : g.points) {
       std::vector<std::optional<std::string>> row;
-      auto push = [&](const Cell& c) { row.push_back(c.kind == data::CellKind::kNull ? std::nullopt : std::optional<std::string>(c.text)); };
+      auto push = [&](const Cell& c) {
+        row.push_back(c.kind == data::CellKind::kNull ? std::nullopt : std::optional<std::string>(c.text));
+      };
       if (csv)
         for (const auto& c : g.by) push(c);
       for (const auto& c : p.over) push(c);
@@ -344,7 +345,8 @@ void PrintPareto(const ParetoResult& r, const std::string& format, std::ostream&
   std::string ref;
   for (std::size_t k = 0; k < req.reference.size(); ++k)
     ref += (k ? ", " : "") + req.objectives[k].name + " " + ShortNumber(req.reference[k], 6);
-  const std::string ref_note = r.derived_reference ? " (derived: 10 % of the range beyond the worst point; --ref sets it)" : "";
+  const std::string ref_note =
+      r.derived_reference ? " (derived: 10 % of the range beyond the worst point; --ref sets it)" : "";
   if (csv) {
     for (const auto& g : r.groups) add_rows(g, t);
     PrintTable(t, "csv", out);
@@ -354,8 +356,9 @@ void PrintPareto(const ParetoResult& r, const std::string& format, std::ostream&
   for (const auto& g : r.groups) points += g.points.size();
   std::vector<std::string> obj;
   for (const auto& o : req.objectives) obj.push_back(std::string(SenseName(o.sense)) + " " + o.name);
-  out << "pareto: " << Join(obj) << "; " << r.trials - r.left_out_trials << " done trials at " << points << (points == 1 ? " point" : " points")
-      << " in " << r.groups.size() << (r.groups.size() == 1 ? " group" : " groups") << "\n";
+  out << "pareto: " << Join(obj) << "; " << r.trials - r.left_out_trials << " done trials at " << points
+      << (points == 1 ? " point" : " points") << " in " << r.groups.size()
+      << (r.groups.size() == 1 ? " group" : " groups") << "\n";
   out << "over: " << (req.over.empty() ? "(nothing varies)" : Join(req.over)) << "\n";
   if (!req.by.empty()) out << "by: " << Join(req.by) << "\n";
   if (r.left_out_trials)
@@ -365,8 +368,9 @@ void PrintPareto(const ParetoResult& r, const std::string& format, std::ostream&
     out << "note: " << r.beyond_reference << " of " << points << " points are not better than the reference in every "
         << "objective and add no hypervolume\n";
   for (const auto& g : r.groups) {
-    out << "\n" << GroupLabel(req.by, g.by) << ": " << g.points.size() << (g.points.size() == 1 ? " point, " : " points, ") << g.front
-        << " on the front, hypervolume " << ShortNumber(g.hypervolume, 6) << "\n";
+    out << "\n"
+        << GroupLabel(req.by, g.by) << ": " << g.points.size() << (g.points.size() == 1 ? " point, " : " points, ")
+        << g.front << " on the front, hypervolume " << ShortNumber(g.hypervolume, 6) << "\n";
     data::ResultsDb::Table tab;
     tab.columns = t.columns;
     add_rows(g, tab);
@@ -383,8 +387,9 @@ ParetoResult ComputeParetoOf(RunDir& dir, ParetoRequest request) {
   }
   ParetoResult r = ComputePareto(dir.db(), request);
   if (r.groups.empty())
-    throw ParetoError("pareto: no done trial has a value of every objective" +
-                      (r.trials ? "" : " (no done trials" + std::string(request.where.empty() ? "" : " match --where") + ")"));
+    throw ParetoError(
+        "pareto: no done trial has a value of every objective" +
+        (r.trials ? "" : " (no done trials" + std::string(request.where.empty() ? "" : " match --where") + ")"));
   return r;
 }
 

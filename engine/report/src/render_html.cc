@@ -10,12 +10,23 @@ std::string HtmlEscape(const std::string& s) {
   std::string o;
   for (char c : s) {
     switch (c) {
-      case '&': o += "&amp;"; break;
-      case '<': o += "&lt;"; break;
-      case '>': o += "&gt;"; break;
-      case '"': o += "&quot;"; break;
-      case '\'': o += "&#39;"; break;
-      default: o += c;
+      case '&':
+        o += "&amp;";
+        break;
+      case '<':
+        o += "&lt;";
+        break;
+      case '>':
+        o += "&gt;";
+        break;
+      case '"':
+        o += "&quot;";
+        break;
+      case '\'':
+        o += "&#39;";
+        break;
+      default:
+        o += c;
     }
   }
   return o;
@@ -42,7 +53,8 @@ std::string RenderHtml(const ReportDocument& doc) {
   h << "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>" << HtmlEscape(doc.title)
     << " — homeo report</title>\n<style>\n"
        "body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}\n"
-       "table{border-collapse:collapse;margin:1em 0;font-size:90%}th,td{border:1px solid #ccc;padding:2px 6px;text-align:left}\n"
+       "table{border-collapse:collapse;margin:1em 0;font-size:90%}th,td{border:1px solid #ccc;padding:2px "
+       "6px;text-align:left}\n"
        "th{background:#f0f0f0}figure{margin:1.5em 0}img{max-width:100%;border:1px solid #ddd}\n"
        "figcaption{font-size:90%;color:#444}.error{color:#a00}pre{background:#f7f7f7;padding:1em;overflow:auto}\n"
        "footer{margin-top:3em;font-size:85%;color:#555;border-top:1px solid #ccc}#broken{display:none;color:#a00}\n"
@@ -50,7 +62,8 @@ std::string RenderHtml(const ReportDocument& doc) {
   h << "<h1>" << HtmlEscape(doc.title) << "</h1>\n";
   h << "<p id=\"broken\">Some plots did not load.</p>\n";
   if (!doc.description.empty()) h << "<p>" << HtmlEscape(doc.description) << "</p>\n";
-  h << "<section id=\"trials\">\n<h2>Trials</h2>\n<table><tr><th>trials</th><th>done</th><th>failed</th><th>pending</th></tr>"
+  h << "<section "
+       "id=\"trials\">\n<h2>Trials</h2>\n<table><tr><th>trials</th><th>done</th><th>failed</th><th>pending</th></tr>"
     << "<tr><td>" << doc.trials << "</td><td>" << doc.done << "</td><td>" << doc.failed << "</td><td>" << doc.pending
     << "</td></tr></table>\n<p>Each trial: " << doc.duration << " s simulated, the first " << doc.warmup
     << " s excluded from the metrics; " << doc.repetitions << " repetitions per parameter point.</p>\n</section>\n";
@@ -83,7 +96,8 @@ std::string RenderHtml(const ReportDocument& doc) {
   // warning if any did not: what a reader sees and what the browser test checks.
   h << "<script>\nwindow.addEventListener('load', function () {\n"
        "  var imgs = document.images, ok = 0, bad = 0;\n"
-       "  for (var i = 0; i < imgs.length; i++) { if (imgs[i].complete && imgs[i].naturalWidth > 0) ok++; else bad++; }\n"
+       "  for (var i = 0; i < imgs.length; i++) { if (imgs[i].complete && imgs[i].naturalWidth > 0) ok++; else bad++; "
+       "}\n"
        "  document.body.setAttribute('data-images-loaded', ok);\n"
        "  document.body.setAttribute('data-images-broken', bad);\n"
        "  if (bad) document.getElementById('broken').style.display = 'block';\n"

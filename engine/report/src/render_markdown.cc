@@ -10,12 +10,18 @@ namespace homeo::engine {
 std::string MarkdownEscape(const std::string& s) {
   std::string o;
   for (char c : s) {
-    if (c == '|' || c == '[' || c == ']' || c == '*' || c == '_' || c == '`') o += std::string("\\") + c;
-    else if (c == '&') o += "&amp;";
-    else if (c == '<') o += "&lt;";
-    else if (c == '>') o += "&gt;";
-    else if (c == '\n') o += ' ';
-    else o += c;
+    if (c == '|' || c == '[' || c == ']' || c == '*' || c == '_' || c == '`')
+      o += std::string("\\") + c;
+    else if (c == '&')
+      o += "&amp;";
+    else if (c == '<')
+      o += "&lt;";
+    else if (c == '>')
+      o += "&gt;";
+    else if (c == '\n')
+      o += ' ';
+    else
+      o += c;
   }
   return o;
 }
@@ -44,8 +50,8 @@ std::string RenderMarkdown(const ReportDocument& doc) {
   if (!doc.description.empty()) md << Md(doc.description) << "\n\n";
   md << "## Trials\n\n| trials | done | failed | pending |\n|---|---|---|---|\n| " << doc.trials << " | " << doc.done
      << " | " << doc.failed << " | " << doc.pending << " |\n\n";
-  md << "Each trial: " << doc.duration << " s simulated, the first " << doc.warmup
-     << " s excluded from the metrics; " << doc.repetitions << " repetitions per parameter point.\n\n";
+  md << "Each trial: " << doc.duration << " s simulated, the first " << doc.warmup << " s excluded from the metrics; "
+     << doc.repetitions << " repetitions per parameter point.\n\n";
   md << "## Plots\n\n";
   for (std::size_t i = 0; i < doc.figures.size(); ++i) {
     const auto& f = doc.figures[i];
@@ -64,7 +70,8 @@ std::string RenderMarkdown(const ReportDocument& doc) {
   const std::size_t n = doc.points.rows.size(), shown = doc.points_shown;
   md << "## Parameter points\n\n";
   md << n << " points (mean ± 95 % confidence interval over the done repetitions)"
-     << (shown < n ? "; the first " + std::to_string(shown) + " shown" : "") << "; all in [points.csv](points.csv).\n\n";
+     << (shown < n ? "; the first " + std::to_string(shown) + " shown" : "")
+     << "; all in [points.csv](points.csv).\n\n";
   Table(md, doc.points, shown);
   md << "\n## Provenance\n\n";
   for (const auto& [k, v] : doc.provenance) md << "- " << k << ": " << Md(v) << "\n";

@@ -43,11 +43,11 @@ struct Figure {
   std::string title, caption;
   std::vector<std::string> panels;  ///< SVG file names (relative to the plots directory)
   std::vector<std::string> panel_titles;
-  std::string data, script;         ///< file names in the plots directory
-  std::string error;                ///< why it could not be drawn (then no panels)
-  bool declared = false;            ///< from the spec (its failure is the user's input)
-  bool no_data = false;             ///< the error is only that there is nothing to draw yet
-  DocTable table;                   ///< an optional table under the figure
+  std::string data, script;  ///< file names in the plots directory
+  std::string error;         ///< why it could not be drawn (then no panels)
+  bool declared = false;     ///< from the spec (its failure is the user's input)
+  bool no_data = false;      ///< the error is only that there is nothing to draw yet
+  DocTable table;            ///< an optional table under the figure
 };
 
 std::string Num(double v) { return JsonNumber(v); }
@@ -57,10 +57,6 @@ class NoData : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
-
-
-
-
 
 std::string Slug(const std::string& s) {
   std::string o;
@@ -161,7 +157,8 @@ Axis MakeAxis(const Table& t, int c, bool sort_numeric = false) {
 std::string Tics(const Axis& a, const char* axis) {
   if (a.numeric) return "";
   std::string s = std::string("set ") + axis + "tics (";
-  for (std::size_t i = 0; i < a.labels.size(); ++i) s += (i ? ", " : "") + GnuplotQuote(a.labels[i]) + " " + std::to_string(i);
+  for (std::size_t i = 0; i < a.labels.size(); ++i)
+    s += (i ? ", " : "") + GnuplotQuote(a.labels[i]) + " " + std::to_string(i);
   return s + ")\n";
 }
 
@@ -183,14 +180,19 @@ class Drawer {
     Figure f;
     f.declared = false;
     f.title = p.title.empty() ? DefaultTitle(p) : p.title;
-    base_ = (number < 10 ? "0" : "") + std::to_string(number) + "-" + p.kind + "-" + Slug(p.y[0] + (p.z.empty() ? "" : "-" + p.z));
+    base_ = (number < 10 ? "0" : "") + std::to_string(number) + "-" + p.kind + "-" +
+            Slug(p.y[0] + (p.z.empty() ? "" : "-" + p.z));
     f.data = base_ + ".dat";
     f.script = base_ + ".gp";
     try {
-      if (p.kind == "line" || p.kind == "scatter") Line(p, f);
-      else if (p.kind == "pareto") Pareto(p, f);
-      else if (p.kind == "heatmap") Heatmap(p, f);
-      else Path(p, f);
+      if (p.kind == "line" || p.kind == "scatter")
+        Line(p, f);
+      else if (p.kind == "pareto")
+        Pareto(p, f);
+      else if (p.kind == "heatmap")
+        Heatmap(p, f);
+      else
+        Path(p, f);
     } catch (const NoData& e) {
       f.error = e.what();
       f.no_data = true;
@@ -290,22 +292,31 @@ class Drawer {
       dat << "\n\n";
       values += rows.size();
       const std::string title = groups.labels[g].empty() ? (scatter ? "trials" : p.aggregate) : groups.labels[g];
-      const std::string style = scatter ? "using 1:2 with points pt 7 ps 0.7"
+      const std::string style = scatter                 ? "using 1:2 with points pt 7 ps 0.7"
                                 : p.aggregate == "none" ? "using 1:2 with points pt 7 ps 0.6"
                                                         : "using 1:2:3 with yerrorlines pt 7 ps 0.6";
-      plot += (plot.empty() ? "plot " : ", \\\n     ") + GnuplotQuote(f.data) + " index " + std::to_string(blocks) + " " + style +
-              " title " + GnuplotQuote(title);
+      plot += (plot.empty() ? "plot " : ", \\\n     ") + GnuplotQuote(f.data) + " index " + std::to_string(blocks) +
+              " " + style + " title " + GnuplotQuote(title);
       ++blocks;
     }
     if (!values) throw NoData("no done trial has a value of " + p.y[0] + (scatter ? " and " + p.x : ""));
     Write(f.data, dat.str());
     const std::string svg = base_ + ".svg";
     const bool categorical = !scatter && !ax.numeric;
-    Write(f.script, Header(p, svg, f.title) + (categorical ? Tics(ax, "x") + "set xrange [-0.5:" + std::to_string(ax.labels.size() - 0.5) + "]\n" : "") + plot + "\n");
+    Write(
+        f.script,
+        Header(p, svg, f.title) +
+            (categorical ? Tics(ax, "x") + "set xrange [-0.5:" + std::to_string(ax.labels.size() - 0.5) + "]\n" : "") +
+            plot + "\n");
     f.panels.push_back(svg);
-    f.caption = std::string(scatter ? (p.aggregate == "none" ? "one point per trial" : "one point per parameter point (" + p.aggregate + " of its repetitions)")
-                                    : p.aggregate == "none" ? "every trial" : p.aggregate + " over the done trials at each x (error bars: 95 % confidence interval of the mean)") +
-                "; " + std::to_string(t.rows.size()) + " done trials" + (p.where.empty() ? "" : " where " + p.where) + ".";
+    f.caption =
+        std::string(
+            scatter ? (p.aggregate == "none" ? "one point per trial"
+                                             : "one point per parameter point (" + p.aggregate + " of its repetitions)")
+            : p.aggregate == "none"
+                ? "every trial"
+                : p.aggregate + " over the done trials at each x (error bars: 95 % confidence interval of the mean)") +
+        "; " + std::to_string(t.rows.size()) + " done trials" + (p.where.empty() ? "" : " where " + p.where) + ".";
   }
 
   void Pareto(const PlotSpec& p, Figure& f) {
@@ -333,7 +344,8 @@ class Drawer {
         if (pt.rank != 1) continue;
         front.push_back({pt.objective[0].mean, pt.objective[1].mean});
         std::vector<std::string> over;
-        for (std::size_t i = 0; i < r.request.over.size(); ++i) over.push_back(pt.over[i].kind == data::CellKind::kNull ? "-" : pt.over[i].text);
+        for (std::size_t i = 0; i < r.request.over.size(); ++i)
+          over.push_back(pt.over[i].kind == data::CellKind::kNull ? "-" : pt.over[i].text);
         const std::string xs = ShortNumber(pt.objective[0].mean, 4) + " ± " + ShortNumber(pt.objective[0].ci95, 4);
         const std::string ys = ShortNumber(pt.objective[1].mean, 4) + " ± " + ShortNumber(pt.objective[1].ci95, 4);
         f.table.rows.push_back({label, Join(over, ", "), xs, ys, std::to_string(pt.trials)});
@@ -352,11 +364,13 @@ class Drawer {
     const std::string svg = base_ + ".svg";
     Write(f.script, Header(p, svg, f.title) + plot + "\n");
     f.panels.push_back(svg);
-    std::string ref = p.x + " " + ShortNumber(r.request.reference[0], 4) + ", " + p.y[0] + " " + ShortNumber(r.request.reference[1], 4);
-    f.caption = "Each point: the mean of a parameter point's repetitions (over " + (hdr_over.empty() ? "nothing" : hdr_over) +
-                "); lines join each group's non-dominated points (" + p.x_sense + " " + p.x + ", " + p.y_sense + " " + p.y[0] +
-                "). HV: hypervolume against the reference point (" + ref + (r.derived_reference ? ", derived" : "") + "); " +
-                std::to_string(r.trials) + " done trials" + (p.where.empty() ? "" : " where " + p.where) + ".";
+    std::string ref = p.x + " " + ShortNumber(r.request.reference[0], 4) + ", " + p.y[0] + " " +
+                      ShortNumber(r.request.reference[1], 4);
+    f.caption = "Each point: the mean of a parameter point's repetitions (over " +
+                (hdr_over.empty() ? "nothing" : hdr_over) + "); lines join each group's non-dominated points (" +
+                p.x_sense + " " + p.x + ", " + p.y_sense + " " + p.y[0] +
+                "). HV: hypervolume against the reference point (" + ref + (r.derived_reference ? ", derived" : "") +
+                "); " + std::to_string(r.trials) + " done trials" + (p.where.empty() ? "" : " where " + p.where) + ".";
   }
 
   void Heatmap(const PlotSpec& p, Figure& f) {
@@ -372,7 +386,9 @@ class Drawer {
       const std::size_t g = groups.Of(GroupOf(t, r, p.group));
       if (cells.size() <= g) cells.resize(g + 1), sub.resize(g + 1);
       const auto z = NumberAt(t, r, zc);
-      if (!z || t.kinds[r][static_cast<std::size_t>(xc)] == data::CellKind::kNull || t.kinds[r][static_cast<std::size_t>(yc)] == data::CellKind::kNull) continue;
+      if (!z || t.kinds[r][static_cast<std::size_t>(xc)] == data::CellKind::kNull ||
+          t.kinds[r][static_cast<std::size_t>(yc)] == data::CellKind::kNull)
+        continue;
       cells[g][{TextAt(t, r, xc), TextAt(t, r, yc)}].push_back(*z);
       sub[g].rows.push_back(t.rows[r]);
       sub[g].kinds.push_back(t.kinds[r]);
@@ -386,24 +402,29 @@ class Drawer {
       for (std::size_t i = 0; i < ax.labels.size(); ++i) {
         for (std::size_t j = 0; j < ay.labels.size(); ++j) {
           auto it = cells[g].find({ax.labels[i], ay.labels[j]});
-          dat << i << "\t" << j << "\t" << (it == cells[g].end() ? "NaN" : Num(Aggregate(it->second, p.aggregate))) << "\n";
+          dat << i << "\t" << j << "\t" << (it == cells[g].end() ? "NaN" : Num(Aggregate(it->second, p.aggregate)))
+              << "\n";
         }
         dat << "\n";
       }
       dat << "\n";
-      const std::string svg = base_ + (groups.labels.size() > 1 ? "-" + std::to_string(f.panels.size() + 1) : "") + ".svg";
+      const std::string svg =
+          base_ + (groups.labels.size() > 1 ? "-" + std::to_string(f.panels.size() + 1) : "") + ".svg";
       const std::string title = groups.labels[g].empty() ? f.title : groups.labels[g];
       PlotSpec q = p;
       q.log_x = q.log_y = false;  // positions, not values
       std::string s = Header(q, svg, title, 560, 440);
       Axis cx = ax, cy = ay;
       cx.numeric = cy.numeric = false;
-      s += Tics(cx, "x") + Tics(cy, "y") + "set xrange [-0.5:" + std::to_string(ax.labels.size() - 0.5) + "]\nset yrange [-0.5:" +
-           std::to_string(ay.labels.size() - 0.5) + "]\nunset grid\nset cblabel " + GnuplotQuote(p.z) +
-           "\nset palette defined (0 '#fde725', 0.5 '#21918c', 1 '#440154')\nplot " + GnuplotQuote(f.data) + " index " +
-           std::to_string(f.panels.size()) + " using 1:2:(0.5):(0.5):3 with boxxyerror fs solid 1.0 noborder lc palette notitle, '' index " + std::to_string(f.panels.size()) +
+      s += Tics(cx, "x") + Tics(cy, "y") + "set xrange [-0.5:" + std::to_string(ax.labels.size() - 0.5) +
+           "]\nset yrange [-0.5:" + std::to_string(ay.labels.size() - 0.5) + "]\nunset grid\nset cblabel " +
+           GnuplotQuote(p.z) + "\nset palette defined (0 '#fde725', 0.5 '#21918c', 1 '#440154')\nplot " +
+           GnuplotQuote(f.data) + " index " + std::to_string(f.panels.size()) +
+           " using 1:2:(0.5):(0.5):3 with boxxyerror fs solid 1.0 noborder lc palette notitle, '' index " +
+           std::to_string(f.panels.size()) +
            " using 1:2:(sprintf('%.3g', $3)) with labels textcolor rgb 'white' notitle\n";
-      const std::string script = base_ + (groups.labels.size() > 1 ? "-" + std::to_string(f.panels.size() + 1) : "") + ".gp";
+      const std::string script =
+          base_ + (groups.labels.size() > 1 ? "-" + std::to_string(f.panels.size() + 1) : "") + ".gp";
       Write(script, s);
       scripts_.push_back(script);
       f.panels.push_back(svg);
@@ -436,7 +457,8 @@ class Drawer {
     try {
       raw = data::ReadDataset(file, name, &dims);
     } catch (const std::exception&) {
-      throw std::runtime_error("the trajectory " + fs::path(file).filename().string() + " has no dataset \"" + name + "\"");
+      throw std::runtime_error("the trajectory " + fs::path(file).filename().string() + " has no dataset \"" + name +
+                               "\"");
     }
     Series s;
     const std::string time = dims.size() == 3 ? "snapshot_t" : "t";
@@ -447,14 +469,19 @@ class Drawer {
     if (want == 2 && idx.size() == 1 && dims[2] == 1) idx.push_back(0);  // a column vector: "h[i]"
     if (idx.size() > want || (idx.size() < want && !(want == 1 && dims[1] == 1)))
       throw std::runtime_error("\"" + ref + "\": dataset " + name + " has " + std::to_string(dims.size()) +
-                               " dimensions; give " + (want == 2 ? "[row,column]" : want == 1 ? "[column]" : "no index"));
+                               " dimensions; give " +
+                               (want == 2   ? "[row,column]"
+                                : want == 1 ? "[column]"
+                                            : "no index"));
     if (dims.size() == 2) {
       stride = dims[1];
       offset = idx.empty() ? 0 : idx[0];
-      if (offset >= dims[1]) throw std::runtime_error("\"" + ref + "\": dataset " + name + " has " + std::to_string(dims[1]) + " columns");
+      if (offset >= dims[1])
+        throw std::runtime_error("\"" + ref + "\": dataset " + name + " has " + std::to_string(dims[1]) + " columns");
     } else if (dims.size() == 3) {
       if (idx[0] >= dims[1] || idx[1] >= dims[2])
-        throw std::runtime_error("\"" + ref + "\": dataset " + name + " is " + std::to_string(dims[1]) + " x " + std::to_string(dims[2]));
+        throw std::runtime_error("\"" + ref + "\": dataset " + name + " is " + std::to_string(dims[1]) + " x " +
+                                 std::to_string(dims[2]));
       stride = dims[1] * dims[2];
       offset = idx[0] * dims[2] + idx[1];
     }
@@ -497,7 +524,9 @@ class Drawer {
       if (p.cells) {
         const auto trial = FindTrial(key);
         const auto grid = trial ? trial->config.robot->Coverage() : std::nullopt;
-        if (!trial) throw std::runtime_error("cells: trial " + key + " is not in the plan of the run's study.toml (made by another homeo version?)");
+        if (!trial)
+          throw std::runtime_error("cells: trial " + key +
+                                   " is not in the plan of the run's study.toml (made by another homeo version?)");
         if (!grid) throw std::runtime_error("cells: trial " + key + " is not a mobile robot in the arena");
         if (p.x == "t") throw std::runtime_error("cells: x and y must be the robot's position (e.g. pose[0], pose[1])");
         const Series xs = ReadSeries(file, p.x), ys = ReadSeries(file, p.y[0]);
@@ -509,29 +538,34 @@ class Drawer {
         for (int ix = 0; ix < grid->cells; ++ix)
           for (int iy = 0; iy < grid->cells; ++iy)
             if (cov.Counts()[static_cast<std::size_t>(ix * grid->cells + iy)] > 0)
-              dat << Num(-grid->half + (ix + 0.5) * w) << "\t" << Num(-grid->half + (iy + 0.5) * w) << "\t" << Num(w / 2) << "\n";
+              dat << Num(-grid->half + (ix + 0.5) * w) << "\t" << Num(-grid->half + (iy + 0.5) * w) << "\t"
+                  << Num(w / 2) << "\n";
         dat << "0\t0\t0\n\n\n";  // keeps the block non-empty
         plot += GnuplotQuote(f.data) + " index " + std::to_string(block++) +
                 " using 1:2:3:3 with boxxyerror fs solid 0.3 noborder lc rgb '#4682b4' title " +
-                GnuplotQuote(std::to_string(cov.VisitedCells()) + " of " + std::to_string(cov.CellCount()) + " cells visited after the warm-up");
+                GnuplotQuote(std::to_string(cov.VisitedCells()) + " of " + std::to_string(cov.CellCount()) +
+                             " cells visited after the warm-up");
         extra = "set size ratio -1\nset xrange [" + Num(-grid->half) + ":" + Num(grid->half) + "]\nset yrange [" +
                 Num(-grid->half) + ":" + Num(grid->half) + "]\n";
       }
       for (const auto& yref : p.y) {
         const Series ys = ReadSeries(file, yref);
         Series xs;
-        if (p.x == "t") xs.v = ys.t;
-        else xs = ReadSeries(file, p.x);
+        if (p.x == "t")
+          xs.v = ys.t;
+        else
+          xs = ReadSeries(file, p.x);
         if (p.x != "t" && xs.v.size() != ys.v.size())
-          throw std::runtime_error(p.x + " and " + yref + " have different numbers of rows (" + std::to_string(xs.v.size()) +
-                                   ", " + std::to_string(ys.v.size()) + ")");
+          throw std::runtime_error(p.x + " and " + yref + " have different numbers of rows (" +
+                                   std::to_string(xs.v.size()) + ", " + std::to_string(ys.v.size()) + ")");
         const std::size_t n = std::min(xs.v.size(), ys.v.size());
         const std::size_t step = std::max<std::size_t>(1, (n + 19999) / 20000);
-        dat << "# " << label << ": " << p.x << "\t" << yref << (step > 1 ? " (every " + std::to_string(step) + "th row)" : "") << "\n";
+        dat << "# " << label << ": " << p.x << "\t" << yref
+            << (step > 1 ? " (every " + std::to_string(step) + "th row)" : "") << "\n";
         for (std::size_t i = 0; i < n; i += step) dat << Num(xs.v[i]) << "\t" << Num(ys.v[i]) << "\n";
         dat << "\n\n";
-        plot += std::string(plot.empty() ? "" : ", \\\n     ") + GnuplotQuote(f.data) + " index " + std::to_string(block++) +
-                " using 1:2 with lines lw 1 title " + GnuplotQuote(yref);
+        plot += std::string(plot.empty() ? "" : ", \\\n     ") + GnuplotQuote(f.data) + " index " +
+                std::to_string(block++) + " using 1:2 with lines lw 1 title " + GnuplotQuote(yref);
       }
       PlotSpec q = p;
       if (p.y.size() > 1) q.y = {""};
@@ -544,7 +578,9 @@ class Drawer {
     f.script = Join(scripts, " ");
     f.caption = "Trajector" + std::string(keys.size() > 1 ? "ies of trials " : "y of trial ") + Join(keys, ", ") +
                 (p.group.empty() ? "" : " (the first done trial of each " + Join(p.group, ", ") + ")") +
-                (all_groups > first.size() ? "; the first " + std::to_string(first.size()) + " of " + std::to_string(all_groups) + " groups" : "") +
+                (all_groups > first.size()
+                     ? "; the first " + std::to_string(first.size()) + " of " + std::to_string(all_groups) + " groups"
+                     : "") +
                 (p.cells ? "; shaded: the coverage cells its recorded positions visited after the warm-up" : "") + ".";
   }
 
@@ -563,9 +599,6 @@ class Drawer {
   std::map<std::string, Table> tables_;
 };
 
-
-
-
 std::string NowUtc() {
   const std::time_t t = std::time(nullptr);
   std::tm tm{};
@@ -578,18 +611,20 @@ std::string NowUtc() {
 bool Varies(const Table& t, int c) {
   std::set<std::string> v;
   for (std::size_t r = 0; r < t.rows.size() && v.size() < 2; ++r)
-    if (t.kinds[r][static_cast<std::size_t>(c)] != data::CellKind::kNull) v.insert(*t.rows[r][static_cast<std::size_t>(c)]);
+    if (t.kinds[r][static_cast<std::size_t>(c)] != data::CellKind::kNull)
+      v.insert(*t.rows[r][static_cast<std::size_t>(c)]);
   return v.size() > 1;
 }
 
 }  // namespace
 
-
 std::vector<PlotSpec> DefaultPlots(const std::vector<std::string>& varying, const std::vector<std::string>& robot_kinds,
                                    const std::vector<std::string>& metrics) {
   auto varies = [&](const std::string& p) { return std::find(varying.begin(), varying.end(), p) != varying.end(); };
   auto has = [&](const std::string& m) { return std::find(metrics.begin(), metrics.end(), m) != metrics.end(); };
-  auto robot = [&](const std::string& k) { return std::find(robot_kinds.begin(), robot_kinds.end(), k) != robot_kinds.end(); };
+  auto robot = [&](const std::string& k) {
+    return std::find(robot_kinds.begin(), robot_kinds.end(), k) != robot_kinds.end();
+  };
   std::vector<std::string> group;
   if (varies("robot.kind")) group.push_back("robot.kind");
   if (varies("model.kind")) group.push_back("model.kind");
@@ -643,7 +678,10 @@ std::vector<PlotSpec> DefaultPlots(const std::vector<std::string>& varying, cons
   }
   if (varies("controller.tau")) {
     PlotSpec p;
-    p.kind = "line", p.x = "controller.tau", p.y = {has("coverage") ? "coverage" : metrics.empty() ? "pred_error" : metrics[0]};
+    p.kind = "line", p.x = "controller.tau",
+    p.y = {has("coverage")   ? "coverage"
+           : metrics.empty() ? "pred_error"
+                             : metrics[0]};
     p.log_x = true, p.where = "\"controller.kind\" = 'noise'";
     p.group = {};
     for (const auto& g : group)
@@ -731,8 +769,10 @@ ReportSummary WriteReport(const ReportOptions& opt, ReportObserver& observer) {
         std::string s;
         while (ss >> s && f.error.empty()) {
           const std::string e = RunGnuplot(opt.gnuplot, out / "plots", s);
-          if (e.rfind("gnuplot not found", 0) == 0) gnuplot_error = e;
-          else if (!e.empty()) f.error = e;
+          if (e.rfind("gnuplot not found", 0) == 0)
+            gnuplot_error = e;
+          else if (!e.empty())
+            f.error = e;
         }
       }
       if (!gnuplot_error.empty() && f.error.empty()) f.error = "not drawn: " + gnuplot_error;
@@ -795,12 +835,14 @@ ReportSummary WriteReport(const ReportOptions& opt, ReportObserver& observer) {
     // Provenance.
     robots::InitPhysics();
     std::string spec_hash = spec.hash;
-    for (const auto& r : db.Query("SELECT spec_hash FROM studies ORDER BY updated_at DESC LIMIT 1").rows) spec_hash = r[0].value_or(spec_hash);
+    for (const auto& r : db.Query("SELECT spec_hash FROM studies ORDER BY updated_at DESC LIMIT 1").rows)
+      spec_hash = r[0].value_or(spec_hash);
     char host[256] = {0};
     gethostname(host, sizeof host - 1);
     const std::vector<std::pair<std::string, std::string>> prov = {
         {"spec hash", spec_hash},
-        {"homeo", std::string(homeo::Version()) + " (commit " + homeo::GitCommit() + ", " + homeo::ModelVersion() + ")"},
+        {"homeo",
+         std::string(homeo::Version()) + " (commit " + homeo::GitCommit() + ", " + homeo::ModelVersion() + ")"},
         {"ODE", robots::PhysicsConfiguration()},
         {"HDF5", data::Hdf5Version()},
         {"SQLite", data::ResultsDb::Version()},

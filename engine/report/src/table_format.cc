@@ -38,19 +38,27 @@ std::string ShortNumber(double v, int digits) {
   return buf;
 }
 
-bool IsOutputFormat(const std::string& format) {
-  return format == "table" || format == "csv" || format == "json";
-}
+bool IsOutputFormat(const std::string& format) { return format == "table" || format == "csv" || format == "json"; }
 
 std::string JsonString(const std::string& s) {
   std::string o = "\"";
   for (unsigned char c : s) {
     switch (c) {
-      case '"': o += "\\\""; break;
-      case '\\': o += "\\\\"; break;
-      case '\n': o += "\\n"; break;
-      case '\r': o += "\\r"; break;
-      case '\t': o += "\\t"; break;
+      case '"':
+        o += "\\\"";
+        break;
+      case '\\':
+        o += "\\\\";
+        break;
+      case '\n':
+        o += "\\n";
+        break;
+      case '\r':
+        o += "\\r";
+        break;
+      case '\t':
+        o += "\\t";
+        break;
       default:
         if (c < 0x20) {
           char buf[8];

@@ -2,7 +2,6 @@
 
 #include "homeo/core/build_info.h"
 
-
 namespace homeo::engine {
 
 Recorder::Recorder(const Trial& trial, const StudySettings& study, const robots::World& world,
@@ -32,8 +31,8 @@ Recorder::Recorder(const Trial& trial, const StudySettings& study, const robots:
   for (const auto& nm : params_)
     series_.push_back({nm.name, static_cast<int>(nm.value->rows()), static_cast<int>(nm.value->cols()), "", {}});
 
-  data::TrajectoryAttributes attrs{trial.key, trial.seed, study.name, ParamsJson(trial.params), homeo::Version(),
-                                   homeo::ModelVersion()};
+  data::TrajectoryAttributes attrs{trial.key,        trial.seed,           study.name, ParamsJson(trial.params),
+                                   homeo::Version(), homeo::ModelVersion()};
   chunk_.data.resize(series_.size());
   sink_->Open(key_, series_, attrs);
   Reserve();
@@ -41,8 +40,8 @@ Recorder::Recorder(const Trial& trial, const StudySettings& study, const robots:
 
 void Recorder::Reserve() {
   for (std::size_t i = 0; i < series_.size(); ++i) {
-    const auto row = static_cast<std::size_t>(series_[i].rows > 0 ? series_[i].rows * series_[i].columns
-                                                                  : series_[i].columns);
+    const auto row =
+        static_cast<std::size_t>(series_[i].rows > 0 ? series_[i].rows * series_[i].columns : series_[i].columns);
     chunk_.data[i].reserve(row * (i < snap_t_index_ ? chunk_rows_ : chunk_rows_ / 16 + 1));
   }
 }

@@ -44,10 +44,14 @@ std::vector<data::PlannedTrial> ToPlanned(const std::vector<Trial>& trials) {
     p.repetition = t.repetition;
     for (const auto& [path, v] : t.params) {
       data::DbValue dv;
-      if (auto b = std::get_if<bool>(&v)) dv = std::int64_t{*b ? 1 : 0};
-      else if (auto i = std::get_if<std::int64_t>(&v)) dv = *i;
-      else if (auto d = std::get_if<double>(&v)) dv = *d;
-      else dv = std::get<std::string>(v);
+      if (auto b = std::get_if<bool>(&v))
+        dv = std::int64_t{*b ? 1 : 0};
+      else if (auto i = std::get_if<std::int64_t>(&v))
+        dv = *i;
+      else if (auto d = std::get_if<double>(&v))
+        dv = *d;
+      else
+        dv = std::get<std::string>(v);
       p.parameters.emplace_back(path, std::move(dv));
     }
     out.push_back(std::move(p));
@@ -81,8 +85,7 @@ class RunDir::Lock {
   }
   ~Lock() {
     if (fd_ >= 0) {
-      if (ftruncate(fd_, 0) != 0) {
-      }
+      if (ftruncate(fd_, 0) != 0) {}
       ::close(fd_);
     }
   }

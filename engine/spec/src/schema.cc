@@ -12,8 +12,8 @@ namespace {
 
 Schema BuildSchema() {
   Schema s;
-  auto study = [&](const char* name, FieldType t, Value def, double lo, double hi, bool range,
-                   const char* unit, const char* doc) {
+  auto study = [&](const char* name, FieldType t, Value def, double lo, double hi, bool range, const char* unit,
+                   const char* doc) {
     s.study.push_back({std::string("study.") + name, t, std::move(def), lo, hi, range, {}, "", unit, doc});
   };
   const StudySettings d;
@@ -49,8 +49,9 @@ Schema BuildSchema() {
   std::string which;
   for (std::size_t i = 0; i < with_model.size(); ++i)
     which += (i == 0 ? "" : i + 1 == with_model.size() ? " and " : ", ") + ("\"" + with_model[i] + "\"");
-  SectionDef model{"model", {}, "", {}, "the controller's internal forward model (controller.kind " + which + ")",
-                   "controller", with_model};
+  SectionDef model{
+      "model",      {},        "", {}, "the controller's internal forward model (controller.kind " + which + ")",
+      "controller", with_model};
   for (const auto& k : ModelKinds()) {
     model.kinds.push_back(k->name);
     for (auto& f : k->fields()) model.fields.push_back(std::move(f));
@@ -62,11 +63,16 @@ Schema BuildSchema() {
 
 std::string TypeName(const FieldDef& f) {
   switch (f.type) {
-    case FieldType::kBool: return "bool";
-    case FieldType::kInt: return "integer";
-    case FieldType::kReal: return "real";
-    case FieldType::kString: return "string";
-    case FieldType::kChoice: return "string";
+    case FieldType::kBool:
+      return "bool";
+    case FieldType::kInt:
+      return "integer";
+    case FieldType::kReal:
+      return "real";
+    case FieldType::kString:
+      return "string";
+    case FieldType::kChoice:
+      return "string";
   }
   return "?";
 }
@@ -124,15 +130,14 @@ std::string SpecReferenceMarkdown() {
   auto row = [&](const FieldDef& f) {
     o << "| `" << f.path << "` | " << TypeName(f) << " | ";
     const std::string dv = ValueText(f.default_value);
-    o << (f.path == "study.name" ? "required" : (dv == "\"\"" ? "" : "`" + dv + "`")) << " | "
-      << RangeText(f) << " | " << f.unit << " | " << f.doc << " |\n";
+    o << (f.path == "study.name" ? "required" : (dv == "\"\"" ? "" : "`" + dv + "`")) << " | " << RangeText(f) << " | "
+      << f.unit << " | " << f.doc << " |\n";
   };
   o << "## [study]\n\n| key | type | default | range | unit | meaning |\n|---|---|---|---|---|---|\n";
   for (const auto& f : s.study) row(f);
   for (const auto& sec : s.sections) {
     o << "\n## [" << sec.name << "]\n\n" << sec.doc << ". `" << sec.name << ".kind` is one of ";
-    for (std::size_t i = 0; i < sec.kinds.size(); ++i)
-      o << (i ? ", " : "") << "`\"" << sec.kinds[i] << "\"`";
+    for (std::size_t i = 0; i < sec.kinds.size(); ++i) o << (i ? ", " : "") << "`\"" << sec.kinds[i] << "\"`";
     o << " (default `\"" << sec.default_kind << "\"`); each kind has its own keys, and a key of\n"
       << "another kind is an error.\n";
     for (const auto& kind : sec.kinds) {

@@ -21,12 +21,9 @@
 
 namespace homeo::engine {
 
-std::string SourceLoc::Str() const {
-  return file + ":" + std::to_string(line) + ":" + std::to_string(column);
-}
+std::string SourceLoc::Str() const { return file + ":" + std::to_string(line) + ":" + std::to_string(column); }
 
 namespace {
-
 
 [[noreturn]] void Fail(const SourceLoc& loc, const std::string& path, const std::string& msg) {
   throw SpecError(loc.Str() + ": " + (path.empty() ? "" : path + ": ") + msg);
@@ -48,16 +45,22 @@ std::size_t Levenshtein(const std::string& a, const std::string& b) {
   return prev[b.size()];
 }
 
-
 std::string Found(const toml::node& n) {
   switch (n.type()) {
-    case toml::node_type::boolean: return std::string("boolean ") + (n.as_boolean()->get() ? "true" : "false");
-    case toml::node_type::integer: return "integer " + std::to_string(n.as_integer()->get());
-    case toml::node_type::floating_point: return "float " + ValueText(Value{n.as_floating_point()->get()});
-    case toml::node_type::string: return "string \"" + n.as_string()->get() + "\"";
-    case toml::node_type::table: return "a table";
-    case toml::node_type::array: return "an array";
-    default: return "a date/time";
+    case toml::node_type::boolean:
+      return std::string("boolean ") + (n.as_boolean()->get() ? "true" : "false");
+    case toml::node_type::integer:
+      return "integer " + std::to_string(n.as_integer()->get());
+    case toml::node_type::floating_point:
+      return "float " + ValueText(Value{n.as_floating_point()->get()});
+    case toml::node_type::string:
+      return "string \"" + n.as_string()->get() + "\"";
+    case toml::node_type::table:
+      return "a table";
+    case toml::node_type::array:
+      return "an array";
+    default:
+      return "a date/time";
   }
 }
 
@@ -84,8 +87,10 @@ std::string ValueFound(const Value& v) {
 Value CheckValue(const FieldDef& f, const Value& v, const SourceLoc& loc) {
   auto range_fail = [&](double x) {
     (void)x;
-    std::string lo = f.type == FieldType::kInt ? std::to_string(static_cast<long long>(f.min)) : ValueText(Value{f.min});
-    std::string hi = f.type == FieldType::kInt ? std::to_string(static_cast<long long>(f.max)) : ValueText(Value{f.max});
+    std::string lo =
+        f.type == FieldType::kInt ? std::to_string(static_cast<long long>(f.min)) : ValueText(Value{f.min});
+    std::string hi =
+        f.type == FieldType::kInt ? std::to_string(static_cast<long long>(f.max)) : ValueText(Value{f.max});
     Fail(loc, f.path, "expected a value in [" + lo + ", " + hi + "], found " + ValueFound(v));
   };
   switch (f.type) {
@@ -100,9 +105,12 @@ Value CheckValue(const FieldDef& f, const Value& v, const SourceLoc& loc) {
     }
     case FieldType::kReal: {
       double x;
-      if (auto d = std::get_if<double>(&v)) x = *d;
-      else if (auto i = std::get_if<std::int64_t>(&v)) x = static_cast<double>(*i);
-      else Fail(loc, f.path, "expected a number, found " + ValueFound(v));
+      if (auto d = std::get_if<double>(&v))
+        x = *d;
+      else if (auto i = std::get_if<std::int64_t>(&v))
+        x = static_cast<double>(*i);
+      else
+        Fail(loc, f.path, "expected a number, found " + ValueFound(v));
       if (f.has_range && (x < f.min || x > f.max)) range_fail(x);
       return Value{x};
     }
@@ -117,8 +125,7 @@ Value CheckValue(const FieldDef& f, const Value& v, const SourceLoc& loc) {
 bool IsParamSection(const std::string& s) { return s == "robot" || s == "controller" || s == "model"; }
 
 /// Flattens a parameter section table into dotted assignments.
-void Flatten(const toml::table& t, const std::string& prefix, const std::string& file,
-             std::vector<Assignment>& out) {
+void Flatten(const toml::table& t, const std::string& prefix, const std::string& file, std::vector<Assignment>& out) {
   for (auto&& [k, v] : t) {
     const std::string path = prefix + std::string(k.str());
     const SourceLoc loc = Loc(file, k.source());
@@ -148,15 +155,14 @@ void CheckPathExists(const std::string& path, const SourceLoc& loc) {
   const std::string sec = path.substr(0, dot);
   if (sec == "study") Fail(loc, path, "study settings cannot be set or swept here; set them in [study]");
   if (!IsParamSection(sec) || dot == std::string::npos)
-    Fail(loc, path, "expected a parameter path starting with robot., controller. or model., found \"" +
-                        path + "\"" + Suggest(path, AllPaths()));
+    Fail(loc, path,
+         "expected a parameter path starting with robot., controller. or model., found \"" + path + "\"" +
+             Suggest(path, AllPaths()));
   const auto all = AllPaths();
-  if (std::find(all.begin(), all.end(), path) == all.end())
-    Fail(loc, path, "unknown parameter" + Suggest(path, all));
+  if (std::find(all.begin(), all.end(), path) == all.end()) Fail(loc, path, "unknown parameter" + Suggest(path, all));
 }
 
-std::vector<SweepAxis> ParseAxes(const toml::node& node, const std::string& where,
-                                 const std::string& file) {
+std::vector<SweepAxis> ParseAxes(const toml::node& node, const std::string& where, const std::string& file) {
   std::vector<SweepAxis> axes;
   auto t = node.as_table();
   if (!t) Fail(Loc(file, node.source()), where, "expected a table of parameter path = [values], found " + Found(node));
@@ -166,7 +172,8 @@ std::vector<SweepAxis> ParseAxes(const toml::node& node, const std::string& wher
     ax.loc = Loc(file, k.source());
     if (v.is_table()) {
       // Allow [sweep.grid.controller] eps_c = [...]: nested tables join into dotted paths.
-      Fail(ax.loc, where + "." + ax.path, "expected a list of values; write the full path as a quoted key, e.g. \"controller.eps_c\" = [...]");
+      Fail(ax.loc, where + "." + ax.path,
+           "expected a list of values; write the full path as a quoted key, e.g. \"controller.eps_c\" = [...]");
     }
     CheckPathExists(ax.path, ax.loc);
     auto arr = v.as_array();
@@ -188,8 +195,9 @@ std::vector<SweepAxis> ParseAxes(const toml::node& node, const std::string& wher
 void CheckZip(const std::vector<SweepAxis>& zip, const std::string& where) {
   for (const auto& ax : zip)
     if (ax.values.size() != zip.front().values.size())
-      Fail(ax.loc, ax.path, "expected " + std::to_string(zip.front().values.size()) + " values like \"" +
-                                zip.front().path + "\" in " + where + ", found " + std::to_string(ax.values.size()));
+      Fail(ax.loc, ax.path,
+           "expected " + std::to_string(zip.front().values.size()) + " values like \"" + zip.front().path + "\" in " +
+               where + ", found " + std::to_string(ax.values.size()));
 }
 
 void CheckNoRepeat(const std::vector<const std::vector<SweepAxis>*>& groups) {
@@ -218,7 +226,8 @@ Variant ParseVariant(const toml::table& t, const std::string& file, std::size_t 
         const SourceLoc ploc = Loc(file, pk.source());
         if (pv.is_table())
           Fail(ploc, where + ".set." + path,
-               "expected a parameter path = value; write the full path as a quoted key, e.g. \"robot.kind\" = \"toy1d\"");
+               "expected a parameter path = value; write the full path as a quoted key, e.g. \"robot.kind\" = "
+               "\"toy1d\"");
         CheckPathExists(path, ploc);
         if (pv.is_array() || pv.is_table()) Fail(ploc, path, "expected a single value, found " + Found(pv));
         const SourceLoc vloc = Loc(file, pv.source());
@@ -249,31 +258,41 @@ void ParseStudy(const toml::table& t, const std::string& file, StudySettings& s,
     for (const auto& f : defs)
       if (f.path == path) def = &f;
     if (!def) Fail(loc, path, "unknown key" + Suggest(key, names));
-    if (node.is_table() || node.is_array()) Fail(Loc(file, node.source()), path, "expected a single value, found " + Found(node));
+    if (node.is_table() || node.is_array())
+      Fail(Loc(file, node.source()), path, "expected a single value, found " + Found(node));
     const SourceLoc vloc = Loc(file, node.source());
     const Value v = CheckValue(*def, ToValue(node, vloc, path), vloc);
     if (key == "name") {
       s.name = std::get<std::string>(v);
       has_name = true;
       const bool ok = !s.name.empty() && s.name.size() <= 100 && s.name[0] != '.' &&
-                      std::all_of(s.name.begin(), s.name.end(), [](unsigned char c) {
-                        return std::isalnum(c) || c == '_' || c == '-' || c == '.';
-                      });
+                      std::all_of(s.name.begin(), s.name.end(),
+                                  [](unsigned char c) { return std::isalnum(c) || c == '_' || c == '-' || c == '.'; });
       if (!ok)
-        Fail(vloc, path, "expected a name of letters, digits, '_', '-' and '.' (not starting with '.'), found string \"" + s.name + "\"");
-    } else if (key == "description") s.description = std::get<std::string>(v);
-    else if (key == "seed") s.seed = std::get<std::int64_t>(v);
-    else if (key == "repetitions") s.repetitions = std::get<std::int64_t>(v);
-    else if (key == "duration") s.duration = std::get<double>(v);
-    else if (key == "warmup") s.warmup = std::get<double>(v);
-    else if (key == "record_every") s.record_every = std::get<std::int64_t>(v);
-    else if (key == "snapshot_every") s.snapshot_every = std::get<std::int64_t>(v);
+        Fail(vloc, path,
+             "expected a name of letters, digits, '_', '-' and '.' (not starting with '.'), found string \"" + s.name +
+                 "\"");
+    } else if (key == "description")
+      s.description = std::get<std::string>(v);
+    else if (key == "seed")
+      s.seed = std::get<std::int64_t>(v);
+    else if (key == "repetitions")
+      s.repetitions = std::get<std::int64_t>(v);
+    else if (key == "duration")
+      s.duration = std::get<double>(v);
+    else if (key == "warmup")
+      s.warmup = std::get<double>(v);
+    else if (key == "record_every")
+      s.record_every = std::get<std::int64_t>(v);
+    else if (key == "snapshot_every")
+      s.snapshot_every = std::get<std::int64_t>(v);
   }
   if (s.warmup >= s.duration || std::llround(s.warmup / 0.01) >= std::llround(s.duration / 0.01)) {
     SourceLoc loc = Loc(file, t.source());
     if (auto w = t.get("warmup")) loc = Loc(file, w->source());
-    Fail(loc, "study.warmup", "expected a warm-up shorter than study.duration = " + ValueText(Value{s.duration}) +
-                                  ", found " + ValueText(Value{s.warmup}));
+    Fail(loc, "study.warmup",
+         "expected a warm-up shorter than study.duration = " + ValueText(Value{s.duration}) + ", found " +
+             ValueText(Value{s.warmup}));
   }
 }
 
@@ -282,9 +301,8 @@ bool IsSeriesRef(const std::string& s) {
   if (s.empty()) return false;
   const auto open = s.find('[');
   const std::string name = s.substr(0, open);
-  if (name.empty() || !std::all_of(name.begin(), name.end(), [](unsigned char c) {
-        return std::isalnum(c) || c == '_' || c == '/';
-      }))
+  if (name.empty() ||
+      !std::all_of(name.begin(), name.end(), [](unsigned char c) { return std::isalnum(c) || c == '_' || c == '/'; }))
     return false;
   if (open == std::string::npos) return true;
   if (s.back() != ']') return false;
@@ -292,8 +310,10 @@ bool IsSeriesRef(const std::string& s) {
   int commas = 0;
   std::size_t digits = 0;
   for (char c : idx) {
-    if (c == ',') ++commas, digits = 0;
-    else if (!std::isdigit(static_cast<unsigned char>(c)) || ++digits > 6) return false;
+    if (c == ',')
+      ++commas, digits = 0;
+    else if (!std::isdigit(static_cast<unsigned char>(c)) || ++digits > 6)
+      return false;
   }
   return !idx.empty() && commas <= 1 && idx.front() != ',' && idx.back() != ',';
 }
@@ -336,8 +356,8 @@ PlotSpec ParsePlot(const toml::table& t, const std::string& file, std::size_t in
   PlotSpec p;
   p.loc = Loc(file, t.source());
   const std::string where = "report.plot[" + std::to_string(index) + "]";
-  static const std::vector<std::string> keys = {"kind", "x", "y", "z", "group", "aggregate", "where", "trial",
-                                                "title", "x_sense", "y_sense", "log_x", "log_y", "cells"};
+  static const std::vector<std::string> keys = {"kind",  "x",     "y",       "z",       "group", "aggregate", "where",
+                                                "trial", "title", "x_sense", "y_sense", "log_x", "log_y",     "cells"};
   auto text = [&](const toml::node& n, const std::string& path) {
     auto s = n.as_string();
     if (!s) Fail(Loc(file, n.source()), path, "expected a string, found " + Found(n));
@@ -368,21 +388,33 @@ PlotSpec ParsePlot(const toml::table& t, const std::string& file, std::size_t in
       (key == "log_x" ? p.log_x : key == "log_y" ? p.log_y : p.cells) = b->get();
     } else {
       const std::string v = text(node, path);
-      if (key == "kind") p.kind = v;
-      else if (key == "x") p.x = v;
-      else if (key == "z") p.z = v;
-      else if (key == "aggregate") p.aggregate = v;
-      else if (key == "where") p.where = v;
-      else if (key == "trial") p.trial = v;
-      else if (key == "title") p.title = v;
-      else if (key == "x_sense") p.x_sense = v;
-      else if (key == "y_sense") p.y_sense = v;
+      if (key == "kind")
+        p.kind = v;
+      else if (key == "x")
+        p.x = v;
+      else if (key == "z")
+        p.z = v;
+      else if (key == "aggregate")
+        p.aggregate = v;
+      else if (key == "where")
+        p.where = v;
+      else if (key == "trial")
+        p.trial = v;
+      else if (key == "title")
+        p.title = v;
+      else if (key == "x_sense")
+        p.x_sense = v;
+      else if (key == "y_sense")
+        p.y_sense = v;
     }
   }
   static const std::vector<std::string> kinds = {"line", "scatter", "pareto", "heatmap", "path"};
-  if (p.kind.empty()) Fail(p.loc, where + ".kind", "required key is missing (one of line, scatter, pareto, heatmap, path)");
+  if (p.kind.empty())
+    Fail(p.loc, where + ".kind", "required key is missing (one of line, scatter, pareto, heatmap, path)");
   if (std::find(kinds.begin(), kinds.end(), p.kind) == kinds.end())
-    Fail(at["kind"], where + ".kind", "expected one of line, scatter, pareto, heatmap, path, found string \"" + p.kind + "\"" + Suggest(p.kind, kinds));
+    Fail(at["kind"], where + ".kind",
+         "expected one of line, scatter, pareto, heatmap, path, found string \"" + p.kind + "\"" +
+             Suggest(p.kind, kinds));
   if (p.x.empty()) Fail(p.loc, where + ".x", "required key is missing");
   if (p.y.empty()) Fail(p.loc, where + ".y", "required key is missing");
   if (p.kind != "path" && p.y.size() > 1)
@@ -390,24 +422,32 @@ PlotSpec ParsePlot(const toml::table& t, const std::string& file, std::size_t in
   if (p.kind == "heatmap" && p.z.empty()) Fail(p.loc, where + ".z", "required key is missing for a heatmap");
   if (p.kind != "heatmap" && !p.z.empty()) Fail(at["z"], where + ".z", "only heatmaps have z");
   if (p.aggregate != "mean" && p.aggregate != "median" && p.aggregate != "none")
-    Fail(at["aggregate"], where + ".aggregate", "expected one of mean, median, none, found string \"" + p.aggregate + "\"");
+    Fail(at["aggregate"], where + ".aggregate",
+         "expected one of mean, median, none, found string \"" + p.aggregate + "\"");
   for (const auto* s : {&p.x_sense, &p.y_sense})
     if (*s != "min" && *s != "max")
       Fail(at[s == &p.x_sense ? "x_sense" : "y_sense"], where + (s == &p.x_sense ? ".x_sense" : ".y_sense"),
            "expected \"min\" or \"max\", found string \"" + *s + "\"");
   if (p.kind == "heatmap" && p.aggregate == "none")
-    Fail(at["aggregate"], where + ".aggregate", "expected mean or median for a heatmap (one value per cell), found string \"none\"");
+    Fail(at["aggregate"], where + ".aggregate",
+         "expected mean or median for a heatmap (one value per cell), found string \"none\"");
   if (p.kind != "path" && (!p.trial.empty() || p.cells))
     Fail(at[p.cells ? "cells" : "trial"], where + (p.cells ? ".cells" : ".trial"), "only path plots have this key");
   const auto columns = ResultColumns();
   auto check_column = [&](const std::string& name, const std::string& key) {
     if (std::find(columns.begin(), columns.end(), name) == columns.end())
-      Fail(at[key], where + "." + key, "expected a parameter path or metric, found string \"" + name + "\"" + Suggest(name, columns));
+      Fail(at[key], where + "." + key,
+           "expected a parameter path or metric, found string \"" + name + "\"" + Suggest(name, columns));
   };
   if (p.kind == "path") {
     for (const auto& s : p.y)
-      if (!IsSeriesRef(s)) Fail(at["y"], where + ".y", "expected a trajectory series like \"x[0]\", \"world/theta\" or \"controller/C[0,0]\", found string \"" + s + "\"");
-    if (!IsSeriesRef(p.x)) Fail(at["x"], where + ".x", "expected \"t\" or a trajectory series like \"pose[0]\", found string \"" + p.x + "\"");
+      if (!IsSeriesRef(s))
+        Fail(at["y"], where + ".y",
+             "expected a trajectory series like \"x[0]\", \"world/theta\" or \"controller/C[0,0]\", found string \"" +
+                 s + "\"");
+    if (!IsSeriesRef(p.x))
+      Fail(at["x"], where + ".x",
+           "expected \"t\" or a trajectory series like \"pose[0]\", found string \"" + p.x + "\"");
   } else {
     check_column(p.x, "x");
     check_column(p.y[0], "y");
@@ -471,7 +511,6 @@ std::string Suggest(const std::string& word, const std::vector<std::string>& can
   return " (did you mean \"" + best + "\"?)";
 }
 
-
 std::string ParamsJson(const ParamSet& p) {
   std::string out = "{";
   bool first = true;
@@ -499,8 +538,8 @@ Spec ParseSpecText(const std::string& text, const std::string& file) {
   } catch (const toml::parse_error& e) {
     const SourceLoc loc{file, static_cast<int>(e.source().begin.line), static_cast<int>(e.source().begin.column)};
     const std::string path = SyntaxErrorKeyPath(text, loc.line);
-    throw SpecError(loc.Str() + ": " + (path.empty() ? "" : path + ": ") + "TOML syntax error: " +
-                    std::string(e.description()));
+    throw SpecError(loc.Str() + ": " + (path.empty() ? "" : path + ": ") +
+                    "TOML syntax error: " + std::string(e.description()));
   }
   bool has_name = false, has_study = false;
   for (auto&& [k, node] : root) {
@@ -525,7 +564,8 @@ Spec ParseSpecText(const std::string& text, const std::string& file) {
       for (auto&& [sk, sn] : *t) {
         const std::string skey(sk.str());
         const SourceLoc sloc = Loc(file, sk.source());
-        if (skey == "grid") spec.grid = ParseAxes(sn, "sweep.grid", file);
+        if (skey == "grid")
+          spec.grid = ParseAxes(sn, "sweep.grid", file);
         else if (skey == "zip") {
           spec.zip = ParseAxes(sn, "sweep.zip", file);
           CheckZip(spec.zip, "sweep.zip");
@@ -548,7 +588,9 @@ Spec ParseSpecText(const std::string& text, const std::string& file) {
       Fail(loc, key, "unknown section" + Suggest(key, {"study", "robot", "controller", "model", "sweep", "report"}));
     }
   }
-  if (!has_name) Fail({file, 1, 1}, "study.name", has_study ? "required key is missing" : "required section [study] with a name is missing");
+  if (!has_name)
+    Fail({file, 1, 1}, "study.name",
+         has_study ? "required key is missing" : "required section [study] with a name is missing");
   CheckNoRepeat({&spec.grid, &spec.zip});
   for (const auto& v : spec.variants) CheckNoRepeat({&spec.grid, &spec.zip, &v.grid, &v.zip});
   return spec;
@@ -654,7 +696,8 @@ std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials) {
               if (std::find(sec.kinds.begin(), sec.kinds.end(), *s) == sec.kinds.end()) {
                 std::string list;
                 for (const auto& k : sec.kinds) list += (list.empty() ? "" : ", ") + std::string("\"") + k + "\"";
-                Fail(a.value_loc, a.path, "expected one of " + list + ", found string \"" + *s + "\"" + Suggest(*s, sec.kinds));
+                Fail(a.value_loc, a.path,
+                     "expected one of " + list + ", found string \"" + *s + "\"" + Suggest(*s, sec.kinds));
               }
               kind = *s;
             }
@@ -668,8 +711,9 @@ std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials) {
             const std::string sec = a.path.substr(0, a.path.find('.'));
             if (kinds.count(sec) && kinds[sec].empty()) {
               const SectionDef* sd = schema.Section(sec);
-              Fail(a.loc, a.path, "expected no " + sec + ".* keys with " + sd->active_section + ".kind = \"" +
-                                      kinds[sd->active_section] + "\", found one");
+              Fail(a.loc, a.path,
+                   "expected no " + sec + ".* keys with " + sd->active_section + ".kind = \"" +
+                       kinds[sd->active_section] + "\", found one");
             }
             if (a.path == sec + ".kind") return;
             const FieldDef* f = schema.Field(a.path, kinds[sec]);
@@ -677,8 +721,9 @@ std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials) {
               const SectionDef* sd = schema.Section(sec);
               for (const auto& other : sd->fields)
                 if (other.path == a.path)
-                  Fail(a.loc, a.path, "expected a key of " + sec + ".kind = \"" + kinds[sec] +
-                                          "\", found a key of " + sec + ".kind = \"" + other.kind + "\"");
+                  Fail(a.loc, a.path,
+                       "expected a key of " + sec + ".kind = \"" + kinds[sec] + "\", found a key of " + sec +
+                           ".kind = \"" + other.kind + "\"");
               Fail(a.loc, a.path, "unknown parameter" + Suggest(a.path, AllPaths()));
             }
             CheckValue(*f, a.value, a.value_loc);
@@ -722,7 +767,10 @@ std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials) {
         --g;
         if (++idx[g] < grid[g]->values.size()) break;
         idx[g] = 0;
-        if (g == 0) { g = SIZE_MAX; break; }
+        if (g == 0) {
+          g = SIZE_MAX;
+          break;
+        }
       }
       if (grid.empty() || g == SIZE_MAX) break;
     }

@@ -14,7 +14,8 @@ inline std::string ShortestText(double v) {
   char buf[64];
   const double a = std::abs(v);
   const bool plain = a == 0.0 || (a >= 1e-4 && a < 1e15) || !std::isfinite(v);
-  const auto r = std::to_chars(buf, buf + sizeof buf, v, plain ? std::chars_format::fixed : std::chars_format::scientific);
+  const auto r =
+      std::to_chars(buf, buf + sizeof buf, v, plain ? std::chars_format::fixed : std::chars_format::scientific);
   return std::string(buf, r.ptr);
 }
 

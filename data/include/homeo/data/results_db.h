@@ -19,7 +19,7 @@ using DbValue = std::variant<std::int64_t, double, std::string>;
 struct PlannedTrial {
   std::string key;
   std::int64_t seed = 0;
-  int point = 0;       ///< parameter point index in expansion order
+  int point = 0;  ///< parameter point index in expansion order
   int repetition = 0;
   std::vector<std::pair<std::string, DbValue>> parameters;
 };
@@ -28,11 +28,11 @@ struct PlannedTrial {
 struct TrialRecord {
   std::string key;
   bool failed = false;
-  std::string error;            ///< reason when failed
-  std::int64_t error_step = -1; ///< control step of the failure
-  std::int64_t steps = 0;       ///< control steps simulated
-  double wall_time = 0.0;       ///< seconds
-  std::string trajectory;       ///< path relative to the run directory
+  std::string error;                                    ///< reason when failed
+  std::int64_t error_step = -1;                         ///< control step of the failure
+  std::int64_t steps = 0;                               ///< control steps simulated
+  double wall_time = 0.0;                               ///< seconds
+  std::string trajectory;                               ///< path relative to the run directory
   std::vector<std::pair<std::string, double>> metrics;  ///< NaN is stored as NULL
 };
 
@@ -52,7 +52,7 @@ struct FailureRow {
 
 /// One row of the pareto table: one objective's aggregate at one point of one group's ranking.
 struct ParetoRow {
-  std::string group, point;  ///< JSON objects of parameter path → value
+  std::string group, point;      ///< JSON objects of parameter path → value
   std::string objective, sense;  ///< sense "max" or "min"
   int rank = 0;
   std::int64_t trials = 0, n = 0;  ///< done trials at the point; those with a value of the objective

@@ -12,8 +12,8 @@ namespace homeo::data {
 /// A time series: one row per recorded step, `columns` doubles a row ("x": n columns).
 /// A snapshot series: one `rows`×`columns` matrix per snapshot (3-D dataset K×rows×cols).
 struct SeriesSpec {
-  std::string name;                       ///< dataset path, e.g. "x" or "controller/C"
-  int rows = 0;                           ///< 0 for a time series, >0 for a snapshot series
+  std::string name;  ///< dataset path, e.g. "x" or "controller/C"
+  int rows = 0;      ///< 0 for a time series, >0 for a snapshot series
   int columns = 1;
   std::string unit;                       ///< attribute "unit"
   std::vector<std::string> column_names;  ///< attribute "columns" (comma separated), optional
@@ -45,10 +45,10 @@ struct TrajectoryChunk {
 };
 
 /// Encodes, in the calling (producer) thread, every time series of `chunk` that holds at most
-/// its `chunk_rows` rows (fewer only in a trial's last chunk, padded to full size): HDF5's byte shuffle, then one zlib stream whose six low-order byte
-/// planes are stored and whose two sign/exponent planes are deflated (level 1, run-length
-/// strategy). Any HDF5 reader decodes it with the dataset's standard shuffle + deflate filters.
-/// The writer stores the bytes as they are, so compression runs on the workers in parallel.
+/// its `chunk_rows` rows (fewer only in a trial's last chunk, padded to full size): HDF5's byte shuffle, then one zlib
+/// stream whose six low-order byte planes are stored and whose two sign/exponent planes are deflated (level 1,
+/// run-length strategy). Any HDF5 reader decodes it with the dataset's standard shuffle + deflate filters. The writer
+/// stores the bytes as they are, so compression runs on the workers in parallel.
 void EncodeFullChunks(TrajectoryChunk& chunk, const std::vector<SeriesSpec>& series);
 
 /// Writer of one trajectory file. Not thread-safe: used by the single writer thread.

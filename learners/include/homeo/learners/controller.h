@@ -11,7 +11,7 @@ namespace homeo::learners {
 
 /// A named matrix the trial records periodically ("controller/C", "model/A", ...).
 struct NamedMatrix {
-  std::string name;        ///< HDF5 dataset path relative to the file root, e.g. "controller/C".
+  std::string name;              ///< HDF5 dataset path relative to the file root, e.g. "controller/C".
   const Eigen::MatrixXd* value;  ///< Points into the learner's state; valid while it lives.
 };
 

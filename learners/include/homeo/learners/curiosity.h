@@ -17,14 +17,14 @@ namespace homeo::learners {
 
 struct CuriosityParams {
   int n = 1, m = 1;
-  double eps_c = 0.01;     ///< ε_C
-  int theta = 5;           ///< θ, steps between the compared errors (≥ 1)
-  double tau = 10.0;       ///< τ, averaging time constant in steps (≥ 1)
-  bool explore = true;     ///< exploratory factor f = 1/(|D| + δ)
-  double delta = 0.01;     ///< δ
-  double c_init = 1.0;     ///< C₀ = c_init · I
-  double h_init = 0.0;     ///< h₀ = h_init · 1
-  double clip_c = 0.05;    ///< |ΔC_ij|, |Δh_i| per step (0: none)
+  double eps_c = 0.01;   ///< ε_C
+  int theta = 5;         ///< θ, steps between the compared errors (≥ 1)
+  double tau = 10.0;     ///< τ, averaging time constant in steps (≥ 1)
+  bool explore = true;   ///< exploratory factor f = 1/(|D| + δ)
+  double delta = 0.01;   ///< δ
+  double c_init = 1.0;   ///< C₀ = c_init · I
+  double h_init = 0.0;   ///< h₀ = h_init · 1
+  double clip_c = 0.05;  ///< |ΔC_ij|, |Δh_i| per step (0: none)
 };
 
 class CuriosityController final : public Controller {
@@ -35,9 +35,7 @@ class CuriosityController final : public Controller {
   double PredictionError() const override { return pred_error_; }
   std::vector<NamedMatrix> Parameters() const override;
   /// "learning_gain" D_t and "mean_error" ⟨E_t⟩.
-  std::vector<SignalRef> Signals() const override {
-    return {{"learning_gain", &gain_}, {"mean_error", &mean_error_}};
-  }
+  std::vector<SignalRef> Signals() const override { return {{"learning_gain", &gain_}, {"mean_error", &mean_error_}}; }
   bool Finite() const override;
   double LearningGain() const { return gain_; }
   const Eigen::MatrixXd& C() const { return C_; }

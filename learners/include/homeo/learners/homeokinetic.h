@@ -14,23 +14,23 @@ namespace homeo::learners {
 /// Parameters of the homeokinetic controller and its linear model. Defaults follow docs/equations.md
 /// (LpzRobots' regularisation); every field is a spec key (controller.* / model.*).
 struct HomeokineticParams {
-  int n = 1;                 ///< sensors
-  int m = 1;                 ///< motors
+  int n = 1;  ///< sensors
+  int m = 1;  ///< motors
   // controller.*
-  double eps_c = 0.1;        ///< controller learning rate ε_C (0 freezes C and h)
-  bool learn_bias = true;    ///< learn h
-  double c_init = 1.0;       ///< C₀ = c_init · I (m×n, ones on the main diagonal)
-  double h_init = 0.0;       ///< h₀ = h_init · 1
-  double pinv_lambda = 1e-6; ///< λ added to L Lᵀ before inversion (L⁺ = Lᵀ(LLᵀ+λI)⁻¹)
-  double clip_c = 0.05;      ///< |ΔC_ij|, |Δh_i| clipped to this per step (0 = no clipping)
-  bool log_error = false;    ///< scale controller update by 0.1/(ηᵀη + 0.001)
+  double eps_c = 0.1;         ///< controller learning rate ε_C (0 freezes C and h)
+  bool learn_bias = true;     ///< learn h
+  double c_init = 1.0;        ///< C₀ = c_init · I (m×n, ones on the main diagonal)
+  double h_init = 0.0;        ///< h₀ = h_init · 1
+  double pinv_lambda = 1e-6;  ///< λ added to L Lᵀ before inversion (L⁺ = Lᵀ(LLᵀ+λI)⁻¹)
+  double clip_c = 0.05;       ///< |ΔC_ij|, |Δh_i| clipped to this per step (0 = no clipping)
+  bool log_error = false;     ///< scale controller update by 0.1/(ηᵀη + 0.001)
   // model.*
-  double eps_a = 0.1;        ///< model learning rate ε_A (0 freezes A, b, S)
-  double a_init = 1.0;       ///< A₀ = a_init · I (n×m)
-  double b_init = 0.0;       ///< b₀ = b_init · 1
-  bool extended = false;     ///< use x̂ = A y + b + S x
-  double s_init = 0.05;      ///< S₀ = s_init · I (n×n), only when extended
-  double clip_a = 0.1;       ///< |ΔA_ij|, |Δb_i|, |ΔS_ij| clipped to this per step (0 = none)
+  double eps_a = 0.1;     ///< model learning rate ε_A (0 freezes A, b, S)
+  double a_init = 1.0;    ///< A₀ = a_init · I (n×m)
+  double b_init = 0.0;    ///< b₀ = b_init · 1
+  bool extended = false;  ///< use x̂ = A y + b + S x
+  double s_init = 0.05;   ///< S₀ = s_init · I (n×n), only when extended
+  double clip_a = 0.1;    ///< |ΔA_ij|, |Δb_i|, |ΔS_ij| clipped to this per step (0 = none)
 
   /// The linear model's part of these parameters.
   LinearModelParams Linear() const { return {eps_a, a_init, b_init, extended, s_init, clip_a}; }
@@ -75,11 +75,10 @@ class HomeokineticController final : public Controller {
   /// Unclipped, unscaled controller gradient step for the given quantities:
   /// dC = ε_C (μ ηᵀ − 2 (μ ⊙ ζ ⊙ y) xᵀ), dh = −2 ε_C (μ ⊙ ζ ⊙ y), with L built from (C, h, A, S)
   /// at x. Pure function, used by Step and by the finite-difference tests.
-  static void ControllerGradient(const Eigen::MatrixXd& C, const Eigen::VectorXd& h,
-                                 const Eigen::MatrixXd& A, const Eigen::MatrixXd* S,
-                                 const Eigen::VectorXd& x, const Eigen::VectorXd& xi,
-                                 double eps_c, double lambda, Eigen::MatrixXd& dC,
-                                 Eigen::VectorXd& dh, HomeokineticSignals* sig = nullptr);
+  static void ControllerGradient(const Eigen::MatrixXd& C, const Eigen::VectorXd& h, const Eigen::MatrixXd& A,
+                                 const Eigen::MatrixXd* S, const Eigen::VectorXd& x, const Eigen::VectorXd& xi,
+                                 double eps_c, double lambda, Eigen::MatrixXd& dC, Eigen::VectorXd& dh,
+                                 HomeokineticSignals* sig = nullptr);
 
   /// The same for any model: linearises `model` at (x, tanh(C x + h)) and returns the unclipped
   /// step −(ε_C/2)·∂E/∂(C, h) of the time-loop error E = ηᵀη, including the model's curvature.
@@ -99,12 +98,12 @@ class HomeokineticController final : public Controller {
   // preallocated workspaces
   Eigen::MatrixXd dC_;
   Eigen::VectorXd dh_;
-  Eigen::VectorXd ym_;     ///< m, y at the update point, then reused for μ ⊙ ζ ⊙ y
-  Eigen::VectorXd gp_;     ///< m, diagonal of G' = 1 − y²
-  Eigen::VectorXd tmp_m_;  ///< m, G'ζ for the model's curvature
-  Eigen::MatrixXd ag_;     ///< n×m, A G'
-  Eigen::MatrixXd gram_;   ///< n×n, L Lᵀ + λI
-  Eigen::VectorXd tmp_n_;  ///< n, scratch for the two solves
+  Eigen::VectorXd ym_;                 ///< m, y at the update point, then reused for μ ⊙ ζ ⊙ y
+  Eigen::VectorXd gp_;                 ///< m, diagonal of G' = 1 − y²
+  Eigen::VectorXd tmp_m_;              ///< m, G'ζ for the model's curvature
+  Eigen::MatrixXd ag_;                 ///< n×m, A G'
+  Eigen::MatrixXd gram_;               ///< n×n, L Lᵀ + λI
+  Eigen::VectorXd tmp_n_;              ///< n, scratch for the two solves
   Eigen::LDLT<Eigen::MatrixXd> ldlt_;  ///< factorisation of gram_
 };
 

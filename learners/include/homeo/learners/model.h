@@ -81,26 +81,26 @@ struct RlsModelParams {
 /// exact derivative of that prediction (weights included); its y-derivatives are taken by
 /// central differences (2m extra fits per controller step).
 struct LwrModelParams {
-  int window = 2000;      ///< ω, samples kept
-  double sigma = 0.5;     ///< σ, kernel width in motor space
-  double ridge = 1e-3;    ///< λ
-  double a_init = 1.0;    ///< prior slope θ₀
+  int window = 2000;    ///< ω, samples kept
+  double sigma = 0.5;   ///< σ, kernel width in motor space
+  double ridge = 1e-3;  ///< λ
+  double a_init = 1.0;  ///< prior slope θ₀
 };
 
 /// Echo-state network (thesis Sec 4.2.2.1, eqs 4.3-4.4 with docs/equations.md): reservoir
 /// s_t = tanh(W^{xs} x_t + W^{ys} y_t + W^{ss} s_{t−1}) with fixed random weights, output
 /// x̂ = W^{xo} x + W^{yo} y + W^{so} s learned online by gradient descent.
 struct EsnModelParams {
-  int units = 100;              ///< reservoir size p
-  double connectivity = 0.1;    ///< fraction of non-zero reservoir weights
-  double spectral_radius = 0.9; ///< of W^{ss}
-  double input_scaling = 0.5;   ///< W^{xs}, W^{ys} uniform in ±input_scaling
-  double eps_a = 0.01;          ///< output learning rate
-  double a_init = 1.0;          ///< W^{yo}₀ = a_init · I
-  double clip = 0.1;            ///< per-element update clip (0: none; gradient readout only)
-  bool rls_readout = false;     ///< learn the output weights by RLS instead of gradient descent
-  double forgetting = 0.9999;   ///< RLS readout: forgetting factor λ
-  double delta = 0.01;          ///< RLS readout: P₀ = I/δ
+  int units = 100;               ///< reservoir size p
+  double connectivity = 0.1;     ///< fraction of non-zero reservoir weights
+  double spectral_radius = 0.9;  ///< of W^{ss}
+  double input_scaling = 0.5;    ///< W^{xs}, W^{ys} uniform in ±input_scaling
+  double eps_a = 0.01;           ///< output learning rate
+  double a_init = 1.0;           ///< W^{yo}₀ = a_init · I
+  double clip = 0.1;             ///< per-element update clip (0: none; gradient readout only)
+  bool rls_readout = false;      ///< learn the output weights by RLS instead of gradient descent
+  double forgetting = 0.9999;    ///< RLS readout: forgetting factor λ
+  double delta = 0.01;           ///< RLS readout: P₀ = I/δ
 };
 
 /// Fully connected recurrent network trained by real-time recurrent learning (thesis Sec 4.2.2.2
@@ -109,11 +109,11 @@ struct EsnModelParams {
 /// W, V, W^{xo}, W^{yo}, b descend the gradient of ½‖ξ‖²; W's through the RTRL sensitivities
 /// ∂h/∂W, which cost O(q⁴) per step.
 struct RtrlModelParams {
-  int units = 15;               ///< hidden units q
-  double eps_a = 0.01;          ///< learning rate
-  double init_scale = 0.5;      ///< W's input weights uniform in ±init_scale, recurrent ±init_scale/√q
-  double a_init = 1.0;          ///< W^{yo}₀ = a_init · I
-  double clip = 0.1;            ///< per-element update clip (0: none)
+  int units = 15;           ///< hidden units q
+  double eps_a = 0.01;      ///< learning rate
+  double init_scale = 0.5;  ///< W's input weights uniform in ±init_scale, recurrent ±init_scale/√q
+  double a_init = 1.0;      ///< W^{yo}₀ = a_init · I
+  double clip = 0.1;        ///< per-element update clip (0: none)
 };
 
 std::unique_ptr<ForwardModel> MakeLinearModel(const LinearModelParams& p, int n, int m);

@@ -14,8 +14,8 @@ namespace homeo::learners {
 
 struct ColouredNoiseParams {
   int n = 1, m = 1;
-  double tau = 10.0;        ///< colour τ (control steps, ≥ 1)
-  double amplitude = 1.0;   ///< n_t uniform in ±amplitude
+  double tau = 10.0;       ///< colour τ (control steps, ≥ 1)
+  double amplitude = 1.0;  ///< n_t uniform in ±amplitude
 };
 
 class ColouredNoiseController final : public Controller {
@@ -31,7 +31,9 @@ class ColouredNoiseController final : public Controller {
   const Eigen::MatrixXd& C() const { return C_; }
 
   /// Theoretical stationary variance and lag-1 autocorrelation of each parameter.
-  static double Variance(const ColouredNoiseParams& p) { return p.amplitude * p.amplitude / 3 * p.tau / (2 * p.tau - 1); }
+  static double Variance(const ColouredNoiseParams& p) {
+    return p.amplitude * p.amplitude / 3 * p.tau / (2 * p.tau - 1);
+  }
   static double Lag1(const ColouredNoiseParams& p) { return 1 - 1 / p.tau; }
 
  private:

@@ -19,38 +19,38 @@ struct ServoCommand {
   double velocity;    ///< rad/s
   double max_torque;  ///< N·m
 };
-ServoCommand Servo(double u, double angle, double min, double max, double power, double damping,
-                   double max_velocity, double dt);
+ServoCommand Servo(double u, double angle, double min, double max, double power, double damping, double max_velocity,
+                   double dt);
 
 struct HexapodParams {
-  TerrainParams terrain;        ///< the arena
-  double trunk_length = 1.0;    ///< m, trunk box along the forward (x) axis
-  double trunk_width = 1.0 / 3; ///< m
-  double trunk_height = 1.0 / 8;///< m
-  double mass = 1.0;            ///< kg, total
+  TerrainParams terrain;             ///< the arena
+  double trunk_length = 1.0;         ///< m, trunk box along the forward (x) axis
+  double trunk_width = 1.0 / 3;      ///< m
+  double trunk_height = 1.0 / 8;     ///< m
+  double mass = 1.0;                 ///< kg, total
   double trunk_mass_fraction = 0.5;  ///< share of the total mass in the trunk; the rest split over the legs
-  double leg_length = 0.6;      ///< m, thigh + shin (two capsules of half that)
-  double leg_radius = 0.04;     ///< m
-  double tarsus_length = 0.1;   ///< m; the tarsus has a tenth of the leg's mass
-  double servo_power = 1.5;     ///< N·m, F of the hip servos
-  double servo_damping = 0.05;  ///< damp of the hip servos' torque law
-  double servo_velocity = 10.0; ///< rad/s, V of the hip servos
-  double updown_limit = 0.9;    ///< rad, up/down range ±
-  double frontback_limit = 1.3; ///< rad, front/back range ±
-  double knee_stiffness = 1.0;  ///< N·m/rad, passive knee spring held at 0
-  double knee_damping = 0.05;   ///< N·m·s/rad
-  double knee_limit = 1.8;      ///< rad, knee range ± (hard stops)
-  double tarsus_stiffness = 0.3;///< N·m/rad, passive tarsus spring held at 0
-  double tarsus_damping = 0.005;///< N·m·s/rad (explicit: must stay below ~2·I/dt of the tarsus)
-  double tarsus_limit = 0.8;    ///< rad, tarsus range ± (hard stops)
-  double gravity = 6.0;         ///< m/s², as in the reference simulation (docs/robots.md): the hip
-                                ///< servos are soft, at 9.81 the trunk sags ~0.2 of the range
-  int substeps = 2;             ///< physics steps per control step (docs/robots.md: control every 2nd)
-  double sensor_noise = 0.05;   ///< amplitude of uniform noise added to each sensor
-  bool hang = false;            ///< trunk held fixed in the air, feet 0.3 m above the ground
-  double x0 = 0.0, y0 = 0.0;    ///< m, start position of the trunk centre
-  double yaw0 = 0.0;            ///< rad, start heading (0: forward along +x)
-  double max_speed = 20.0;      ///< m/s; a faster trunk is a physical fault
+  double leg_length = 0.6;           ///< m, thigh + shin (two capsules of half that)
+  double leg_radius = 0.04;          ///< m
+  double tarsus_length = 0.1;        ///< m; the tarsus has a tenth of the leg's mass
+  double servo_power = 1.5;          ///< N·m, F of the hip servos
+  double servo_damping = 0.05;       ///< damp of the hip servos' torque law
+  double servo_velocity = 10.0;      ///< rad/s, V of the hip servos
+  double updown_limit = 0.9;         ///< rad, up/down range ±
+  double frontback_limit = 1.3;      ///< rad, front/back range ±
+  double knee_stiffness = 1.0;       ///< N·m/rad, passive knee spring held at 0
+  double knee_damping = 0.05;        ///< N·m·s/rad
+  double knee_limit = 1.8;           ///< rad, knee range ± (hard stops)
+  double tarsus_stiffness = 0.3;     ///< N·m/rad, passive tarsus spring held at 0
+  double tarsus_damping = 0.005;     ///< N·m·s/rad (explicit: must stay below ~2·I/dt of the tarsus)
+  double tarsus_limit = 0.8;         ///< rad, tarsus range ± (hard stops)
+  double gravity = 6.0;              ///< m/s², as in the reference simulation (docs/robots.md): the hip
+                                     ///< servos are soft, at 9.81 the trunk sags ~0.2 of the range
+  int substeps = 2;                  ///< physics steps per control step (docs/robots.md: control every 2nd)
+  double sensor_noise = 0.05;        ///< amplitude of uniform noise added to each sensor
+  bool hang = false;                 ///< trunk held fixed in the air, feet 0.3 m above the ground
+  double x0 = 0.0, y0 = 0.0;         ///< m, start position of the trunk centre
+  double yaw0 = 0.0;                 ///< rad, start heading (0: forward along +x)
+  double max_speed = 20.0;           ///< m/s; a faster trunk is a physical fault
 };
 
 class HexapodWorld final : public World {

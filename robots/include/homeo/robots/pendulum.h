@@ -12,13 +12,13 @@
 namespace homeo::robots {
 
 struct PendulumParams {
-  double mass = 1.0;        ///< kg
-  double length = 1.0;      ///< m, pivot to mass centre
-  double friction = 0.01;   ///< N·m·s/rad, viscous pivot friction μ
-  double gravity = 9.8;     ///< m/s²
-  double max_torque = 5.0;  ///< N·m, torque = max_torque · y
+  double mass = 1.0;                  ///< kg
+  double length = 1.0;                ///< m, pivot to mass centre
+  double friction = 0.01;             ///< N·m·s/rad, viscous pivot friction μ
+  double gravity = 9.8;               ///< m/s²
+  double max_torque = 5.0;            ///< N·m, torque = max_torque · y
   double theta0 = 3.141592653589793;  ///< rad, initial angle (π = hanging at rest)
-  double omega0 = 0.0;      ///< rad/s, initial angular velocity
+  double omega0 = 0.0;                ///< rad/s, initial angular velocity
   /// rad/s; sensor x_3 = ω / omega_scale. 2 rad/s puts ω on the scale of cos θ, sin θ during the
   /// swing-up (small swings of amplitude a give sin θ ≈ a, ω ≈ 3.1 a). Measured with the default
   /// controller, ε_C = ε_A = 0.1, 30 min: 1.5–2.25 made full turns in every seed tried; 4–10 left
@@ -44,9 +44,7 @@ class PendulumWorld final : public World {
   /// x = (cos θ, sin θ, ω / omega_scale) + noise.
   void Sense(Eigen::VectorXd& x) override;
   void Act(const Eigen::VectorXd& y) override;
-  std::vector<std::string> SensorNames() const override {
-    return {"cos_theta", "sin_theta", "omega_scaled"};
-  }
+  std::vector<std::string> SensorNames() const override { return {"cos_theta", "sin_theta", "omega_scaled"}; }
   std::vector<std::string> MotorNames() const override { return {"torque"}; }
   std::vector<StateGroup> StateGroups() const override {
     return {{"world/theta", {"theta"}, "rad"},

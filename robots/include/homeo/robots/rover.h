@@ -11,21 +11,21 @@
 namespace homeo::robots {
 
 struct RoverParams {
-  TerrainParams terrain;       ///< the arena; the coverage grid has cells of twice the rover's
-                               ///< diameter (20×20 by default)
+  TerrainParams terrain;  ///< the arena; the coverage grid has cells of twice the rover's
+                          ///< diameter (20×20 by default)
   // robot
-  double length = 0.5;         ///< m, body capsule length (cylinder part), along x
-  double radius = 0.25;        ///< m, body capsule radius
-  double body_mass = 8.0;      ///< kg
+  double length = 0.5;              ///< m, body capsule length (cylinder part), along x
+  double radius = 0.25;             ///< m, body capsule radius
+  double body_mass = 8.0;           ///< kg
   double wheel_radius = 1.0 / 6.0;  ///< m
-  double wheel_mass = 1.0;     ///< kg per wheel
-  double max_wheel_rate = 15.0;  ///< rad/s at motor command ±1 (sensor = rate / max_wheel_rate)
-  double max_torque = 3.0;     ///< N·m per wheel motor
-  double sensor_noise = 0.1;   ///< amplitude of uniform noise added to each sensor (LpzRobots default)
+  double wheel_mass = 1.0;          ///< kg per wheel
+  double max_wheel_rate = 15.0;     ///< rad/s at motor command ±1 (sensor = rate / max_wheel_rate)
+  double max_torque = 3.0;          ///< N·m per wheel motor
+  double sensor_noise = 0.1;        ///< amplitude of uniform noise added to each sensor (LpzRobots default)
   // start pose
-  double x0 = 0.0, y0 = 0.0;   ///< m, start position of the body centre
-  double yaw0 = 0.0;           ///< rad, start heading (0: along +x)
-  double max_speed = 50.0;     ///< m/s; a faster body is a physical fault
+  double x0 = 0.0, y0 = 0.0;  ///< m, start position of the body centre
+  double yaw0 = 0.0;          ///< rad, start heading (0: along +x)
+  double max_speed = 50.0;    ///< m/s; a faster body is a physical fault
 };
 
 class RoverWorld final : public World {

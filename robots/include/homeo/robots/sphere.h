@@ -11,20 +11,20 @@
 namespace homeo::robots {
 
 struct SphereParams {
-  TerrainParams terrain;      ///< the arena (the shell starts at its centre, a channel crossing)
-  double diameter = 1.0;      ///< m, shell diameter
-  double shell_mass = 0.3;    ///< kg
-  double mass = 1.0;          ///< kg, each internal mass (point-like, no collision geometry)
-  double travel = 0.2;        ///< slider range ±travel·diameter; hard stops at 1.3× that
-  double kp = 100.0;          ///< servo force = kp·(e + ki·∫e + kd·ė), limited to ±kp (N)
-  double ki = 0.005;          ///< integral gain relative to kp (1/s): kp·ki = 0.5 N/(m·s) is
-                              ///< the reference simulator's KI, docs/robots.md; ki = 0.5 (kp·ki = 50) cancels the masses' sag so
-                              ///< exactly that the resting sphere is unstable and rolls off on its own
-  double kd = 0.1;            ///< derivative gain relative to kp (s)
+  TerrainParams terrain;    ///< the arena (the shell starts at its centre, a channel crossing)
+  double diameter = 1.0;    ///< m, shell diameter
+  double shell_mass = 0.3;  ///< kg
+  double mass = 1.0;        ///< kg, each internal mass (point-like, no collision geometry)
+  double travel = 0.2;      ///< slider range ±travel·diameter; hard stops at 1.3× that
+  double kp = 100.0;        ///< servo force = kp·(e + ki·∫e + kd·ė), limited to ±kp (N)
+  double ki = 0.005;        ///< integral gain relative to kp (1/s): kp·ki = 0.5 N/(m·s) is
+                      ///< the reference simulator's KI, docs/robots.md; ki = 0.5 (kp·ki = 50) cancels the masses' sag
+                      ///< so exactly that the resting sphere is unstable and rolls off on its own
+  double kd = 0.1;                 ///< derivative gain relative to kp (s)
   double max_slider_speed = 10.0;  ///< m/s
-  double sensor_noise = 0.05;  ///< amplitude of uniform noise added to each sensor
-  double x0 = 0.0, y0 = 0.0;   ///< m, start position of the shell centre
-  double max_speed = 50.0;     ///< m/s; a faster shell is a physical fault
+  double sensor_noise = 0.05;      ///< amplitude of uniform noise added to each sensor
+  double x0 = 0.0, y0 = 0.0;       ///< m, start position of the shell centre
+  double max_speed = 50.0;         ///< m/s; a faster shell is a physical fault
 };
 
 class SphereWorld final : public World {

@@ -9,10 +9,10 @@
 namespace homeo::robots {
 
 struct TerrainParams {
-  double difficulty = 0.0;     ///< α ∈ [0, 1]: bump height = α · bump_height (0: flat)
-  double bump_height = 0.2;    ///< m, peak height of a bump at α = 1 (max slope α·π·h/spacing: 17° at α = 1)
-  double bump_spacing = 2.0;   ///< m, distance between bump peaks (and between the flat channels)
-  double arena_size = 40.0;    ///< m, side of the square arena (walls at ±arena_size/2)
+  double difficulty = 0.0;    ///< α ∈ [0, 1]: bump height = α · bump_height (0: flat)
+  double bump_height = 0.2;   ///< m, peak height of a bump at α = 1 (max slope α·π·h/spacing: 17° at α = 1)
+  double bump_spacing = 2.0;  ///< m, distance between bump peaks (and between the flat channels)
+  double arena_size = 40.0;   ///< m, side of the square arena (walls at ±arena_size/2)
 };
 
 /// Terrain height (m) at world (x, y): zero along the lines x, y = k·spacing (channels), peaks

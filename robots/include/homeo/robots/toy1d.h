@@ -8,9 +8,9 @@
 namespace homeo::robots {
 
 struct Toy1dParams {
-  double alpha = 1.0;  ///< hardware constant α
-  double noise = 0.02; ///< amplitude of the uniform noise ζ ∈ (−noise, noise)
-  double x0 = 0.0;     ///< initial sensor value
+  double alpha = 1.0;   ///< hardware constant α
+  double noise = 0.02;  ///< amplitude of the uniform noise ζ ∈ (−noise, noise)
+  double x0 = 0.0;      ///< initial sensor value
 };
 
 class Toy1dWorld final : public World {

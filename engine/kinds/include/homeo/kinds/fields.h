@@ -27,13 +27,13 @@ enum class FieldType { kBool, kInt, kReal, kString, kChoice };
 
 /// One spec key.
 struct FieldDef {
-  std::string path;         ///< full path, e.g. "robot.alpha"
+  std::string path;  ///< full path, e.g. "robot.alpha"
   FieldType type;
   Value default_value;
   double min = 0, max = 0;  ///< inclusive range for int/real
   bool has_range = false;
   std::vector<std::string> choices;  ///< for kChoice
-  std::string kind;         ///< the section kind it belongs to ("" = every kind)
+  std::string kind;                  ///< the section kind it belongs to ("" = every kind)
   std::string unit;
   std::string doc;
 };

@@ -24,11 +24,11 @@ struct DocPanel {
 
 struct DocFigure {
   std::string title;
-  std::string error;    ///< why it was not drawn (then no panels)
+  std::string error;  ///< why it was not drawn (then no panels)
   std::vector<DocPanel> panels;
   std::string caption;
-  std::string data;     ///< its data file, relative to the plots directory
-  DocTable table;       ///< an optional table under the figure (empty header: none)
+  std::string data;  ///< its data file, relative to the plots directory
+  DocTable table;    ///< an optional table under the figure (empty header: none)
 };
 
 struct ReportDocument {
@@ -37,7 +37,7 @@ struct ReportDocument {
   double duration = 0, warmup = 0;
   std::int64_t repetitions = 0;
   std::vector<DocFigure> figures;
-  DocTable points;            ///< every parameter point (mean ± CI as text)
+  DocTable points;               ///< every parameter point (mean ± CI as text)
   std::size_t points_shown = 0;  ///< rows of `points` the pages show (all are in points.csv)
   std::string spec_text;
   std::vector<std::pair<std::string, std::string>> provenance;

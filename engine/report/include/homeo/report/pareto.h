@@ -21,12 +21,12 @@ struct Objective {
 
 struct ParetoRequest {
   std::vector<Objective> objectives;
-  std::vector<std::string> by;    ///< parameter paths: one front per combination of their values
+  std::vector<std::string> by;  ///< parameter paths: one front per combination of their values
   /// Parameter paths that make a point; empty: every one with two or more values (NULL aside)
   /// among the trials read that have every objective, except those in `by`.
   std::vector<std::string> over;
-  std::vector<double> reference;  ///< one per objective; empty: derived from the points
-  std::string where;              ///< optional SQL condition on the results view
+  std::vector<double> reference;        ///< one per objective; empty: derived from the points
+  std::string where;                    ///< optional SQL condition on the results view
   std::vector<std::string> candidates;  ///< the paths a default `over` is chosen from (empty: all)
 };
 
@@ -37,10 +37,10 @@ struct Cell {
 };
 
 struct ParetoPoint {
-  std::vector<Cell> over;                   ///< values of the request's `over` paths
-  std::size_t trials = 0;                   ///< done trials at this point (each has every objective)
-  std::vector<analysis::Summary> objective; ///< per objective, over the trials that have a value
-  int rank = 0;                             ///< 1: on the front
+  std::vector<Cell> over;                    ///< values of the request's `over` paths
+  std::size_t trials = 0;                    ///< done trials at this point (each has every objective)
+  std::vector<analysis::Summary> objective;  ///< per objective, over the trials that have a value
+  int rank = 0;                              ///< 1: on the front
 };
 
 struct ParetoGroup {
@@ -51,12 +51,12 @@ struct ParetoGroup {
 };
 
 struct ParetoResult {
-  ParetoRequest request;            ///< with `over` and `reference` resolved
+  ParetoRequest request;  ///< with `over` and `reference` resolved
   bool derived_reference = false;
-  std::size_t trials = 0;           ///< done trials read
-  std::size_t left_out_trials = 0;  ///< done trials without a value of every objective (not used)
-  std::size_t beyond_reference = 0; ///< points not strictly better than the reference in every objective
-  std::vector<ParetoGroup> groups;  ///< in the order of the results view
+  std::size_t trials = 0;            ///< done trials read
+  std::size_t left_out_trials = 0;   ///< done trials without a value of every objective (not used)
+  std::size_t beyond_reference = 0;  ///< points not strictly better than the reference in every objective
+  std::vector<ParetoGroup> groups;   ///< in the order of the results view
 };
 
 /// Reads the done trials of `db` and computes the fronts. Throws data::QueryError for a request

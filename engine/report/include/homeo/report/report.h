@@ -40,10 +40,8 @@ struct ReportSummary {
 
 /// The default plots for a study whose done trials vary `varying` parameters and include these
 /// robot kinds (thesis Figs 3.2, 3.6, 4.3-4.10 where the parameters exist).
-std::vector<PlotSpec> DefaultPlots(const std::vector<std::string>& varying,
-                                   const std::vector<std::string>& robot_kinds,
+std::vector<PlotSpec> DefaultPlots(const std::vector<std::string>& varying, const std::vector<std::string>& robot_kinds,
                                    const std::vector<std::string>& metrics);
-
 
 /// `homeo report`: writes OUT/index.html, OUT/report.md and OUT/plots/. Throws RunDirError or
 /// BadInput (the stored spec does not parse), data::QueryError (a plot's SQL), and other

@@ -26,8 +26,7 @@ class TrajectorySink {
                     const data::TrajectoryAttributes& attrs) = 0;
   virtual void Chunk(const std::string& key, data::TrajectoryChunk&& chunk) = 0;
   /// Ends the trial: final chunk, then its record (done or failed).
-  virtual void Finish(const std::string& key, data::TrajectoryChunk&& last,
-                      data::TrialRecord&& record) = 0;
+  virtual void Finish(const std::string& key, data::TrajectoryChunk&& last, data::TrialRecord&& record) = 0;
   /// The trial was interrupted: drop its file, leave it pending.
   virtual void Abandon(const std::string& key) = 0;
 };
@@ -42,8 +41,8 @@ class Recorder {
   /// Control step `step` (after the controller acted, before the world moves): x, y, the
   /// prediction of x made at the previous step, the world's state. Rows every record_every
   /// steps, parameter snapshots every snapshot_every steps; full chunks go to the sink.
-  void Record(std::int64_t step, const Eigen::VectorXd& x, const Eigen::VectorXd& y,
-              const Eigen::VectorXd& xhat_prev, const Eigen::VectorXd& state);
+  void Record(std::int64_t step, const Eigen::VectorXd& x, const Eigen::VectorXd& y, const Eigen::VectorXd& xhat_prev,
+              const Eigen::VectorXd& state);
   /// The trial ends with `record`: the last chunk and the record go to the sink.
   void Finish(data::TrialRecord&& record);
   /// The trial was interrupted: its file is dropped.

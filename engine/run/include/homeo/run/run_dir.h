@@ -29,9 +29,9 @@ class RunDirError : public BadInput {
 
 /// What a run directory holds against a plan, found by RunDir::Reconcile.
 struct Reconciliation {
-  bool spec_changed = false;  ///< a different spec was registered here before
+  bool spec_changed = false;                           ///< a different spec was registered here before
   std::int64_t added = 0, removed = 0, unchanged = 0;  ///< trials against the previous plan
-  std::size_t removed_temporaries = 0;  ///< leftover *.tmp trajectory files deleted
+  std::size_t removed_temporaries = 0;                 ///< leftover *.tmp trajectory files deleted
   std::vector<std::string> broken;      ///< done trials whose trajectory is missing or short: pending again
   std::set<std::string> done;           ///< done trials with a sound trajectory
   std::set<std::string> failed_before;  ///< trials that failed in an earlier run
@@ -55,9 +55,9 @@ class RunDir {
   ~RunDir();
 
   const std::filesystem::path& path() const { return dir_; }
-  std::filesystem::path Results() const;       ///< DIR/results.sqlite
-  std::filesystem::path SpecFile() const;      ///< DIR/study.toml
-  std::filesystem::path Trajectories() const;  ///< DIR/trajectories
+  std::filesystem::path Results() const;                           ///< DIR/results.sqlite
+  std::filesystem::path SpecFile() const;                          ///< DIR/study.toml
+  std::filesystem::path Trajectories() const;                      ///< DIR/trajectories
   std::filesystem::path Trajectory(const std::string& key) const;  ///< DIR/trajectories/KEY.h5
   /// A trial's trajectory file relative to the run directory (as stored in the trials table).
   static std::string TrajectoryName(const std::string& key);

@@ -15,8 +15,8 @@ namespace homeo::engine {
 
 struct RunRequest {
   std::string spec_path;
-  std::string out_dir;          ///< empty: runs/<study name>
-  int threads = 0;              ///< 0: all cores
+  std::string out_dir;  ///< empty: runs/<study name>
+  int threads = 0;      ///< 0: all cores
   std::int64_t max_trials = 100000;
   bool retry_failed = false;
   double grace_seconds = 10.0;  ///< after a stop request, running trials get this long

@@ -16,9 +16,9 @@ namespace homeo::engine {
 /// Options of one trial run that are not trial parameters.
 struct TrialOptions {
   const StudySettings* study = nullptr;
-  std::size_t chunk_rows = 4096;               ///< rows per chunk handed to the sink
-  const std::atomic<bool>* abort = nullptr;    ///< when set, the trial stops and is abandoned
-  bool record = true;                          ///< false: no trajectory (benchmarks)
+  std::size_t chunk_rows = 4096;             ///< rows per chunk handed to the sink
+  const std::atomic<bool>* abort = nullptr;  ///< when set, the trial stops and is abandoned
+  bool record = true;                        ///< false: no trajectory (benchmarks)
 };
 
 /// Outcome of RunTrial.

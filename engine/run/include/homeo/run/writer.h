@@ -186,8 +186,7 @@ class Writer final : public TrajectorySink {
             // can (a full disk may refuse this too; then they simply run again on resume).
             try {
               CommitBatch();
-            } catch (const std::exception&) {
-            }
+            } catch (const std::exception&) {}
           }
         }
         if (stop || ++handled >= 512 || !queue_.TryPop(m)) break;

@@ -13,10 +13,10 @@ namespace homeo::engine {
 
 /// A section with a `kind` (robot, controller, model).
 struct SectionDef {
-  std::string name;                        ///< "robot"
-  std::vector<std::string> kinds;          ///< allowed values of <name>.kind
+  std::string name;                ///< "robot"
+  std::vector<std::string> kinds;  ///< allowed values of <name>.kind
   std::string default_kind;
-  std::vector<FieldDef> fields;            ///< fields of every kind (FieldDef::kind tells which)
+  std::vector<FieldDef> fields;  ///< fields of every kind (FieldDef::kind tells which)
   std::string doc;
   /// When set, the section exists only if that earlier section's kind is one of active_kinds
   /// (the model only for controllers that have one); otherwise none of its keys may be given.

@@ -64,9 +64,9 @@ struct StudySettings {
   std::string name;
   std::int64_t seed = 1;
   std::int64_t repetitions = 1;
-  double duration = 60.0;       ///< simulated seconds per trial
-  double warmup = 0.0;          ///< simulated seconds excluded from metrics
-  std::int64_t record_every = 1;    ///< control steps between trajectory rows
+  double duration = 60.0;             ///< simulated seconds per trial
+  double warmup = 0.0;                ///< simulated seconds excluded from metrics
+  std::int64_t record_every = 1;      ///< control steps between trajectory rows
   std::int64_t snapshot_every = 100;  ///< control steps between parameter snapshots
   std::string description;
 };
@@ -84,7 +84,7 @@ struct PlotSpec {
   std::string title;
   std::string x_sense = "min", y_sense = "max";  ///< pareto plots: the objectives' directions
   bool log_x = false, log_y = false;
-  bool cells = false;              ///< path plots: shade the coverage cells the robot visited
+  bool cells = false;  ///< path plots: shade the coverage cells the robot visited
   SourceLoc loc;
 };
 
@@ -119,13 +119,13 @@ struct TrialConfig {
 
 /// One trial of the expanded table.
 struct Trial {
-  std::string key;      ///< content hash (16 hex digits)
-  std::uint64_t seed;   ///< derived from (study seed, key), < 2^63
-  int point;            ///< parameter point index in expansion order
+  std::string key;     ///< content hash (16 hex digits)
+  std::uint64_t seed;  ///< derived from (study seed, key), < 2^63
+  int point;           ///< parameter point index in expansion order
   int repetition;
-  ParamSet params;      ///< the resolved parameters (for keys, storage and display)
+  ParamSet params;                 ///< the resolved parameters (for keys, storage and display)
   std::vector<std::string> swept;  ///< paths that vary in this study (for display)
-  TrialConfig config;   ///< the same parameters, typed
+  TrialConfig config;              ///< the same parameters, typed
 };
 
 /// Parses and validates a spec file. Throws SpecError.
