@@ -3,6 +3,10 @@
 // (coverage, path length, mean speed) and the coverage grid. Private to the kinds library.
 
 #include <algorithm>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
 
 #include "homeo/analysis/metrics.h"
 #include "homeo/kinds/registry.h"
@@ -33,5 +37,28 @@ MetricDef PlanarMetrics(const CoverageGrid& grid);
 
 /// The mean of |state[column]| (abs) or of state[column], as a metric named `name`.
 MetricDef MeanOfState(const std::string& name, const std::string& dataset, const std::string& column, bool abs);
+
+/// The config of a robot of world type W in the arena: W(params, rng) builds it, W::Diameter
+/// sizes its coverage grid, and its metrics start with the planar ones.
+template <class P, class W>
+class ArenaRobotConfig : public RobotConfigOf<P> {
+ public:
+  using ConfigOf<P, RobotConfig>::ConfigOf;
+  std::unique_ptr<robots::World> MakeWorld(Rng& rng) const override { return std::make_unique<W>(this->params, rng); }
+  std::optional<CoverageGrid> Coverage() const override {
+    return ArenaGrid(this->params.terrain, W::Diameter(this->params));
+  }
+  std::vector<MetricDef> Metrics() const override { return {PlanarMetrics(*Coverage())}; }
+};
+
+/// The default plot of every arena robot (thesis Fig 4.3): its path with the visited cells,
+/// one panel per terrain difficulty when that is swept.
+inline TrajectoryPlotDef ArenaPathPlot(const std::string& kind) {
+  return {"pose[0]",
+          {"pose[1]"},
+          true,
+          kind + ": path over the arena with the visited coverage cells (thesis Fig 4.3)",
+          {"robot.terrain.difficulty"}};
+}
 
 }  // namespace homeo::engine::kinds

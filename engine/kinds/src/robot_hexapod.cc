@@ -44,19 +44,13 @@ void Visit(V& v, robots::HexapodParams& p) {
   v.Real("max_speed", p.max_speed, 0.1, 1000, "m/s", "a faster trunk fails the trial");
 }
 
-class Hexapod final : public RobotConfigOf<robots::HexapodParams> {
+class Hexapod final : public ArenaRobotConfig<robots::HexapodParams, robots::HexapodWorld> {
  public:
-  using ConfigOf::ConfigOf;
-  std::unique_ptr<robots::World> MakeWorld(Rng& rng) const override {
-    return std::make_unique<robots::HexapodWorld>(params, rng);
-  }
+  using ArenaRobotConfig::ArenaRobotConfig;
   std::vector<MetricDef> Metrics() const override {
     return {PlanarMetrics(*Coverage()),
             // the mean signed speed along the trunk's forward axis (the Ch. 5 reward)
             MeanOfState("sagittal_speed", "world/velocity", "v_forward", false)};
-  }
-  std::optional<CoverageGrid> Coverage() const override {
-    return ArenaGrid(params.terrain, robots::HexapodWorld::Diameter(params));
   }
 };
 
@@ -64,11 +58,7 @@ class Hexapod final : public RobotConfigOf<robots::HexapodParams> {
 
 RobotKind HexapodRobotKind() {
   auto k = MakeKind<RobotKind, Hexapod>("robot", "hexapod", [](auto& v, auto& p) { Visit(v, p); });
-  k.plot = TrajectoryPlotDef{"pose[0]",
-                             {"pose[1]"},
-                             true,
-                             "hexapod: path over the arena with the visited coverage cells (thesis Fig 4.3)",
-                             {"robot.terrain.difficulty"}};
+  k.plot = ArenaPathPlot("hexapod");
   return k;
 }
 

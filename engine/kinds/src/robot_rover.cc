@@ -25,27 +25,13 @@ void Visit(V& v, robots::RoverParams& p) {
   v.Real("max_speed", p.max_speed, 0.1, 1000, "m/s", "a faster body fails the trial");
 }
 
-class Rover final : public RobotConfigOf<robots::RoverParams> {
- public:
-  using ConfigOf::ConfigOf;
-  std::unique_ptr<robots::World> MakeWorld(Rng& rng) const override {
-    return std::make_unique<robots::RoverWorld>(params, rng);
-  }
-  std::vector<MetricDef> Metrics() const override { return {PlanarMetrics(*Coverage())}; }
-  std::optional<CoverageGrid> Coverage() const override {
-    return ArenaGrid(params.terrain, robots::RoverWorld::Diameter(params));
-  }
-};
+using Rover = ArenaRobotConfig<robots::RoverParams, robots::RoverWorld>;
 
 }  // namespace
 
 RobotKind RoverRobotKind() {
   auto k = MakeKind<RobotKind, Rover>("robot", "rover", [](auto& v, auto& p) { Visit(v, p); });
-  k.plot = TrajectoryPlotDef{"pose[0]",
-                             {"pose[1]"},
-                             true,
-                             "rover: path over the arena with the visited coverage cells (thesis Fig 4.3)",
-                             {"robot.terrain.difficulty"}};
+  k.plot = ArenaPathPlot("rover");
   return k;
 }
 

@@ -25,19 +25,13 @@ void Visit(V& v, robots::SphereParams& p) {
   v.Real("max_speed", p.max_speed, 0.1, 1000, "m/s", "a faster shell fails the trial");
 }
 
-class Sphere final : public RobotConfigOf<robots::SphereParams> {
+class Sphere final : public ArenaRobotConfig<robots::SphereParams, robots::SphereWorld> {
  public:
-  using ConfigOf::ConfigOf;
-  std::unique_ptr<robots::World> MakeWorld(Rng& rng) const override {
-    return std::make_unique<robots::SphereWorld>(params, rng);
-  }
+  using ArenaRobotConfig::ArenaRobotConfig;
   std::vector<MetricDef> Metrics() const override {
     return {PlanarMetrics(*Coverage()), MeanOfState("axis1_rate", "world/axis_rate", "w1", true),
             MeanOfState("axis2_rate", "world/axis_rate", "w2", true),
             MeanOfState("axis3_rate", "world/axis_rate", "w3", true)};
-  }
-  std::optional<CoverageGrid> Coverage() const override {
-    return ArenaGrid(params.terrain, robots::SphereWorld::Diameter(params));
   }
 };
 
@@ -45,11 +39,7 @@ class Sphere final : public RobotConfigOf<robots::SphereParams> {
 
 RobotKind SphereRobotKind() {
   auto k = MakeKind<RobotKind, Sphere>("robot", "sphere", [](auto& v, auto& p) { Visit(v, p); });
-  k.plot = TrajectoryPlotDef{"pose[0]",
-                             {"pose[1]"},
-                             true,
-                             "sphere: path over the arena with the visited coverage cells (thesis Fig 4.3)",
-                             {"robot.terrain.difficulty"}};
+  k.plot = ArenaPathPlot("sphere");
   return k;
 }
 
