@@ -17,22 +17,8 @@ using namespace homeo_test;
 
 namespace {
 
-// 48 short trials: two worlds, a 4x3 grid, 2 repetitions.
-const char* kSweep = R"([study]
-name = "torture"
-seed = 5
-repetitions = 2
-duration = 240.0
-warmup = 5.0
-snapshot_every = 100
-[sweep.grid]
-"controller.eps_c" = [0.02, 0.05, 0.1, 0.2]
-"model.eps_a" = [0.02, 0.05, 0.1]
-[[sweep.variants]]
-set = { "robot.kind" = "toy1d" }
-[[sweep.variants]]
-set = { "robot.kind" = "pendulum" }
-)";
+// 48 short trials: two worlds, a 4x3 grid, 2 repetitions (shared with tests/torture/kill-resume.sh).
+const fs::path kSweep = fs::path(HOMEO_SOURCE_DIR) / "tests/specs/kill-resume.toml";
 
 std::map<std::string, std::map<std::string, std::vector<double>>> AllTrajectories(const fs::path& run) {
   std::map<std::string, std::map<std::string, std::vector<double>>> out;
@@ -44,7 +30,7 @@ std::map<std::string, std::map<std::string, std::vector<double>>> AllTrajectorie
 
 TEST(KillResume, RandomSigkillsLoseAndDuplicateNothing) {
   const fs::path d = TempDir("kill");
-  Write(d / "s.toml", kSweep);
+  fs::copy_file(kSweep, d / "s.toml", fs::copy_options::overwrite_existing);
   const std::string spec = (d / "s.toml").string(), run = (d / "run").string();
 
   std::mt19937 rng(20261212);  // the test's own schedule of kill times, fixed

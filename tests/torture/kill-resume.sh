@@ -3,7 +3,7 @@
 # time, then checks that every trial is done exactly once, the database is intact, no temporary
 # file is left, and every metric and trajectory equals an uninterrupted run of the same spec.
 #
-#   tests/torture/kill-resume.sh [N] [SPEC]     (SPEC defaults to a 96-trial sweep written here)
+#   tests/torture/kill-resume.sh [N] [SPEC]     (SPEC defaults to tests/specs/kill-resume.toml, 48 trials)
 #
 # Needs a built homeo (build/bin/homeo, or $HOMEO) and h5diff (Debian hdf5-tools).
 set -euo pipefail
@@ -13,25 +13,7 @@ homeo=${HOMEO:-$root/build/bin/homeo}
 work=$(mktemp -d /tmp/homeo-torture.XXXXXX)
 trap 'rm -rf "$work"' EXIT
 
-spec=${2:-}
-if [ -z "$spec" ]; then
-  spec=$work/spec.toml
-  cat >"$spec" <<'TOML'
-[study]
-name = "torture"
-seed = 9
-repetitions = 4
-duration = 300.0
-warmup = 5.0
-[sweep.grid]
-"controller.eps_c" = [0.02, 0.05, 0.1, 0.2]
-"model.eps_a" = [0.02, 0.05, 0.1]
-[[sweep.variants]]
-set = { "robot.kind" = "toy1d" }
-[[sweep.variants]]
-set = { "robot.kind" = "pendulum" }
-TOML
-fi
+spec=${2:-$root/tests/specs/kill-resume.toml}
 
 kills=0
 for ((i = 0; i < n; i++)); do
