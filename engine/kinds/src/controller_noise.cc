@@ -6,13 +6,6 @@
 namespace homeo::engine::kinds {
 namespace {
 
-template <class V>
-void Visit(V& v, learners::ColouredNoiseParams& p) {
-  v.Real("tau", p.tau, 1, 1e7, "steps",
-         "colour τ: every element c of C and h follows c ← (1 − 1/τ)c + n/√τ (1: white noise)");
-  v.Real("amplitude", p.amplitude, 0, 100, "", "n uniform in ±amplitude");
-}
-
 class Noise final : public ControllerConfigOf<learners::ColouredNoiseParams> {
  public:
   using ConfigOf::ConfigOf;
@@ -28,7 +21,7 @@ class Noise final : public ControllerConfigOf<learners::ColouredNoiseParams> {
 }  // namespace
 
 ControllerKind NoiseControllerKind() {
-  auto k = MakeKind<ControllerKind, Noise>("controller", "noise", [](auto& v, auto& p) { Visit(v, p); });
+  auto k = MakeKind<ControllerKind, Noise>("controller", "noise", [](auto& v, auto& p) { p.Visit(v); });
   k.has_model = false;
   return k;
 }

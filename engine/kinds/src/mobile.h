@@ -14,18 +14,6 @@
 
 namespace homeo::engine::kinds {
 
-template <class V>
-void VisitTerrain(V& v, robots::TerrainParams& p) {
-  v.Real("terrain.difficulty", p.difficulty, 0, 1, "",
-         "terrain difficulty α: bump height = α·bump_height (0: flat; 1: steepest, still traversable)");
-  v.Real("terrain.bump_height", p.bump_height, 0, 0.5, "m", "peak height of the bumps at α = 1");
-  v.Real("terrain.bump_spacing", p.bump_spacing, 0.5, 20, "m",
-         "distance between bump peaks; the flat channels between them run along x and y");
-  v.Real("terrain.arena_size", p.arena_size, 4, 400, "m",
-         "side of the walled square arena; the coverage grid's cells are twice the robot's diameter "
-         "(20×20 by default)");
-}
-
 /// The coverage grid of a robot of this diameter in this arena (cell side twice the diameter).
 inline CoverageGrid ArenaGrid(const robots::TerrainParams& t, double diameter) {
   return {t.arena_size / 2, robots::CoverageCells(t, diameter)};

@@ -6,13 +6,6 @@
 namespace homeo::engine::kinds {
 namespace {
 
-template <class V>
-void Visit(V& v, learners::RlsModelParams& p) {
-  v.Real("forgetting", p.forgetting, 1e-3, 1, "", "RLS forgetting factor λ (1: none; < 1 tracks a changing map)");
-  v.Real("delta", p.delta, 1e-9, 1e6, "", "initial inverse correlation P_0 = I/δ");
-  v.Real("a_init", p.a_init, -10, 10, "", "initial model matrix A_0 = a_init·I (n×m)");
-}
-
 class Rls final : public ModelConfigOf<learners::RlsModelParams> {
  public:
   using ConfigOf::ConfigOf;
@@ -24,7 +17,7 @@ class Rls final : public ModelConfigOf<learners::RlsModelParams> {
 }  // namespace
 
 ModelKind RlsModelKind() {
-  return MakeKind<ModelKind, Rls>("model", "rls", [](auto& v, auto& p) { Visit(v, p); });
+  return MakeKind<ModelKind, Rls>("model", "rls", [](auto& v, auto& p) { p.Visit(v); });
 }
 
 }  // namespace homeo::engine::kinds

@@ -7,13 +7,6 @@
 namespace homeo::engine::kinds {
 namespace {
 
-template <class V>
-void Visit(V& v, robots::Toy1dParams& p) {
-  v.Real("alpha", p.alpha, -10, 10, "", "hardware constant α of x_{t+1} = α·y_t + ζ_t");
-  v.Real("noise", p.noise, 0, 1, "", "amplitude of the uniform noise ζ ∈ (−noise, noise)");
-  v.Real("x0", p.x0, -10, 10, "", "initial sensor value x_0");
-}
-
 /// Sign changes of the sensor x (the controller's oscillation, thesis Fig 3.2).
 class SignChangeMetric final : public MetricGroup {
  public:
@@ -38,7 +31,7 @@ class Toy1d final : public RobotConfigOf<robots::Toy1dParams> {
 }  // namespace
 
 RobotKind Toy1dRobotKind() {
-  auto k = MakeKind<RobotKind, Toy1d>("robot", "toy1d", [](auto& v, auto& p) { Visit(v, p); });
+  auto k = MakeKind<RobotKind, Toy1d>("robot", "toy1d", [](auto& v, auto& p) { p.Visit(v); });
   k.plot = TrajectoryPlotDef{"t",
                              {"x[0]", "controller/C[0,0]", "controller/h[0,0]"},
                              false,

@@ -17,14 +17,28 @@ namespace homeo::learners {
 
 struct CuriosityParams {
   int n = 1, m = 1;
-  double eps_c = 0.01;   ///< ε_C
-  int theta = 5;         ///< θ, steps between the compared errors (≥ 1)
-  double tau = 10.0;     ///< τ, averaging time constant in steps (≥ 1)
-  bool explore = true;   ///< exploratory factor f = 1/(|D| + δ)
-  double delta = 0.01;   ///< δ
-  double c_init = 1.0;   ///< C₀ = c_init · I
-  double h_init = 0.0;   ///< h₀ = h_init · 1
-  double clip_c = 0.05;  ///< |ΔC_ij|, |Δh_i| per step (0: none)
+  double eps_c = 0.01;
+  int theta = 5;
+  double tau = 10.0;
+  bool explore = true;
+  double delta = 0.01;
+  double c_init = 1.0;
+  double h_init = 0.0;
+  double clip_c = 0.05;
+
+  /// Its fields as spec keys: name, range, unit and meaning, for the schema, the binding of a
+  /// trial's values and docs/spec.md (the archive is homeo::engine::FieldCollector or FieldBinder).
+  template <class V>
+  void Visit(V& v) {
+    v.Real("eps_c", eps_c, 0, 100, "", "controller learning rate ε_C (ascent on the learning gain)");
+    v.Int("theta", theta, 1, 100000, "steps", "θ: the learning gain compares ⟨E⟩ now with ⟨E⟩ θ steps ago");
+    v.Real("tau", tau, 1, 1e6, "steps", "τ: time constant of the sliding average ⟨E⟩ of the prediction error");
+    v.Bool("explore", explore, "exploratory factor: scale the update by f = 1/(|D| + δ)");
+    v.Real("delta", delta, 1e-9, 1e3, "", "δ in the exploratory factor");
+    v.Real("c_init", c_init, -10, 10, "", "initial controller matrix C_0 = c_init·I (m×n)");
+    v.Real("h_init", h_init, -10, 10, "", "initial controller bias h_0 = h_init·1");
+    v.Real("clip", clip_c, 0, 100, "", "each element of ΔC and Δh is clipped to ±clip per step (0: off)");
+  }
 };
 
 class CuriosityController final : public Controller {

@@ -17,13 +17,13 @@ struct HomeokineticParams {
   int n = 1;  ///< sensors
   int m = 1;  ///< motors
   // controller.*
-  double eps_c = 0.1;         ///< controller learning rate ε_C (0 freezes C and h)
-  bool learn_bias = true;     ///< learn h
-  double c_init = 1.0;        ///< C₀ = c_init · I (m×n, ones on the main diagonal)
-  double h_init = 0.0;        ///< h₀ = h_init · 1
-  double pinv_lambda = 1e-6;  ///< λ added to L Lᵀ before inversion (L⁺ = Lᵀ(LLᵀ+λI)⁻¹)
-  double clip_c = 0.05;       ///< |ΔC_ij|, |Δh_i| clipped to this per step (0 = no clipping)
-  bool log_error = false;     ///< scale controller update by 0.1/(ηᵀη + 0.001)
+  double eps_c = 0.1;
+  bool learn_bias = true;
+  double c_init = 1.0;
+  double h_init = 0.0;
+  double pinv_lambda = 1e-6;
+  double clip_c = 0.05;
+  bool log_error = false;
   // model.*
   double eps_a = 0.1;     ///< model learning rate ε_A (0 freezes A, b, S)
   double a_init = 1.0;    ///< A₀ = a_init · I (n×m)
@@ -34,6 +34,19 @@ struct HomeokineticParams {
 
   /// The linear model's part of these parameters.
   LinearModelParams Linear() const { return {eps_a, a_init, b_init, extended, s_init, clip_a}; }
+
+  /// Its fields as spec keys: name, range, unit and meaning, for the schema, the binding of a
+  /// trial's values and docs/spec.md (the archive is homeo::engine::FieldCollector or FieldBinder).
+  template <class V>
+  void Visit(V& v) {
+    v.Real("eps_c", eps_c, 0, 100, "", "controller learning rate ε_C (0 freezes C and h)");
+    v.Bool("learn_bias", learn_bias, "learn the controller bias h");
+    v.Real("c_init", c_init, -10, 10, "", "initial controller matrix C_0 = c_init·I (m×n)");
+    v.Real("h_init", h_init, -10, 10, "", "initial controller bias h_0 = h_init·1");
+    v.Real("pinv_lambda", pinv_lambda, 0, 1, "", "λ added to L·Lᵀ in the pseudo-inverse L⁺ = Lᵀ(L·Lᵀ + λI)⁻¹");
+    v.Real("clip", clip_c, 0, 100, "", "each element of ΔC and Δh is clipped to ±clip per step (0: off)");
+    v.Bool("log_error", log_error, "logarithmic error: scale the controller update by 0.1/(ηᵀη + 0.001)");
+  }
 };
 
 /// Intermediate quantities of the last controller update, exposed for tests and recording.

@@ -58,20 +58,41 @@ class ForwardModel {
 /// Linear motor-space model x̂ = A y + b (+ S x), gradient descent (thesis eqs 3.19, 3.31, 3.32
 /// per docs/equations.md), each update element clipped to ±clip (0: none).
 struct LinearModelParams {
-  double eps_a = 0.1;     ///< learning rate ε_A (0 freezes A, b, S)
-  double a_init = 1.0;    ///< A₀ = a_init · I (n×m)
-  double b_init = 0.0;    ///< b₀ = b_init · 1
-  bool extended = false;  ///< x̂ = A y + b + S x
-  double s_init = 0.05;   ///< S₀ = s_init · I (extended only)
-  double clip = 0.1;      ///< |ΔA_ij|, |Δb_i|, |ΔS_ij| per step (0: none)
+  double eps_a = 0.1;
+  double a_init = 1.0;
+  double b_init = 0.0;
+  bool extended = false;
+  double s_init = 0.05;
+  double clip = 0.1;
+
+  /// Its fields as spec keys: name, range, unit and meaning, for the schema, the binding of a
+  /// trial's values and docs/spec.md (the archive is homeo::engine::FieldCollector or FieldBinder).
+  template <class V>
+  void Visit(V& v) {
+    v.Real("eps_a", eps_a, 0, 100, "", "model learning rate ε_A (0 freezes A, b and S)");
+    v.Real("a_init", a_init, -10, 10, "", "initial model matrix A_0 = a_init·I (n×m)");
+    v.Real("b_init", b_init, -10, 10, "", "initial model bias b_0 = b_init·1");
+    v.Bool("extended", extended, "extended model x̂ = A·y + b + S·x");
+    v.Real("s_init", s_init, -10, 10, "", "initial S_0 = s_init·I (n×n), extended model only");
+    v.Real("clip", clip, 0, 100, "", "each element of ΔA, Δb, ΔS is clipped to ±clip per step (0: off)");
+  }
 };
 
 /// Recursive least squares for the motor-space map x̂ = A y + b (bias by an augmented constant
 /// input), forgetting factor λ, P₀ = δ⁻¹ I (thesis Sec 4.2.1.1, standard form per docs/equations.md).
 struct RlsModelParams {
-  double forgetting = 0.999;  ///< λ ∈ (0, 1]
-  double delta = 0.01;        ///< P₀ = I / δ
-  double a_init = 1.0;        ///< A₀ = a_init · I
+  double forgetting = 0.999;
+  double delta = 0.01;
+  double a_init = 1.0;
+
+  /// Its fields as spec keys: name, range, unit and meaning, for the schema, the binding of a
+  /// trial's values and docs/spec.md (the archive is homeo::engine::FieldCollector or FieldBinder).
+  template <class V>
+  void Visit(V& v) {
+    v.Real("forgetting", forgetting, 1e-3, 1, "", "RLS forgetting factor λ (1: none; < 1 tracks a changing map)");
+    v.Real("delta", delta, 1e-9, 1e6, "", "initial inverse correlation P_0 = I/δ");
+    v.Real("a_init", a_init, -10, 10, "", "initial model matrix A_0 = a_init·I (n×m)");
+  }
 };
 
 /// Locally weighted regression (thesis Sec 4.2.1.2, docs/equations.md): for a query y, sample k of the last
@@ -81,26 +102,53 @@ struct RlsModelParams {
 /// exact derivative of that prediction (weights included); its y-derivatives are taken by
 /// central differences (2m extra fits per controller step).
 struct LwrModelParams {
-  int window = 2000;    ///< ω, samples kept
-  double sigma = 0.5;   ///< σ, kernel width in motor space
-  double ridge = 1e-3;  ///< λ
-  double a_init = 1.0;  ///< prior slope θ₀
+  int window = 2000;
+  double sigma = 0.5;
+  double ridge = 1e-3;
+  double a_init = 1.0;
+
+  /// Its fields as spec keys: name, range, unit and meaning, for the schema, the binding of a
+  /// trial's values and docs/spec.md (the archive is homeo::engine::FieldCollector or FieldBinder).
+  template <class V>
+  void Visit(V& v) {
+    v.Int("window", window, 1, 100000, "samples", "ω: the last ω samples are kept and weighted");
+    v.Real("sigma", sigma, 1e-3, 100, "", "Gaussian kernel width σ in motor space: w = exp(−‖y − y_k‖²/(2σ²))");
+    v.Real("ridge", ridge, 1e-9, 1e6, "", "ridge λ, towards the prior A = a_init·I, b = 0");
+    v.Real("a_init", a_init, -10, 10, "", "prior slope (the prediction before any data)");
+  }
 };
 
 /// Echo-state network (thesis Sec 4.2.2.1, eqs 4.3-4.4 with docs/equations.md): reservoir
 /// s_t = tanh(W^{xs} x_t + W^{ys} y_t + W^{ss} s_{t−1}) with fixed random weights, output
 /// x̂ = W^{xo} x + W^{yo} y + W^{so} s learned online by gradient descent.
 struct EsnModelParams {
-  int units = 100;               ///< reservoir size p
-  double connectivity = 0.1;     ///< fraction of non-zero reservoir weights
-  double spectral_radius = 0.9;  ///< of W^{ss}
-  double input_scaling = 0.5;    ///< W^{xs}, W^{ys} uniform in ±input_scaling
-  double eps_a = 0.01;           ///< output learning rate
-  double a_init = 1.0;           ///< W^{yo}₀ = a_init · I
-  double clip = 0.1;             ///< per-element update clip (0: none; gradient readout only)
-  bool rls_readout = false;      ///< learn the output weights by RLS instead of gradient descent
-  double forgetting = 0.9999;    ///< RLS readout: forgetting factor λ
-  double delta = 0.01;           ///< RLS readout: P₀ = I/δ
+  int units = 100;
+  double connectivity = 0.1;
+  double spectral_radius = 0.9;
+  double input_scaling = 0.5;
+  double eps_a = 0.01;
+  double a_init = 1.0;
+  double clip = 0.1;
+  bool rls_readout = false;
+  double forgetting = 0.9999;
+  double delta = 0.01;
+
+  /// Its fields as spec keys: name, range, unit and meaning, for the schema, the binding of a
+  /// trial's values and docs/spec.md (the archive is homeo::engine::FieldCollector or FieldBinder).
+  template <class V>
+  void Visit(V& v) {
+    v.Int("units", units, 1, 2000, "", "reservoir size p");
+    v.Real("connectivity", connectivity, 1e-3, 1, "", "fraction of non-zero reservoir weights W^ss");
+    v.Real("spectral_radius", spectral_radius, 0, 2, "", "W^ss is scaled to this spectral radius (< 1: echo states)");
+    v.Real("input_scaling", input_scaling, 0, 10, "", "input weights W^xs, W^ys uniform in ±input_scaling");
+    v.Real("eps_a", eps_a, 0, 100, "", "learning rate of the output weights W^xo, W^yo, W^so and bias b");
+    v.Real("a_init", a_init, -10, 10, "", "initial W^yo = a_init·I; W^xo, W^so, b start at 0");
+    v.Real("clip", clip, 0, 100, "", "each element of an output-weight update is clipped to ±clip per step (0: off)");
+    v.Bool("rls_readout", rls_readout,
+           "learn the output weights by RLS instead of gradient descent (eps_a, clip unused)");
+    v.Real("forgetting", forgetting, 1e-3, 1, "", "RLS readout: forgetting factor λ");
+    v.Real("delta", delta, 1e-9, 1e6, "", "RLS readout: P_0 = I/δ");
+  }
 };
 
 /// Fully connected recurrent network trained by real-time recurrent learning (thesis Sec 4.2.2.2
@@ -109,11 +157,23 @@ struct EsnModelParams {
 /// W, V, W^{xo}, W^{yo}, b descend the gradient of ½‖ξ‖²; W's through the RTRL sensitivities
 /// ∂h/∂W, which cost O(q⁴) per step.
 struct RtrlModelParams {
-  int units = 15;           ///< hidden units q
-  double eps_a = 0.01;      ///< learning rate
-  double init_scale = 0.5;  ///< W's input weights uniform in ±init_scale, recurrent ±init_scale/√q
-  double a_init = 1.0;      ///< W^{yo}₀ = a_init · I
-  double clip = 0.1;        ///< per-element update clip (0: none)
+  int units = 15;
+  double eps_a = 0.01;
+  double init_scale = 0.5;
+  double a_init = 1.0;
+  double clip = 0.1;
+
+  /// Its fields as spec keys: name, range, unit and meaning, for the schema, the binding of a
+  /// trial's values and docs/spec.md (the archive is homeo::engine::FieldCollector or FieldBinder).
+  template <class V>
+  void Visit(V& v) {
+    v.Int("units", units, 1, 200, "", "hidden units q (cost per step grows as q⁴)");
+    v.Real("eps_a", eps_a, 0, 100, "", "learning rate of every weight (RTRL for the recurrent ones)");
+    v.Real("init_scale", init_scale, 0, 10, "",
+           "initial input weights uniform in ±init_scale, recurrent weights in ±init_scale/√q");
+    v.Real("a_init", a_init, -10, 10, "", "initial direct motor-to-output weights W^yo = a_init·I");
+    v.Real("clip", clip, 0, 100, "", "each element of a weight update is clipped to ±clip per step (0: off)");
+  }
 };
 
 std::unique_ptr<ForwardModel> MakeLinearModel(const LinearModelParams& p, int n, int m);

@@ -14,8 +14,17 @@ namespace homeo::learners {
 
 struct ColouredNoiseParams {
   int n = 1, m = 1;
-  double tau = 10.0;       ///< colour τ (control steps, ≥ 1)
-  double amplitude = 1.0;  ///< n_t uniform in ±amplitude
+  double tau = 10.0;
+  double amplitude = 1.0;
+
+  /// Its fields as spec keys: name, range, unit and meaning, for the schema, the binding of a
+  /// trial's values and docs/spec.md (the archive is homeo::engine::FieldCollector or FieldBinder).
+  template <class V>
+  void Visit(V& v) {
+    v.Real("tau", tau, 1, 1e7, "steps",
+           "colour τ: every element c of C and h follows c ← (1 − 1/τ)c + n/√τ (1: white noise)");
+    v.Real("amplitude", amplitude, 0, 100, "", "n uniform in ±amplitude");
+  }
 };
 
 class ColouredNoiseController final : public Controller {

@@ -23,34 +23,73 @@ ServoCommand Servo(double u, double angle, double min, double max, double power,
                    double dt);
 
 struct HexapodParams {
-  TerrainParams terrain;             ///< the arena
-  double trunk_length = 1.0;         ///< m, trunk box along the forward (x) axis
-  double trunk_width = 1.0 / 3;      ///< m
-  double trunk_height = 1.0 / 8;     ///< m
-  double mass = 1.0;                 ///< kg, total
-  double trunk_mass_fraction = 0.5;  ///< share of the total mass in the trunk; the rest split over the legs
-  double leg_length = 0.6;           ///< m, thigh + shin (two capsules of half that)
-  double leg_radius = 0.04;          ///< m
-  double tarsus_length = 0.1;        ///< m; the tarsus has a tenth of the leg's mass
-  double servo_power = 1.5;          ///< N·m, F of the hip servos
-  double servo_damping = 0.05;       ///< damp of the hip servos' torque law
-  double servo_velocity = 10.0;      ///< rad/s, V of the hip servos
-  double updown_limit = 0.9;         ///< rad, up/down range ±
-  double frontback_limit = 1.3;      ///< rad, front/back range ±
-  double knee_stiffness = 1.0;       ///< N·m/rad, passive knee spring held at 0
-  double knee_damping = 0.05;        ///< N·m·s/rad
-  double knee_limit = 1.8;           ///< rad, knee range ± (hard stops)
-  double tarsus_stiffness = 0.3;     ///< N·m/rad, passive tarsus spring held at 0
-  double tarsus_damping = 0.005;     ///< N·m·s/rad (explicit: must stay below ~2·I/dt of the tarsus)
-  double tarsus_limit = 0.8;         ///< rad, tarsus range ± (hard stops)
-  double gravity = 6.0;              ///< m/s², as in the reference simulation (docs/robots.md): the hip
-                                     ///< servos are soft, at 9.81 the trunk sags ~0.2 of the range
-  int substeps = 2;                  ///< physics steps per control step (docs/robots.md: control every 2nd)
-  double sensor_noise = 0.05;        ///< amplitude of uniform noise added to each sensor
-  bool hang = false;                 ///< trunk held fixed in the air, feet 0.3 m above the ground
-  double x0 = 0.0, y0 = 0.0;         ///< m, start position of the trunk centre
-  double yaw0 = 0.0;                 ///< rad, start heading (0: forward along +x)
-  double max_speed = 20.0;           ///< m/s; a faster trunk is a physical fault
+  TerrainParams terrain;
+  double trunk_length = 1.0;
+  double trunk_width = 1.0 / 3;
+  double trunk_height = 1.0 / 8;
+  double mass = 1.0;
+  double trunk_mass_fraction = 0.5;
+  double leg_length = 0.6;
+  double leg_radius = 0.04;
+  double tarsus_length = 0.1;
+  double servo_power = 1.5;
+  double servo_damping = 0.05;
+  double servo_velocity = 10.0;
+  double updown_limit = 0.9;
+  double frontback_limit = 1.3;
+  double knee_stiffness = 1.0;
+  double knee_damping = 0.05;
+  double knee_limit = 1.8;
+  double tarsus_stiffness = 0.3;
+  double tarsus_damping = 0.005;
+  double tarsus_limit = 0.8;
+  double gravity = 6.0;
+  int substeps = 2;
+  double sensor_noise = 0.05;
+  bool hang = false;
+  double x0 = 0.0, y0 = 0.0;
+  double yaw0 = 0.0;
+  double max_speed = 20.0;
+
+  /// Its fields as spec keys: name, range, unit and meaning, for the schema, the binding of a
+  /// trial's values and docs/spec.md (the archive is homeo::engine::FieldCollector or FieldBinder).
+  template <class V>
+  void Visit(V& v) {
+    terrain.Visit(v);
+    v.Real("trunk_length", trunk_length, 0.2, 5, "m", "trunk box along the forward axis (also the coverage diameter)");
+    v.Real("trunk_width", trunk_width, 0.05, 5, "m", "trunk box width");
+    v.Real("trunk_height", trunk_height, 0.02, 2, "m", "trunk box height");
+    v.Real("mass", mass, 0.05, 100, "kg", "total mass");
+    v.Real("trunk_mass_fraction", trunk_mass_fraction, 0.1, 0.95, "",
+           "share of the mass in the trunk; each leg gets an equal share of the rest, a tenth of it in the tarsus");
+    v.Real("leg_length", leg_length, 0.1, 3, "m", "thigh + shin, two capsules of half this length");
+    v.Real("leg_radius", leg_radius, 0.005, 0.2, "m", "leg capsule radius");
+    v.Real("tarsus_length", tarsus_length, 0.01, 0.5, "m", "tarsus (foot) capsule length; rubber(20) contact");
+    v.Real("servo_power", servo_power, 0, 100, "N·m",
+           "hip servo power F: torque limit F·tanh(|2·error/range| + servo_damping)");
+    v.Real("servo_damping", servo_damping, 0, 10, "", "damp term of the servo torque law");
+    v.Real("servo_velocity", servo_velocity, 0.1, 1000, "rad/s", "servo V: commanded velocity (V/2)·error");
+    v.Real("updown_limit", updown_limit, 0.05, 1.4, "rad", "hip up/down range ±; sensor = angle / limit");
+    v.Real("frontback_limit", frontback_limit, 0.05, 1.4, "rad", "hip front/back range ±; sensor = angle / limit");
+    v.Real("knee_stiffness", knee_stiffness, 0, 50, "N·m/rad", "passive knee spring, held at angle 0");
+    v.Real("knee_damping", knee_damping, 0, 0.4, "N·m·s/rad", "passive knee damping");
+    v.Real("knee_limit", knee_limit, 0.05, 2.5, "rad", "knee range ± (hard stops)");
+    v.Real("tarsus_stiffness", tarsus_stiffness, 0, 5, "N·m/rad", "passive tarsus spring, held at angle 0");
+    v.Real("tarsus_damping", tarsus_damping, 0, 0.015, "N·m·s/rad",
+           "passive tarsus damping (explicit torque: larger values are unstable for the light tarsus)");
+    v.Real("tarsus_limit", tarsus_limit, 0.05, 2.5, "rad", "tarsus range ± (hard stops)");
+    v.Real("gravity", gravity, 0, 100, "m/s²",
+           "gravitational acceleration (6 as in the reference simulation, docs/robots.md: the hip servos are soft, "
+           "at 9.81 the trunk sags by about 0.2 of their range)");
+    v.Int("substeps", substeps, 1, 20, "", "physics steps per 0.01 s control step (2: control every 2nd step)");
+    v.Real("sensor_noise", sensor_noise, 0, 1, "", "amplitude of uniform noise added to every sensor");
+    v.Bool("hang", hang,
+           "hold the trunk fixed in the air, feet 0.3 m above the ground (scaffolding, thesis Sec 3.2.5)");
+    v.Real("x0", x0, -200, 200, "m", "start position x of the trunk centre");
+    v.Real("y0", y0, -200, 200, "m", "start position y of the trunk centre");
+    v.Real("yaw0", yaw0, -3.141592653589793, 3.141592653589793, "rad", "start heading (0: forward along +x)");
+    v.Real("max_speed", max_speed, 0.1, 1000, "m/s", "a faster trunk fails the trial");
+  }
 };
 
 class HexapodWorld final : public World {

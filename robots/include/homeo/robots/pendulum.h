@@ -12,13 +12,13 @@
 namespace homeo::robots {
 
 struct PendulumParams {
-  double mass = 1.0;                  ///< kg
-  double length = 1.0;                ///< m, pivot to mass centre
-  double friction = 0.01;             ///< N·m·s/rad, viscous pivot friction μ
-  double gravity = 9.8;               ///< m/s²
-  double max_torque = 5.0;            ///< N·m, torque = max_torque · y
-  double theta0 = 3.141592653589793;  ///< rad, initial angle (π = hanging at rest)
-  double omega0 = 0.0;                ///< rad/s, initial angular velocity
+  double mass = 1.0;
+  double length = 1.0;
+  double friction = 0.01;
+  double gravity = 9.8;
+  double max_torque = 5.0;
+  double theta0 = 3.141592653589793;
+  double omega0 = 0.0;
   /// rad/s; sensor x_3 = ω / omega_scale. 2 rad/s puts ω on the scale of cos θ, sin θ during the
   /// swing-up (small swings of amplitude a give sin θ ≈ a, ω ≈ 3.1 a). Measured with the default
   /// controller, ε_C = ε_A = 0.1, 30 min: 1.5–2.25 made full turns in every seed tried; 4–10 left
@@ -29,10 +29,32 @@ struct PendulumParams {
   /// controller escapes the resting position by amplifying this noise (thesis Sec 3.2.5.1). With
   /// 0.01 the pendulum stays near rest for 30 min.
   double sensor_noise = 0.1;
-  double max_speed = 1000.0;  ///< rad/s; faster is a physical fault
+  double max_speed = 1000.0;
   /// rad/s; the state_coverage metric's grid spans ω ∈ [−coverage_omega, coverage_omega]
   /// (metric only; independent of the sensor scaling so coverage compares across scalings).
   double coverage_omega = 6.283185307179586;
+
+  /// Its fields as spec keys: name, range, unit and meaning, for the schema, the binding of a
+  /// trial's values and docs/spec.md (the archive is homeo::engine::FieldCollector or FieldBinder).
+  template <class V>
+  void Visit(V& v) {
+    v.Real("mass", mass, 1e-3, 1e3, "kg", "mass m at the end of the arm");
+    v.Real("length", length, 1e-2, 1e2, "m", "arm length l, pivot to mass");
+    v.Real("friction", friction, 0, 100, "N·m·s/rad", "viscous pivot friction μ");
+    v.Real("gravity", gravity, 0, 100, "m/s²", "gravitational acceleration g");
+    v.Real("max_torque", max_torque, 0, 1e3, "N·m", "motor torque at y = ±1 (torque = max_torque·y)");
+    v.Real("theta0", theta0, -3.141592653589793, 3.141592653589793, "rad",
+           "initial angle θ_0; 0 is upright, ±π hanging");
+    v.Real("omega0", omega0, -100, 100, "rad/s", "initial angular velocity ω_0");
+    v.Real("omega_scale", omega_scale, 1e-3, 1e3, "rad/s",
+           "sensor x_3 = ω / omega_scale (2: ω on the scale of cos θ, sin θ in the swing-up)");
+    v.Real("sensor_noise", sensor_noise, 0, 1, "",
+           "amplitude of uniform noise added to every sensor (0.1 as in LpzRobots; the controller "
+           "escapes rest by amplifying it)");
+    v.Real("max_speed", max_speed, 1, 1e5, "rad/s", "an angular speed above this fails the trial");
+    v.Real("coverage_omega", coverage_omega, 1e-3, 1e3, "rad/s",
+           "metric only: the state_coverage grid (20×20) spans θ ∈ [−π, π], ω ∈ [−coverage_omega, coverage_omega]");
+  }
 };
 
 class PendulumWorld final : public World {

@@ -11,21 +11,41 @@
 namespace homeo::robots {
 
 struct RoverParams {
-  TerrainParams terrain;  ///< the arena; the coverage grid has cells of twice the rover's
-                          ///< diameter (20×20 by default)
+  TerrainParams terrain;
   // robot
-  double length = 0.5;              ///< m, body capsule length (cylinder part), along x
-  double radius = 0.25;             ///< m, body capsule radius
-  double body_mass = 8.0;           ///< kg
-  double wheel_radius = 1.0 / 6.0;  ///< m
-  double wheel_mass = 1.0;          ///< kg per wheel
-  double max_wheel_rate = 15.0;     ///< rad/s at motor command ±1 (sensor = rate / max_wheel_rate)
-  double max_torque = 3.0;          ///< N·m per wheel motor
-  double sensor_noise = 0.1;        ///< amplitude of uniform noise added to each sensor (LpzRobots default)
+  double length = 0.5;
+  double radius = 0.25;
+  double body_mass = 8.0;
+  double wheel_radius = 1.0 / 6.0;
+  double wheel_mass = 1.0;
+  double max_wheel_rate = 15.0;
+  double max_torque = 3.0;
+  double sensor_noise = 0.1;
   // start pose
-  double x0 = 0.0, y0 = 0.0;  ///< m, start position of the body centre
-  double yaw0 = 0.0;          ///< rad, start heading (0: along +x)
-  double max_speed = 50.0;    ///< m/s; a faster body is a physical fault
+  double x0 = 0.0, y0 = 0.0;
+  double yaw0 = 0.0;
+  double max_speed = 50.0;
+
+  /// Its fields as spec keys: name, range, unit and meaning, for the schema, the binding of a
+  /// trial's values and docs/spec.md (the archive is homeo::engine::FieldCollector or FieldBinder).
+  template <class V>
+  void Visit(V& v) {
+    terrain.Visit(v);
+    v.Real("length", length, 0.1, 2, "m", "body capsule length (cylinder part), along x");
+    v.Real("radius", radius, 0.05, 1, "m", "body capsule radius");
+    v.Real("body_mass", body_mass, 0.1, 100, "kg", "body mass");
+    v.Real("wheel_radius", wheel_radius, 0.02, 1, "m", "wheel radius");
+    v.Real("wheel_mass", wheel_mass, 0.01, 20, "kg", "mass of each wheel");
+    v.Real("max_wheel_rate", max_wheel_rate, 0.1, 100, "rad/s",
+           "wheel rate at motor command ±1; sensors are wheel rates / max_wheel_rate");
+    v.Real("max_torque", max_torque, 0, 100, "N·m", "torque limit of each wheel motor");
+    v.Real("sensor_noise", sensor_noise, 0, 1, "",
+           "amplitude of uniform noise added to every sensor (0.1: LpzRobots' default)");
+    v.Real("x0", x0, -200, 200, "m", "start position x of the body centre");
+    v.Real("y0", y0, -200, 200, "m", "start position y of the body centre");
+    v.Real("yaw0", yaw0, -3.141592653589793, 3.141592653589793, "rad", "start heading (0: along +x)");
+    v.Real("max_speed", max_speed, 0.1, 1000, "m/s", "a faster body fails the trial");
+  }
 };
 
 class RoverWorld final : public World {

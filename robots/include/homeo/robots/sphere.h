@@ -11,20 +11,38 @@
 namespace homeo::robots {
 
 struct SphereParams {
-  TerrainParams terrain;    ///< the arena (the shell starts at its centre, a channel crossing)
-  double diameter = 1.0;    ///< m, shell diameter
-  double shell_mass = 0.3;  ///< kg
-  double mass = 1.0;        ///< kg, each internal mass (point-like, no collision geometry)
-  double travel = 0.2;      ///< slider range ±travel·diameter; hard stops at 1.3× that
-  double kp = 100.0;        ///< servo force = kp·(e + ki·∫e + kd·ė), limited to ±kp (N)
-  double ki = 0.005;        ///< integral gain relative to kp (1/s): kp·ki = 0.5 N/(m·s) is
-                      ///< the reference simulator's KI, docs/robots.md; ki = 0.5 (kp·ki = 50) cancels the masses' sag
-                      ///< so exactly that the resting sphere is unstable and rolls off on its own
-  double kd = 0.1;                 ///< derivative gain relative to kp (s)
-  double max_slider_speed = 10.0;  ///< m/s
-  double sensor_noise = 0.05;      ///< amplitude of uniform noise added to each sensor
-  double x0 = 0.0, y0 = 0.0;       ///< m, start position of the shell centre
-  double max_speed = 50.0;         ///< m/s; a faster shell is a physical fault
+  TerrainParams terrain;
+  double diameter = 1.0;
+  double shell_mass = 0.3;
+  double mass = 1.0;
+  double travel = 0.2;
+  double kp = 100.0;
+  double ki = 0.005;
+  double kd = 0.1;
+  double max_slider_speed = 10.0;
+  double sensor_noise = 0.05;
+  double x0 = 0.0, y0 = 0.0;  ///< m, start position of the shell centre
+  double max_speed = 50.0;
+
+  /// Its fields as spec keys: name, range, unit and meaning, for the schema, the binding of a
+  /// trial's values and docs/spec.md (the archive is homeo::engine::FieldCollector or FieldBinder).
+  template <class V>
+  void Visit(V& v) {
+    terrain.Visit(v);
+    v.Real("diameter", diameter, 0.1, 10, "m", "shell diameter");
+    v.Real("shell_mass", shell_mass, 0.01, 100, "kg", "shell mass");
+    v.Real("mass", mass, 0.01, 100, "kg", "each of the three internal masses (point-like, no collision geometry)");
+    v.Real("travel", travel, 0.01, 0.35, "", "slider range ±travel·diameter (hard stops at 1.3× that)");
+    v.Real("kp", kp, 0, 1e4, "N/m", "servo force = kp·(e + ki·∫e + kd·ė), limited to ±kp N");
+    v.Real("ki", ki, 0, 1e3, "1/s",
+           "servo integral gain, relative to kp (0.005: kp·ki = 0.5 N/(m·s), the reference simulator's KI, "
+           "docs/robots.md; at 0.5 the "
+           "integral cancels the masses' sag and a resting sphere rolls off on its own)");
+    v.Real("kd", kd, 0, 1e3, "s", "servo derivative gain, relative to kp");
+    v.Real("max_slider_speed", max_slider_speed, 0.01, 100, "m/s", "servo speed limit");
+    v.Real("sensor_noise", sensor_noise, 0, 1, "", "amplitude of uniform noise added to every sensor");
+    v.Real("max_speed", max_speed, 0.1, 1000, "m/s", "a faster shell fails the trial");
+  }
 };
 
 class SphereWorld final : public World {

@@ -9,10 +9,26 @@
 namespace homeo::robots {
 
 struct TerrainParams {
-  double difficulty = 0.0;    ///< α ∈ [0, 1]: bump height = α · bump_height (0: flat)
-  double bump_height = 0.2;   ///< m, peak height of a bump at α = 1 (max slope α·π·h/spacing: 17° at α = 1)
-  double bump_spacing = 2.0;  ///< m, distance between bump peaks (and between the flat channels)
-  double arena_size = 40.0;   ///< m, side of the square arena (walls at ±arena_size/2)
+  double difficulty = 0.0;
+  double bump_height = 0.2;
+  double bump_spacing = 2.0;
+  double arena_size = 40.0;
+
+  /// Its fields as spec keys: name, range, unit and meaning, for the schema, the binding of a
+  /// trial's values and docs/spec.md (the archive is homeo::engine::FieldCollector or FieldBinder).
+  template <class V>
+  void Visit(V& v) {
+    v.Real("terrain.difficulty", difficulty, 0, 1, "",
+           "terrain difficulty α: bump height = α·bump_height (0: flat; 1: steepest, still traversable)");
+    v.Real("terrain.bump_height", bump_height, 0, 0.5, "m",
+           "peak height of the bumps at α = 1 (steepest slope α·π·height/spacing: 17° at α = 1)");
+    v.Real("terrain.bump_spacing", bump_spacing, 0.5, 20, "m",
+           "distance between bump peaks; the flat channels between them run along x and y");
+    v.Real("terrain.arena_size", arena_size, 4, 400, "m",
+           "side of the walled square arena (walls at ±arena_size/2); the coverage grid's cells are twice the robot's "
+           "diameter "
+           "(20×20 by default)");
+  }
 };
 
 /// Terrain height (m) at world (x, y): zero along the lines x, y = k·spacing (channels), peaks

@@ -8,9 +8,18 @@
 namespace homeo::robots {
 
 struct Toy1dParams {
-  double alpha = 1.0;   ///< hardware constant α
-  double noise = 0.02;  ///< amplitude of the uniform noise ζ ∈ (−noise, noise)
-  double x0 = 0.0;      ///< initial sensor value
+  double alpha = 1.0;
+  double noise = 0.02;
+  double x0 = 0.0;
+
+  /// Its fields as spec keys: name, range, unit and meaning, for the schema, the binding of a
+  /// trial's values and docs/spec.md (the archive is homeo::engine::FieldCollector or FieldBinder).
+  template <class V>
+  void Visit(V& v) {
+    v.Real("alpha", alpha, -10, 10, "", "hardware constant α of x_{t+1} = α·y_t + ζ_t");
+    v.Real("noise", noise, 0, 1, "", "amplitude of the uniform noise ζ ∈ (−noise, noise)");
+    v.Real("x0", x0, -10, 10, "", "initial sensor value x_0");
+  }
 };
 
 class Toy1dWorld final : public World {
