@@ -15,14 +15,16 @@ enum ExitCode : int {
   kExitInterrupted = 130,
 };
 
-/// The exit code for an error thrown by the engine: BadInput (specs, arguments, directories)
-/// and data::QueryError (the user's SQL) are bad input; data::StorageError, filesystem errors
-/// and anything else are errors.
-int ExitCodeFor(const std::exception_ptr& error);
+/// The exit code for an error thrown by the engine: BadInput (specs, arguments, directories) is
+/// bad input, and so is data::QueryError when the command ran the user's SQL (`user_sql`: query,
+/// pareto, report); otherwise a query error is homeo's own SQL failing on a damaged database, a
+/// storage error like data::StorageError, filesystem errors and anything else.
+int ExitCodeFor(const std::exception_ptr& error, bool user_sql = false);
 
 /// The line printed for an error: "error: " + the message, after a prefix by kind: none for bad
-/// input (its message says what), `context` (e.g. "query: ") for SQL errors, "storage: " for
+/// input (its message says what), `context` (e.g. "query: ") for the user's SQL errors, "storage: " for
 /// storage errors; with `context_for_other`, `context` for storage and any other error too.
-std::string ErrorLine(const std::exception_ptr& error, const std::string& context = "", bool context_for_other = false);
+std::string ErrorLine(const std::exception_ptr& error, const std::string& context = "", bool context_for_other = false,
+                      bool user_sql = false);
 
 }  // namespace homeo::cli

@@ -13,6 +13,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -141,14 +142,16 @@ int Finish(int code) {
   return code;
 }
 
-/// Prints the current exception's error line and returns its exit code (leaving at once on an error).
-int Fail(const std::string& context = "", bool context_for_other = false) {
+/// Prints the current exception's error line and returns its exit code (leaving at once on an error);
+/// `user_sql`: the command ran SQL the user wrote (query, pareto, report).
+int Fail(const std::string& context = "", bool context_for_other = false, bool user_sql = false) {
   const std::exception_ptr e = std::current_exception();
-  std::cerr << ErrorLine(e, context, context_for_other) << "\n";
-  return Finish(ExitCodeFor(e));
+  std::cerr << ErrorLine(e, context, context_for_other, user_sql) << "\n";
+  return Finish(ExitCodeFor(e, user_sql));
 }
 
 std::atomic<int> g_signals{0};
+static_assert(std::atomic<int>::is_always_lock_free, "the signal handler needs a lock-free counter");
 
 extern "C" void OnSignal(int) {
   if (g_signals.fetch_add(1) >= 1) _exit(kExitInterrupted);  // second signal: leave at once
@@ -177,11 +180,31 @@ class SignalScope {
   }, old_term_{};
 };
 
+/// Forwards a run's events to the printer and installs the signal handlers when trials start.
+class SignalsFromStart final : public RunObserver {
+ public:
+  SignalsFromStart(RunObserver& inner, std::optional<SignalScope>& signals) : inner_(inner), signals_(signals) {}
+  void Started(const RunStart& s) override {
+    inner_.Started(s);
+    signals_.emplace();
+  }
+  void Progress(const RunProgress& p) override { inner_.Progress(p); }
+  void Stopping(double grace) override { inner_.Stopping(grace); }
+  void Ended(const RunProgress& p) override { inner_.Ended(p); }
+
+ private:
+  RunObserver& inner_;
+  std::optional<SignalScope>& signals_;
+};
+
 int RunCommand(const RunRequest& request, const std::string& program, bool quiet) {
   try {
-    SignalScope signals;
+    // SIGINT/SIGTERM stop the run only once its trials start (as they always did): during the
+    // set-up (parsing, locking, reconciling) they end the process as usual.
+    std::optional<SignalScope> signals;
     ProgressPrinter printer(quiet, isatty(STDERR_FILENO) != 0);
-    const RunSummary s = RunStudy(request, printer, StopToken{&g_signals});
+    SignalsFromStart observer(printer, signals);
+    const RunSummary s = RunStudy(request, observer, StopToken{&g_signals});
     const auto& c = s.counts;
     const std::string dir = s.dir.string();
     if (!quiet) {
@@ -278,7 +301,7 @@ int QueryCommand(const std::string& dir, const std::string& sql, const std::stri
     PrintTable(QueryRun(dir, sql), format, std::cout);
     return kExitOk;
   } catch (...) {
-    return Fail("query: ");
+    return Fail("query: ", false, true);
   }
 }
 
@@ -309,7 +332,7 @@ int ParetoCommandRun(const ParetoCommand& cmd) {
       std::cout << "\nstored in table pareto as analysis \"" << name << "\" (" << rows << " rows)\n";
     return kExitOk;
   } catch (...) {
-    return Fail("pareto: ");
+    return Fail("pareto: ", false, true);
   }
 }
 
@@ -339,7 +362,7 @@ int ReportCommand(const ReportOptions& opt, bool quiet) {
     }
     return s.bad ? kExitBadInput : kExitOk;
   } catch (...) {
-    return Fail("report: ", true);
+    return Fail("report: ", true, true);
   }
 }
 

@@ -48,7 +48,10 @@ TEST(KillResume, RandomSigkillsLoseAndDuplicateNothing) {
     }
     kill(pid, SIGKILL);
     waitpid(pid, &status, 0);
-    ASSERT_TRUE(WIFSIGNALED(status)) << "exited on its own: " << ReadAll(d / "log");
+    // It may finish between the check above and the kill (seen on a loaded machine): that is the
+    // end of the sweep, not an error.
+    if (WIFEXITED(status) && WEXITSTATUS(status) == 0) break;
+    ASSERT_TRUE(WIFSIGNALED(status)) << "exited on its own with status " << status << ": " << ReadAll(d / "log");
     ++kills;
     done_after_kill.push_back(
         std::to_string(Count(fs::path(run) / "results.sqlite", "SELECT count(*) FROM trials WHERE status = 'done'")));

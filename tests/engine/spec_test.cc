@@ -225,3 +225,21 @@ TEST(Expand, HugeSweepsAreRefusedWithoutOverflow) {
             "s.toml:4:2: sweep: expected at most 100000 trials (raise it with --max-trials), found "
             "more than 9.2e18");
 }
+
+// Trial keys hash ValueText: these texts must never change (a change re-runs every trial).
+TEST(Spec, ValueTextOfRealsIsPinned) {
+  const std::vector<std::pair<double, std::string>> cases = {
+      {0.1, "0.1"},
+      {0.30000000000000004, "0.30000000000000004"},
+      {1e-4, "0.0001"},
+      {1e-5, "1e-05"},
+      {1e-6, "1e-06"},
+      {100000.0, "100000.0"},
+      {1e15, "1e+15"},
+      {1234567890123456.0, "1234567890123456.0"},
+      {5.9604644775390625e-08, "5.9604644775390625e-08"},  // 2^-24, an exact decimal tie
+      {-0.0, "-0.0"},
+      {2.5e20, "2.5e+20"},
+  };
+  for (const auto& [v, text] : cases) EXPECT_EQ(ValueText(Value{v}), text) << v;
+}

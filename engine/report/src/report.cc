@@ -722,7 +722,13 @@ ReportSummary WriteReport(const ReportOptions& opt, ReportObserver& observer) {
     // The plan once: its swept paths, and each trial's parameters for path plots' cells.
     std::map<std::string, Trial> plan;
     std::set<std::string> swept;
-    for (auto& t : Expand(spec, std::numeric_limits<std::int64_t>::max())) {
+    std::vector<Trial> expanded;
+    try {
+      expanded = Expand(spec, std::numeric_limits<std::int64_t>::max());
+    } catch (const SpecError& e) {
+      throw std::runtime_error(e.what());  // the stored spec no longer expands: not the user's input now
+    }
+    for (auto& t : expanded) {
       swept.insert(t.swept.begin(), t.swept.end());
       const std::string key = t.key;
       plan.emplace(key, std::move(t));

@@ -101,7 +101,6 @@ class RunDir::Lock {
 
 RunDir::RunDir(fs::path dir) : dir_(std::move(dir)) {}
 RunDir::RunDir(RunDir&&) noexcept = default;
-RunDir& RunDir::operator=(RunDir&&) noexcept = default;
 RunDir::~RunDir() {
   db_.reset();  // close the database before the lock is released
   lock_.reset();

@@ -139,8 +139,8 @@ RunSummary RunStudy(const RunRequest& req, RunObserver& observer, StopToken stop
 StatusReport ReadStatus(const fs::path& path, int failures) {
   RunDir dir = RunDir::OpenReadOnly(path);
   StatusReport r;
-  r.study = dir.db().StudyName().value_or("?");
   r.counts = dir.db().Counts();
+  r.study = dir.db().StudyName().value_or("?");
   r.last_failures = dir.db().LastFailures(failures);
   return r;
 }

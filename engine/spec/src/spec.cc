@@ -142,7 +142,8 @@ void Flatten(const toml::table& t, const std::string& prefix, const std::string&
 /// Every known parameter path (of every kind), for suggestions.
 std::vector<std::string> AllPaths() {
   std::vector<std::string> out;
-  for (const auto& s : GetSchema()->sections) {
+  const auto schema = GetSchema();  // keeps this schema alive while we read it
+  for (const auto& s : schema->sections) {
     out.push_back(s.name + ".kind");
     for (const auto& f : s.fields) out.push_back(f.path);
   }
@@ -742,10 +743,13 @@ std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials) {
             // The typed configuration of this point, bound once for all its repetitions.
             TrialConfig config;
             config.robot_kind = FindRobotKind(kinds["robot"]);
-            config.robot = config.robot_kind->bind(params);
             const auto controller = FindControllerKind(kinds["controller"]);
+            const auto model = controller && controller->has_model ? FindModelKind(kinds["model"]) : nullptr;
+            if (!config.robot_kind || !controller || (controller->has_model && !model))
+              throw std::logic_error("a kind was unregistered while a spec using it was expanded");
+            config.robot = config.robot_kind->bind(params);
             config.controller = controller->bind(params);
-            if (controller->has_model) config.model = FindModelKind(kinds["model"])->bind(params);
+            if (model) config.model = model->bind(params);
             for (std::int64_t r = 0; r < spec.study.repetitions; ++r) {
               Trial t;
               t.key = HashHex(study_canon + canon + "repetition=" + std::to_string(r) + "\n");

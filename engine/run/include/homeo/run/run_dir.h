@@ -51,7 +51,7 @@ class RunDir {
   static std::filesystem::path DefaultFor(const Spec& spec);
 
   RunDir(RunDir&&) noexcept;
-  RunDir& operator=(RunDir&&) noexcept;
+  RunDir& operator=(RunDir&&) = delete;  // would release the lock before closing the database
   ~RunDir();
 
   const std::filesystem::path& path() const { return dir_; }
