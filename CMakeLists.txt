@@ -21,6 +21,11 @@ endif()
 if(HOMEO_SANITIZE)
   add_compile_options(-fsanitize=${HOMEO_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${HOMEO_SANITIZE})
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    # GCC's flow analysis under -fsanitize reports false "may be used uninitialized" inside
+    # libstdc++ (std::function in <regex>, seen with GCC 12); the normal build keeps the warning.
+    add_compile_options(-Wno-maybe-uninitialized)
+  endif()
 endif()
 add_compile_options(-Wall -Wextra -Wpedantic)
 if(HOMEO_WERROR)

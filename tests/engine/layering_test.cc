@@ -7,7 +7,6 @@
 #include <fstream>
 #include <functional>
 #include <map>
-#include <regex>
 #include <set>
 #include <string>
 #include <vector>
@@ -38,14 +37,19 @@ const std::vector<Lib> kLibs = {
     {"cli", "engine/cli", {"core", "kinds", "spec", "run", "report", "data", "robots", "learners", "analysis"}},
 };
 
+/// The "lib/path" of every #include "homeo/lib/path" line of a file.
 std::vector<std::string> Includes(const fs::path& file) {
-  static const std::regex inc(R"re(^\s*#\s*include\s+"homeo/([a-z_]+)/([^"]+)")re");
   std::vector<std::string> out;
   std::ifstream in(file);
   std::string line;
-  std::smatch m;
-  while (std::getline(in, line))
-    if (std::regex_search(line, m, inc)) out.push_back(m[1].str() + "/" + m[2].str());
+  while (std::getline(in, line)) {
+    const auto hash = line.find_first_not_of(" \t");
+    if (hash == std::string::npos || line[hash] != '#' || line.find("include", hash) == std::string::npos) continue;
+    const auto q = line.find("\"homeo/");
+    if (q == std::string::npos) continue;
+    const auto end = line.find('"', q + 1);
+    if (end != std::string::npos) out.push_back(line.substr(q + 7, end - q - 7));
+  }
   return out;
 }
 
