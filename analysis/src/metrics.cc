@@ -62,6 +62,7 @@ void FullTurns::Add(double theta) {
   unwrapped_ += d;
   if (std::abs(unwrapped_ - ref_) >= 2 * std::numbers::pi) {
     ++turns_;
+    if (dir > 0) ++positive_;
     ref_ += dir * 2 * std::numbers::pi;
   }
 }
@@ -72,6 +73,18 @@ void PathLength::Add(double x, double y) {
   x_ = x;
   y_ = y;
   ++n_;
+}
+
+void StillShare::Add(double x, double y) {
+  if (!std::isfinite(x) || !std::isfinite(y)) return;
+  if (n_ > 0 && std::hypot(x - x_, y - y_) < min_step_) ++still_;
+  x_ = x;
+  y_ = y;
+  ++n_;
+}
+
+double StillShare::Value() const {
+  return n_ > 1 ? static_cast<double>(still_) / static_cast<double>(n_ - 1) : std::numeric_limits<double>::quiet_NaN();
 }
 
 void SignChanges::Add(double v) {

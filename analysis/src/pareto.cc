@@ -6,7 +6,7 @@
 #include <numeric>
 #include <stdexcept>
 
-#include <boost/math/distributions/students_t.hpp>
+#include "homeo/analysis/stats.h"
 
 namespace homeo::analysis {
 namespace {
@@ -118,8 +118,7 @@ Summary Summarise(const std::vector<double>& values) {
   double ss = 0;
   for (double v : values) ss += (v - s.mean) * (v - s.mean);
   s.sd = std::sqrt(ss / static_cast<double>(s.n - 1));
-  const boost::math::students_t t(static_cast<double>(s.n - 1));
-  s.ci95 = boost::math::quantile(boost::math::complement(t, 0.025)) * s.sd / std::sqrt(static_cast<double>(s.n));
+  s.ci95 = StudentTQuantile(0.975, static_cast<double>(s.n - 1)) * s.sd / std::sqrt(static_cast<double>(s.n));
   return s;
 }
 

@@ -17,7 +17,7 @@
 namespace homeo::data {
 namespace {
 
-constexpr int kSchemaVersion = 1;
+constexpr int kSchemaVersion = 2;  // 2: trials.end_reason
 
 const char* kSchema = R"SQL(
 CREATE TABLE IF NOT EXISTS meta(
@@ -44,6 +44,7 @@ CREATE TABLE IF NOT EXISTS trials(
   wall_time   REAL,
   error       TEXT,
   error_step  INTEGER,
+  end_reason  TEXT,
   trajectory  TEXT,
   spec_hash   TEXT NOT NULL,
   finished_at TEXT);
@@ -221,9 +222,17 @@ ResultsDb ResultsDb::OpenWriter(const std::string& path) {
     db.impl_->Exec(kSchema);
     {
       Stmt v(db.impl_->db, "SELECT value FROM meta WHERE name = 'schema_version'");
-      if (v.Step() && std::stoi(v.Text(0)) != kSchemaVersion)
-        throw StorageError(path + " has schema version " + v.Text(0) + "; this homeo writes " +
+      const int found = v.Step() ? std::stoi(v.Text(0)) : kSchemaVersion;
+      v.Reset();
+      if (found == 1) {
+        // Version 1 lacked trials.end_reason: add it (NULL: every old trial ran to its end).
+        db.impl_->Exec(
+            "ALTER TABLE trials ADD COLUMN end_reason TEXT;"
+            "UPDATE meta SET value = '2' WHERE name = 'schema_version';");
+      } else if (found != kSchemaVersion) {
+        throw StorageError(path + " has schema version " + std::to_string(found) + "; this homeo writes " +
                            std::to_string(kSchemaVersion));
+      }
     }
     db.impl_->Exec("INSERT OR IGNORE INTO meta(name, value) VALUES ('schema_version', '" +
                    std::to_string(kSchemaVersion) + "');");
@@ -326,7 +335,7 @@ void ResultsDb::RegisterPlan(const std::string& study, std::int64_t study_seed, 
     std::string view =
         "CREATE VIEW results AS SELECT t.key AS key, t.status AS status, t.repetition AS "
         "repetition, t.seed AS seed, t.wall_time AS wall_time, t.steps AS steps, t.error AS error, t.error_step AS "
-        "error_step";
+        "error_step, t.end_reason AS end_reason";
     for (const auto& p : paths)
       view += ",\n  (SELECT value FROM parameters WHERE trial_key = t.key AND path = " + QuoteLiteral(p) + ") AS " +
               QuoteIdent(p);
@@ -397,7 +406,7 @@ void ResultsDb::RecordRows(const TrialRecord& r) {
   sqlite3* db = impl_->db;
   Stmt up(db,
           "UPDATE trials SET status = ?, steps = ?, wall_time = ?, error = ?, error_step = ?, "
-          "trajectory = ?, finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') WHERE key = ?");
+          "trajectory = ?, end_reason = ?, finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') WHERE key = ?");
   up.Bind(1, std::string(r.failed ? "failed" : "done")).Bind(2, r.steps).Bind(3, r.wall_time);
   if (r.failed) {
     up.Bind(4, r.error).Bind(5, r.error_step);
@@ -408,7 +417,11 @@ void ResultsDb::RecordRows(const TrialRecord& r) {
     up.BindNull(6);
   else
     up.Bind(6, r.trajectory);
-  up.Bind(7, r.key);
+  if (r.failed || r.end_reason.empty())
+    up.BindNull(7);
+  else
+    up.Bind(7, r.end_reason);
+  up.Bind(8, r.key);
   up.Run();
   if (sqlite3_changes(db) != 1) throw StorageError("trial " + r.key + " is not in the plan");
   Stmt del(db, "DELETE FROM metrics WHERE trial_key = ?");
@@ -419,6 +432,8 @@ void ResultsDb::RecordRows(const TrialRecord& r) {
     ins.Run();
   }
   if (r.failed) Event("failed", r.key + " at step " + std::to_string(r.error_step) + ": " + r.error);
+  if (!r.failed && !r.end_reason.empty())
+    Event("ended", r.key + " after " + std::to_string(r.steps) + " steps: " + r.end_reason);
 }
 
 void ResultsDb::Event(const std::string& kind, const std::string& message) {

@@ -207,6 +207,15 @@ int RunBench(double seconds, const std::string& filter) {
     }
     row(
         "physics " + k + ", 1 thread", [&] { return PhysicsRate(spec, 1, seconds); }, ref(physics_reference, k));
+    if (k == "rover")  // the thesis's playground: 20 m, 36 boxes 1 m high (docs/robots.md#arena-and-terrain)
+      row(
+          "physics rover, boxes 20 m alpha 1, 1 thread",
+          [&] {
+            return PhysicsRate(
+                BenchSpec(k, "terrain.kind = \"boxes\"\nterrain.difficulty = 1.0\nterrain.arena_size = 20.0\n"), 1,
+                seconds);
+          },
+          0);
     row(
         "physics " + k + ", " + all, [&] { return PhysicsRate(spec, cores, seconds); }, 0);
   }

@@ -12,6 +12,7 @@ enum ExitCode : int {
   kExitError = 1,         ///< storage or internal error
   kExitBadInput = 2,      ///< bad spec, command line or run directory
   kExitTrialsFailed = 3,  ///< finished, some trials failed
+  kExitClaimsFailed = 3,  ///< homeo check: some claim failed or lacks data (docs/claims.md)
   kExitInterrupted = 130,
 };
 

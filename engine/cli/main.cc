@@ -1,4 +1,4 @@
-// The homeo command line: plan, run, resume, status, query, pareto, report, bench, spec-doc.
+// The homeo command line: plan, run, resume, status, query, pareto, report, check, bench, spec-doc.
 // It owns everything the user sees: options and --help, progress, signals, output formats, and
 // the one mapping from engine errors to exit codes (exit_codes.h). The engine libraries print
 // nothing.
@@ -22,6 +22,7 @@
 #include "homeo/core/build_info.h"
 #include "homeo/data/results_db.h"
 #include "homeo/data/trajectory_file.h"
+#include "homeo/report/claims.h"
 #include "homeo/report/pareto.h"
 #include "homeo/report/report.h"
 #include "homeo/report/table_format.h"
@@ -50,13 +51,14 @@ commands:
   pareto DIR --max M --min M
                          Pareto fronts and hypervolumes of the parameter points of DIR
   report DIR             write DIR/report/index.html and report.md with tables and plots
+  check DIR              test the study's claims ([[claim]]) on the results of DIR
   bench                  throughput of the controller step and of whole trials
   spec-doc               print the spec reference (docs/spec.md)
   version                print versions of homeo and its libraries
 
 'homeo <command> --help' shows the options of a command.
 exit codes: 0 all done; 1 storage or internal error; 2 bad input (spec or command line);
-            3 finished but some trials failed; 130 interrupted.
+            3 finished but some trials failed (check: some claim did not pass); 130 interrupted.
 )";
 
 int Usage(const std::string& error) {
@@ -360,9 +362,79 @@ int ReportCommand(const ReportOptions& opt, bool quiet) {
       std::cerr << "error: report: " << s.gnuplot_error << "\n";
       return Finish(kExitError);
     }
-    return s.bad ? kExitBadInput : kExitOk;
+    bool claim_errors = false;
+    for (const auto& c : s.claims)
+      if (c.status == ClaimStatus::kError) {
+        std::cerr << "error: report: claim " << c.claim.name << ": " << c.why << "\n";
+        claim_errors = true;
+      }
+    return s.bad || claim_errors ? kExitBadInput : kExitOk;
   } catch (...) {
     return Fail("report: ", true, true);
+  }
+}
+
+const char* kCheckHelp = R"(homeo check DIR [--spec FILE] [--format table|csv|json]
+
+Tests the claims of the run's spec (its [[claim]] tables; with --spec, only those of FILE) on the
+results of DIR and prints, for each: the thesis reference and statement, the measured value with
+its 95 % confidence interval, and PASS, FAIL, MISSING (too few values) or ERROR (its SQL failed).
+Each claim's query runs read-only and returns rows (group, value), or (value) for one group; NULL
+values (failed trials) are skipped and counted. Relations (docs/claims.md):
+  range        every group's mean lies in [min, max]                   (2 values per group)
+  increasing   Spearman's rho of value against group, 95 % interval by Fisher z with
+               se = 1.06/sqrt(n - 3), lies above 0                     (4 rows, 2 groups)
+  decreasing   that interval lies below 0
+  greater      per group, Welch's 95 % interval of mean(query) - mean(query_b) lies above 0
+  less         that interval lies below 0                              (2 values per side)
+
+exit codes: 0 every claim passed (or the spec has none); 3 some claim failed or is missing data;
+            2 bad input (not a run directory, a bad spec, a claim's SQL failing); 1 storage error.)";
+
+int CheckCommand(const std::string& dir, const std::string& spec_file, const std::string& format) {
+  try {
+    RunDir run = RunDir::OpenReadOnly(dir);
+    CheckFormat(format);
+    Spec spec;
+    if (!spec_file.empty()) {
+      spec = ParseSpecFile(spec_file);
+    } else {
+      try {
+        spec = run.StoredSpec();
+      } catch (const SpecError& e) {
+        throw BadInput(std::string("the run's spec: ") + e.what());
+      }
+    }
+    const std::string from = spec_file.empty() ? run.SpecFile().string() : spec_file;
+    if (spec.claims.empty()) {
+      std::cout << "no claims in " << from << " (declare them with [[claim]], docs/claims.md)\n";
+      return kExitOk;
+    }
+    const std::vector<ClaimResult> results = EvaluateClaims(run, spec.claims);
+    if (format == "json") {
+      std::cout << ClaimsJson(results);
+    } else {
+      const DocTable t = ClaimTable(results);
+      homeo::data::ResultsDb::Table out;
+      out.columns = t.header;
+      for (const auto& r : t.rows) {
+        out.rows.emplace_back(r.begin(), r.end());
+        out.kinds.emplace_back(r.size(), homeo::data::CellKind::kText);
+      }
+      PrintTable(out, format, std::cout);
+    }
+    std::size_t passed = 0, errors = 0;
+    for (const auto& r : results) {
+      passed += r.status == ClaimStatus::kPass;
+      errors += r.status == ClaimStatus::kError;
+    }
+    if (format == "table") std::cout << "\n" << passed << " of " << results.size() << " claims passed\n";
+    for (const auto& r : results)
+      if (r.status == ClaimStatus::kError) std::cerr << "error: check: claim " << r.claim.name << ": " << r.why << "\n";
+    if (errors > 0) return kExitBadInput;
+    return passed == results.size() ? kExitOk : kExitClaimsFailed;
+  } catch (...) {
+    return Fail("check: ", false, true);
   }
 }
 
@@ -510,6 +582,16 @@ int main(int argc, char** argv) {
                  code))
         return code;
       return ReportCommand(o, quiet);
+    }
+    if (cmd == "check") {
+      po::options_description d("check options");
+      std::string dir, spec, format = "table";
+      d.add_options()("dir", po::value(&dir)->required(), "run directory")(
+          "spec", po::value(&spec), "check the claims of this spec file instead of the run's stored spec")(
+          "format,f", po::value(&format)->default_value("table"), "table, csv or json");
+      pos.add("dir", 1);
+      if (!Parse(args, d, pos, vm, kCheckHelp, code)) return code;
+      return CheckCommand(dir, spec, format);
     }
     if (cmd == "bench") {
       po::options_description d("bench options");

@@ -2,6 +2,7 @@ add_library(homeo_report
   src/table_format.cc
   src/pareto.cc
   src/report.cc
+  src/claims.cc
   src/gnuplot.cc
   src/render_markdown.cc
   src/render_html.cc

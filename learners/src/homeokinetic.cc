@@ -115,6 +115,9 @@ const HomeokineticParams& Validated(const HomeokineticParams& p) {
   if (!(p.pinv_lambda >= 0.0)) {
     throw std::invalid_argument("HomeokineticController: pinv_lambda must be >= 0");
   }
+  if (!(p.cause_aware >= 0.0) || !(p.damping >= 0.0) || p.learn_start_steps < 0) {
+    throw std::invalid_argument("HomeokineticController: cause_aware, damping and learn_start must be >= 0");
+  }
   return p;
 }
 
@@ -127,7 +130,8 @@ HomeokineticController::HomeokineticController(const HomeokineticParams& p, std:
     : p_(Validated(p)),
       model_(std::move(model)),
       pred_error_(std::numeric_limits<double>::quiet_NaN()),
-      ldlt_(p_.n) {  // constructed in place: a copied, never-computed LDLT reads an unset m_info
+      ldlt_(p_.n),  // constructed in place: a copied, never-computed LDLT reads an unset m_info
+      ldlt_m_(p_.m) {
   if (!model_ || model_->n() != p_.n || model_->m() != p_.m)
     throw std::invalid_argument("HomeokineticController: the model's n and m must match the controller's");
   const Eigen::Index n = p_.n;
@@ -159,6 +163,9 @@ HomeokineticController::HomeokineticController(const HomeokineticParams& p, std:
   gram_ = MatrixXd::Identity(n, n);
   tmp_n_ = VectorXd::Zero(n);
   ldlt_.compute(gram_);  // sizes the factorisation's internal buffers once
+  yhat_ = VectorXd::Zero(m);
+  gram_m_ = MatrixXd::Identity(m, m);
+  ldlt_m_.compute(gram_m_);
 }
 
 const MatrixXd& HomeokineticController::ModelMatrix(const char* name) const {
@@ -202,6 +209,9 @@ void HomeokineticController::Step(const VectorXd& x, VectorXd& y) {
     throw std::invalid_argument("HomeokineticController::Step: sensor vector has size " + std::to_string(x.size()) +
                                 ", expected " + std::to_string(p_.n));
   }
+  // learning starts once learn_start_steps control steps have passed (this Step is at step index steps_)
+  const bool learning = steps_ >= p_.learn_start_steps;
+  ++steps_;
   if (have_prev_) {
     // ξ_t = x_t − x̂_t, E_pred = ξᵀξ (thesis eq 3.7)
     sig_.xi.noalias() = x - xhat_next_;
@@ -212,7 +222,8 @@ void HomeokineticController::Step(const VectorXd& x, VectorXd& y) {
     GradientWork w{ym_, gp_, ag_, gram_, tmp_n_, tmp_m_, ldlt_};
     GradientInto(C_, h_.col(0), model_->My(), model_->Mx(), model_->Curved() ? model_.get() : nullptr, x_prev_, sig_.xi,
                  p_.eps_c, p_.pinv_lambda, w, sig_, dC_, dh_);
-    if (p_.eps_c != 0.0) {
+    have_update_ = true;
+    if (learning && p_.eps_c != 0.0) {
       // optional logarithmic error: scale by 0.1 / (ηᵀη + 0.001) (docs/equations.md regularisation)
       const double scale = p_.log_error ? 0.1 / (sig_.tle + 0.001) : 1.0;
       // C ← C + clip(ΔC) (thesis eq 3.27, element clip per docs/equations.md)
@@ -223,9 +234,31 @@ void HomeokineticController::Step(const VectorXd& x, VectorXd& y) {
       if (p_.learn_bias) {
         for (Eigen::Index i = 0; i < h_.rows(); ++i) h_(i, 0) += Clip(scale * dh_(i), p_.clip_c);
       }
+      // controller damping (docs/equations.md "Damping"): C drifts towards c_native·I with the cube of the deviation
+      if (p_.damping > 0.0) {
+        for (Eigen::Index j = 0; j < C_.cols(); ++j)
+          for (Eigen::Index i = 0; i < C_.rows(); ++i) {
+            const double dev = (i == j ? p_.c_native : 0.0) - C_(i, j);
+            C_(i, j) += Clip(p_.damping * dev * dev * dev, p_.clip_c);
+          }
+      }
     }
-    // The model learns from the transition (x_{t−1}, y_{t−1}) → x_t.
-    model_->Learn(x_prev_, y_prev_, x, sig_.xi);
+    if (learning) {
+      // The model learns from the transition (x_{t−1}, y_{t−1}) → x_t; cause-aware (docs/equations.md): from
+      // ŷ = y_{t−1} + c·M_y⁺ξ, the motor command that would have explained the observed sensors.
+      if (p_.cause_aware > 0.0) {
+        const MatrixXd& My = model_->My();
+        gram_m_.noalias() = My.transpose() * My;
+        gram_m_.diagonal().array() += p_.pinv_lambda;
+        ldlt_m_.compute(gram_m_);
+        tmp_m_.noalias() = My.transpose() * sig_.xi;
+        yhat_ = ldlt_m_.solve(tmp_m_);
+        yhat_ = y_prev_ + p_.cause_aware * yhat_;
+        model_->Learn(x_prev_, yhat_, x, sig_.xi);
+      } else {
+        model_->Learn(x_prev_, y_prev_, x, sig_.xi);
+      }
+    }
   } else {
     pred_error_ = std::numeric_limits<double>::quiet_NaN();
   }

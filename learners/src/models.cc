@@ -48,6 +48,22 @@ class LinearModel final : public ForwardModel {
     const double ea = p_.eps_a;
     for (Eigen::Index j = 0; j < A_.cols(); ++j)
       for (Eigen::Index i = 0; i < A_.rows(); ++i) A_(i, j) += Clip(ea * xi(i) * y_prev(j), p_.clip);
+    if (p_.damping > 0.0) {
+      // model damping (docs/equations.md "Damping"): A drifts back towards A₀ = a_init·I with the cube of the
+      // deviation, clipped on its own; S and b decay inside their own (clipped) updates
+      const double d = p_.damping;
+      for (Eigen::Index j = 0; j < A_.cols(); ++j)
+        for (Eigen::Index i = 0; i < A_.rows(); ++i) {
+          const double dev = (i == j ? p_.a_init : 0.0) - A_(i, j);
+          A_(i, j) += Clip(d * dev * dev * dev, p_.clip);
+        }
+      for (Eigen::Index i = 0; i < b_.rows(); ++i) b_(i, 0) += Clip(ea * xi(i) - d * b_(i, 0), p_.clip);
+      if (p_.extended)
+        for (Eigen::Index j = 0; j < S_.cols(); ++j)
+          for (Eigen::Index i = 0; i < S_.rows(); ++i)
+            S_(i, j) += Clip(ea * xi(i) * x_prev(j) - 10.0 * d * S_(i, j), p_.clip);
+      return;
+    }
     for (Eigen::Index i = 0; i < b_.rows(); ++i) b_(i, 0) += Clip(ea * xi(i), p_.clip);
     if (p_.extended)
       for (Eigen::Index j = 0; j < S_.cols(); ++j)
@@ -98,8 +114,13 @@ class RlsModel final : public ForwardModel {
     pphi_.noalias() = P_ * phi_;
     const double denom = p_.forgetting + phi_.dot(pphi_);
     k_ = pphi_ / denom;
-    A_.noalias() += xi * k_.head(m_).transpose();
-    b_.col(0) += xi * k_(m_);
+    if (p_.eps_a == 1.0) {
+      A_.noalias() += xi * k_.head(m_).transpose();
+      b_.col(0) += xi * k_(m_);
+    } else {  // the thesis program's scaled step; P's update below is the plain one
+      A_.noalias() += p_.eps_a * xi * k_.head(m_).transpose();
+      b_.col(0) += (p_.eps_a * k_(m_)) * xi;
+    }
     // P ← (P − k (Pφ)ᵀ)/λ, using the symmetry of P (φᵀP = (Pφ)ᵀ); symmetrised against drift.
     P_.noalias() -= k_ * pphi_.transpose();
     P_ /= p_.forgetting;
@@ -242,7 +263,7 @@ class EsnModel final : public ForwardModel {
         if (rng.Uniform(0.0, 1.0) < p_.connectivity) Wss_(i, j) = rng.Uniform(-1.0, 1.0);
     const double rho = SpectralRadius(Wss_);
     if (rho > 0.0) Wss_ *= p_.spectral_radius / rho;
-    Wxo_ = MatrixXd::Zero(n, n);
+    Wxo_ = p_.xo_init * MatrixXd::Identity(n, n);
     Wyo_ = p_.a_init * MatrixXd::Identity(n, m);
     Wso_ = MatrixXd::Zero(n, q);
     b_ = MatrixXd::Zero(n, 1);

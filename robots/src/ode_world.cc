@@ -70,6 +70,12 @@ dHeightfieldDataID OdeWorld::Own(dHeightfieldDataID d) {
 
 // Contact joints between touching geoms, with the pair's material (docs/robots.md formulas).
 void OdeWorld::NearCallback(void* data, dGeomID a, dGeomID b) {
+  // A nested space (the box terrain's, robots/src/terrain.h) against a geom: collide the geom with
+  // each geom of that space.
+  if (dGeomIsSpace(a) || dGeomIsSpace(b)) {
+    dSpaceCollide2(a, b, data, &NearCallback);
+    return;
+  }
   auto* self = static_cast<OdeWorld*>(data);
   dBodyID ba = dGeomGetBody(a), bb = dGeomGetBody(b);
   if (!ba && !bb) return;  // two static geoms

@@ -37,7 +37,8 @@ class OdeWorld {
   dSpaceID space();
 
   /// Takes ownership of an object created for this world and returns it (destroyed with the
-  /// world; if recording it fails, it is destroyed at once and the error rethrown).
+  /// world; if recording it fails, it is destroyed at once and the error rethrown). A space
+  /// nested in space() is owned as a geom (created before, so destroyed after, the geoms in it).
   dBodyID Own(dBodyID b);
   dJointID Own(dJointID j);
   dGeomID Own(dGeomID g);

@@ -12,7 +12,8 @@ struct PendulumWorld::Impl {
   dJointID hinge = nullptr;
 };
 
-PendulumWorld::PendulumWorld(const PendulumParams& p, Rng& rng) : p_(p), rng_(rng), impl_(std::make_unique<Impl>()) {
+PendulumWorld::PendulumWorld(const PendulumParams& p, Rng& rng)
+    : p_(p), rng_(rng), noise_(3, p.sensor_noise, p.sensor_noise_tau), impl_(std::make_unique<Impl>()) {
   dWorldID w = impl_->world.id();
   dWorldSetGravity(w, 0, 0, -p_.gravity);
   impl_->bob = impl_->world.Own(dBodyCreate(w));
@@ -46,9 +47,9 @@ double PendulumWorld::Omega() const { return dBodyGetAngularVel(impl_->bob)[1]; 
 
 void PendulumWorld::Sense(Eigen::VectorXd& x) {
   const double th = Theta();
-  x[0] = std::cos(th) + rng_.Uniform(-p_.sensor_noise, p_.sensor_noise);
-  x[1] = std::sin(th) + rng_.Uniform(-p_.sensor_noise, p_.sensor_noise);
-  x[2] = Omega() / p_.omega_scale + rng_.Uniform(-p_.sensor_noise, p_.sensor_noise);
+  x[0] = std::cos(th) + noise_.Next(0, rng_);
+  x[1] = std::sin(th) + noise_.Next(1, rng_);
+  x[2] = Omega() / p_.omega_scale + noise_.Next(2, rng_);
 }
 
 void PendulumWorld::Act(const Eigen::VectorXd& y) {

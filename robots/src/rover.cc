@@ -19,15 +19,20 @@ struct RoverWorld::Impl {
   dBodyID body = nullptr;
   std::array<dBodyID, 4> wheels{};
   std::array<dJointID, 4> hinges{};
+  int upside_down_steps = 0;  ///< consecutive control steps with the body's up axis below the horizon
 };
 
-RoverWorld::RoverWorld(const RoverParams& p, Rng& rng) : p_(p), rng_(rng), impl_(std::make_unique<Impl>()) {
+RoverWorld::RoverWorld(const RoverParams& p, Rng& rng)
+    : p_(p), rng_(rng), noise_(4, p.sensor_noise, p.sensor_noise_tau), impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   dWorldID w = m.world.id();
   dWorldSetGravity(w, 0, 0, -9.81);
   dSpaceID space = m.world.space();
 
   m.terrain = std::make_unique<detail::Terrain>(m.world, p_.terrain);
+  // Footprint: the capsule's half length, or a wheel's outer edge if that reaches further.
+  m.terrain->CheckStart(
+      p_.x0, p_.y0, std::max(p_.length / 2 + p_.radius, std::hypot(p_.length / 2, 0.30) + p_.wheel_radius), "rover");
   dMatrix3 r;
 
   // Body: capsule along x. Wheels: spheres on hinges about the body's y axis.
@@ -72,6 +77,30 @@ RoverWorld::RoverWorld(const RoverParams& p, Rng& rng) : p_(p), rng_(rng), impl_
     m.wheels[static_cast<std::size_t>(i)] = wb;
     m.hinges[static_cast<std::size_t>(i)] = h;
   }
+  if (p_.roll0 != 0.0) {
+    // Roll the assembled robot about the body's long axis through its centre (joints keep their
+    // body-relative anchors and axes), then lift it so that nothing starts inside the floor.
+    const double ax[3] = {cy, sy, 0.0};
+    dMatrix3 roll;
+    dRFromAxisAndAngle(roll, ax[0], ax[1], ax[2], p_.roll0);
+    const dReal* c = dBodyGetPosition(m.body);
+    const double cx = c[0], cyy = c[1], cz = c[2];
+    std::vector<dBodyID> bodies = {m.body, m.wheels[0], m.wheels[1], m.wheels[2], m.wheels[3]};
+    for (dBodyID b : bodies) {
+      const dReal* bp = dBodyGetPosition(b);
+      const double d[3] = {bp[0] - cx, bp[1] - cyy, bp[2] - cz};
+      double rd[3];
+      for (int i = 0; i < 3; ++i) rd[i] = roll[4 * i] * d[0] + roll[4 * i + 1] * d[1] + roll[4 * i + 2] * d[2];
+      const dReal* br = dBodyGetRotation(b);
+      dMatrix3 nr;
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j)
+          nr[4 * i + j] = roll[4 * i] * br[j] + roll[4 * i + 1] * br[4 + j] + roll[4 * i + 2] * br[8 + j];
+      nr[3] = nr[7] = nr[11] = 0;
+      dBodySetRotation(b, nr);
+      dBodySetPosition(b, cx + rd[0], cyy + rd[1], cz + rd[2] + p_.radius);
+    }
+  }
 }
 
 RoverWorld::~RoverWorld() = default;
@@ -89,8 +118,8 @@ std::vector<StateGroup> RoverWorld::StateGroups() const {
 
 void RoverWorld::Sense(Eigen::VectorXd& x) {
   for (int i = 0; i < 4; ++i)
-    x[i] = dJointGetHingeAngleRate(impl_->hinges[static_cast<std::size_t>(i)]) / p_.max_wheel_rate +
-           rng_.Uniform(-p_.sensor_noise, p_.sensor_noise);
+    x[i] =
+        dJointGetHingeAngleRate(impl_->hinges[static_cast<std::size_t>(i)]) / p_.max_wheel_rate + noise_.Next(i, rng_);
 }
 
 void RoverWorld::Act(const Eigen::VectorXd& y) {
@@ -98,6 +127,13 @@ void RoverWorld::Act(const Eigen::VectorXd& y) {
     dJointSetHingeParam(impl_->hinges[static_cast<std::size_t>(i)], dParamVel,
                         std::clamp(y[i], -1.0, 1.0) * p_.max_wheel_rate);
   impl_->world.Step(kControlPeriod);
+  const dReal* R = dBodyGetRotation(impl_->body);  // row-major; R[10]: world z of the body's up axis
+  impl_->upside_down_steps = R[10] < 0.0 ? impl_->upside_down_steps + 1 : 0;
+}
+
+std::optional<std::string> RoverWorld::Ended() const {
+  if (p_.end_upside_down && impl_->upside_down_steps >= kUpsideDownSteps) return std::string("upside down");
+  return std::nullopt;
 }
 
 void RoverWorld::State(Eigen::VectorXd& s) const {

@@ -20,7 +20,8 @@ struct SphereWorld::Impl {
   std::array<double, 3> integral{};  // PID integral term per servo
 };
 
-SphereWorld::SphereWorld(const SphereParams& p, Rng& rng) : p_(p), rng_(rng), impl_(std::make_unique<Impl>()) {
+SphereWorld::SphereWorld(const SphereParams& p, Rng& rng)
+    : p_(p), rng_(rng), noise_(3, p.sensor_noise, p.sensor_noise_tau), impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   dWorldID w = m.world.id();
   dWorldSetGravity(w, 0, 0, -9.81);
@@ -28,6 +29,7 @@ SphereWorld::SphereWorld(const SphereParams& p, Rng& rng) : p_(p), rng_(rng), im
   m.world.set_max_contacts(1);
   m.terrain = std::make_unique<detail::Terrain>(m.world, p_.terrain);
   const double r = p_.diameter / 2;
+  m.terrain->CheckStart(p_.x0, p_.y0, r, "sphere");
   m.shell = m.world.Own(dBodyCreate(w));
   dMass sm;
   dMassSetSphereTotal(&sm, p_.shell_mass, r);
@@ -62,7 +64,7 @@ double SphereWorld::SliderPosition(int i) const {
 
 void SphereWorld::Sense(Eigen::VectorXd& x) {
   const dReal* R = dBodyGetRotation(impl_->shell);  // row-major 3×4
-  for (int i = 0; i < 3; ++i) x[i] = R[8 + i] + rng_.Uniform(-p_.sensor_noise, p_.sensor_noise);
+  for (int i = 0; i < 3; ++i) x[i] = R[8 + i] + noise_.Next(i, rng_);
 }
 
 void SphereWorld::Act(const Eigen::VectorXd& y) {

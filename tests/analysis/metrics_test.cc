@@ -108,3 +108,36 @@ TEST(RoverMetrics, LeavingAndReenteringACellCountsItOnce) {
   EXPECT_NEAR(t.path.Value(), 20.0, 1e-9);
   EXPECT_DOUBLE_EQ(t.grid.Fraction(), 2.0 / 400.0);
 }
+
+TEST(StillShare, CountsTheStepsShorterThanTheThreshold) {
+  StillShare s(0.01);
+  EXPECT_TRUE(std::isnan(s.Value()));
+  s.Add(0, 0);
+  EXPECT_TRUE(std::isnan(s.Value()));
+  s.Add(0.005, 0);    // still
+  s.Add(0.5, 0);      // moved
+  s.Add(0.5, 0.009);  // still
+  s.Add(0.5, 0.03);   // moved 0.021
+  EXPECT_DOUBLE_EQ(s.Value(), 0.5);
+  s.Add(std::nan(""), 0);  // skipped
+  EXPECT_DOUBLE_EQ(s.Value(), 0.5);
+}
+
+TEST(StillShare, ABodyAtRestIsStuckAndOneDrivingIsNot) {
+  StillShare rest(0.0002), drive(0.0002);
+  for (int k = 0; k < 100; ++k) {
+    rest.Add(1e-6 * (k % 2), 0);      // jitter of a micrometre
+    drive.Add(0.003 * k, 0.001 * k);  // ≈ 0.3 m/s at 100 Hz
+  }
+  EXPECT_DOUBLE_EQ(rest.Value(), 1.0);
+  EXPECT_DOUBLE_EQ(drive.Value(), 0.0);
+}
+
+TEST(FullTurns, CountsEachDirectionSeparately) {
+  FullTurns t;
+  for (int i = 0; i <= 400; ++i) t.Add(Wrap(0.05 * i));       // +20 rad: 3 turns with θ increasing
+  for (int i = 1; i <= 300; ++i) t.Add(Wrap(20 - 0.05 * i));  // −15 rad: 2 turns back
+  EXPECT_EQ(t.Value(), 5);
+  EXPECT_EQ(t.Positive(), 3);
+  EXPECT_EQ(t.Negative(), 2);
+}

@@ -68,7 +68,8 @@ TEST(KillResume, RandomSigkillsLoseAndDuplicateNothing) {
   EXPECT_EQ(Sql(db, "PRAGMA integrity_check"), (Rows{{"ok"}}));
   EXPECT_EQ(Sql(db, "SELECT status, count(*), count(DISTINCT key) FROM trials GROUP BY status"),
             (Rows{{"done", "48", "48"}}));
-  EXPECT_EQ(Sql(db, "SELECT count(*) FROM metrics")[0][0], std::to_string(24 * 2 + 24 * 3));
+  EXPECT_EQ(Sql(db, "SELECT count(*) FROM metrics")[0][0],
+            std::to_string(48 * 5 + 24 * 1 + 24 * 5));  // 5 per trial, toy1d 1, pendulum 5
   for (const auto& e : fs::recursive_directory_iterator(run)) EXPECT_NE(e.path().extension(), ".tmp") << e.path();
 
   // Bit-identical to an uninterrupted run of the same spec.

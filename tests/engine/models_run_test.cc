@@ -125,7 +125,7 @@ set = { "controller.kind" = "noise" }
       "SELECT t.key, t.status, m.name, m.value FROM trials t JOIN metrics m ON m.trial_key = t.key ORDER BY t.key, "
       "m.name";
   const Rows a = Sql(d / "1" / "results.sqlite", q), b = Sql(d / "2" / "results.sqlite", q);
-  EXPECT_EQ(a.size(), 12u * 3u);
+  EXPECT_EQ(a.size(), 12u * (5u + 5u));  // 12 pendulum trials: the 5 metrics of every trial and the pendulum's 5
   EXPECT_EQ(a, b);
   int files = 0;
   for (const auto& e : fs::directory_iterator(d / "1" / "trajectories")) {

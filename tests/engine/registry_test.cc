@@ -99,7 +99,8 @@ TEST(Registry, ANewRobotKindRunsAStudyThroughTheRegistryAlone) {
   // The spec schema and its documentation know the kind and its fields.
   EXPECT_NE(GetSchema()->Field("robot.stiffness", "spring"), nullptr);
   EXPECT_NE(SpecReferenceMarkdown().find("### robot.kind = \"spring\""), std::string::npos);
-  EXPECT_EQ(MetricNames(*FindRobotKind("spring")), (std::vector<std::string>{"pred_error", "amplitude"}));
+  EXPECT_EQ(MetricNames(*FindRobotKind("spring")),
+            (std::vector<std::string>{"pred_error", "tle", "mean_abs_x", "mean_abs_y", "c_diag", "amplitude"}));
 
   // Its fields are validated like every other kind's.
   const fs::path dir = TempDir("registry_spring");

@@ -246,8 +246,8 @@ TEST_F(Golden, ParetoBadInputExitsTwoWithItsReason) {
   const std::vector<Case> cases = {
       {"--max coverag --min pred_error",
        "error: pareto: \"coverag\" is not a metric of this run (did you mean \"coverage\"?); metrics and other numeric "
-       "columns: wall_time, steps, coverage, full_turns, mean_speed, path_length, pred_error, sign_changes, "
-       "state_coverage\n"},
+       "columns: wall_time, steps, c_diag, coverage, full_turns, full_turns_neg, full_turns_pos, mean_abs_x, "
+       "mean_abs_y, mean_speed, path_length, pred_error, sign_changes, state_coverage, stuck, tle, upright\n"},
       {"--max coverage --min pred_error --by model.knd",
        "error: pareto: \"model.knd\" is not a parameter of this run (did you mean \"model.kind\"?); parameters: "},
       {"--max coverage --min pred_error --ref 1", "error: pareto: --ref has 1 values for 2 objectives\n"},
@@ -315,6 +315,9 @@ TEST_F(Golden, ReportDocumentHasTheGoldenOutlineAndBothRenderingsFollowIt) {
   homeo::engine::ReportObserver quiet;
   const auto s = homeo::engine::WriteReport(o, quiet);
   EXPECT_EQ(s.bad, 0);
+  ASSERT_EQ(s.claims.size(), 1u);  // the spec's claim, evaluated as homeo check does
+  EXPECT_EQ(s.claims[0].status, homeo::engine::ClaimStatus::kPass) << s.claims[0].why;
+  EXPECT_EQ(s.document.claims_passed, 1u);
   EXPECT_EQ(homeo::engine::RenderOutline(s.document), ReadFile(kGolden / "report-small.structure"));
   EXPECT_EQ(Structure(ReadFile(s.markdown)), homeo::engine::RenderOutline(s.document));
   EXPECT_EQ(homeo::engine::RenderMarkdown(s.document), ReadFile(s.markdown));

@@ -7,6 +7,8 @@
 #include <csignal>
 #include <thread>
 
+#include "homeo/data/results_db.h"
+#include "homeo/data/storage_error.h"
 #include "util.h"
 
 using namespace homeo_test;
@@ -45,8 +47,8 @@ TEST(EndToEnd, SameStudyOnOneAndTwoThreadsIsBitIdentical) {
       "SELECT t.key, t.status, m.name, m.value FROM trials t JOIN metrics m ON m.trial_key = t.key "
       "ORDER BY t.key, m.name";
   const Rows a = Sql(d / "one" / "results.sqlite", q), b = Sql(d / "two" / "results.sqlite", q);
-  ASSERT_EQ(a.size(), 4u * 2u + 4u * 3u + 4u * 4u + 4u * 7u +
-                          4u * 5u);  // metrics: toy1d 2, pendulum 3, rover 4, sphere 7, hexapod 5
+  // metrics: the 5 every trial has, and toy1d 1, pendulum 5, rover 4, sphere 7, hexapod 7 of its own
+  ASSERT_EQ(a.size(), 4u * 5u * 5u + 4u * 1u + 4u * 5u + 4u * 4u + 4u * 7u + 4u * 7u);
   EXPECT_EQ(a, b);
   int files = 0;
   for (const auto& e : fs::directory_iterator(d / "one" / "trajectories")) {
@@ -426,4 +428,57 @@ warmup = 0.5
     ++files;
   }
   EXPECT_EQ(files, 4);
+}
+
+// A trial whose world ends it as a result (the rover upside down, thesis Ch. 4) is done, not failed:
+// its end_reason is recorded, its steps say where it ended, its metrics cover the steps it ran.
+TEST(EndToEnd, ATrialThatEndsEarlyIsDoneWithItsReason) {
+  const fs::path d = TempDir("ended");
+  Write(d / "s.toml", R"([study]
+name = "ended"
+seed = 1
+duration = 10.0
+warmup = 0.5
+[robot]
+kind = "rover"
+roll0 = 3.141592653589793
+[sweep.grid]
+"robot.end_upside_down" = [true, false]
+)");
+  const auto r = Homeo("run " + (d / "s.toml").string() + " --out " + (d / "run").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto rows = Sql(d / "run" / "results.sqlite",
+                        "SELECT \"robot.end_upside_down\", status, steps, end_reason, error, path_length IS NOT NULL "
+                        "FROM results ORDER BY 1");
+  EXPECT_EQ(rows, (Rows{{"0", "done", "1000", "NULL", "NULL", "1"}, {"1", "done", "100", "upside down", "NULL", "1"}}));
+  EXPECT_EQ(Count(d / "run" / "results.sqlite", "SELECT count(*) FROM events WHERE kind = 'ended'"), 1);
+}
+
+// A results database of schema version 1 (before trials.end_reason) is migrated when a writer
+// opens it: the column is added, NULL for the old trials, and nothing else changes.
+TEST(Storage, SchemaVersionOneIsMigrated) {
+  const fs::path d = TempDir("migrate");
+  const fs::path db_path = d / "results.sqlite";
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(db_path.c_str(), &db), SQLITE_OK);
+  const char* v1 =
+      "CREATE TABLE meta(name TEXT PRIMARY KEY, value TEXT);"
+      "INSERT INTO meta VALUES ('schema_version', '1');"
+      "CREATE TABLE specs(hash TEXT PRIMARY KEY, submitted_at TEXT NOT NULL, text TEXT NOT NULL);"
+      "CREATE TABLE trials(key TEXT PRIMARY KEY, point INTEGER NOT NULL, repetition INTEGER NOT NULL, seed INTEGER "
+      "NOT NULL, status TEXT NOT NULL CHECK (status IN ('pending', 'done', 'failed')), active INTEGER NOT NULL "
+      "DEFAULT 1, steps INTEGER, wall_time REAL, error TEXT, error_step INTEGER, trajectory TEXT, spec_hash TEXT NOT "
+      "NULL, finished_at TEXT);"
+      "INSERT INTO trials(key, point, repetition, seed, status, spec_hash) VALUES ('k', 0, 0, 1, 'done', 'h');";
+  ASSERT_EQ(sqlite3_exec(db, v1, nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(db);
+  sqlite3_close(db);
+  { auto w = homeo::data::ResultsDb::OpenWriter(db_path.string()); }
+  EXPECT_EQ(Sql(db_path, "SELECT value FROM meta WHERE name = 'schema_version'"), (Rows{{"2"}}));
+  EXPECT_EQ(Sql(db_path, "SELECT key, status, end_reason FROM trials"), (Rows{{"k", "done", "NULL"}}));
+  // A database of a version this homeo does not know is refused.
+  ASSERT_EQ(sqlite3_open(db_path.c_str(), &db), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(db, "UPDATE meta SET value = '9' WHERE name = 'schema_version'", nullptr, nullptr, nullptr),
+            SQLITE_OK);
+  sqlite3_close(db);
+  EXPECT_THROW(homeo::data::ResultsDb::OpenWriter(db_path.string()), homeo::data::StorageError);
 }

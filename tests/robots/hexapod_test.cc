@@ -41,11 +41,12 @@ TEST(HexapodServo, FollowsTheServoModel) {
   EXPECT_DOUBLE_EQ(c.velocity, -2.0);
 }
 
-// Zero commands (every hip at mid-range) on flat ground and at α = 1: after settling, the trunk
-// stays upright and nothing explodes for 60 s. Stated drift tolerance: 1 cm on level ground (flat,
-// or a channel crossing at α = 1); 15 cm standing on a slope, where the contact model's
-// force-dependent slip (docs/robots.md: plastic slip 0.01 m/(s·N)) lets the feet creep downhill at
-// ~slip × (tangential force per foot, ≈ 0.3 N) ≈ 3 mm/s at most.
+// Zero commands (every hip at mid-range) on flat ground and at α = 1: nothing explodes for 60 s,
+// the trunk stays upright, off its belly, and does not wander. It sinks, though: the splayed legs
+// push their feet outwards, and the contact model's force-dependent slip (docs/robots.md: plastic
+// slip 0.01 m/(s·N)) lets the feet creep apart until the trunk settles at about 0.18 m after
+// 2 minutes. Stated tolerances for the trunk's horizontal drift: 1 cm on level ground (flat, or a
+// channel crossing at α = 1); 15 cm standing on a slope, where the feet creep downhill too.
 TEST(Hexapod, RestsStillOnFlatGroundAndOnTheSteepestTerrain) {
   PrepareThreadForPhysics();
   for (double alpha : {0.0, 1.0}) {
@@ -65,12 +66,12 @@ TEST(Hexapod, RestsStillOnFlatGroundAndOnTheSteepestTerrain) {
       }
       const Eigen::VectorXd b = StateOf(w);
       ASSERT_TRUE(b.allFinite());
-      const double drift = std::sqrt((b.head<3>() - a.head<3>()).squaredNorm());
-      std::cout << "alpha " << alpha << " x0 " << x0 << ": trunk height " << b[2] << " m, drift over 60 s " << drift
-                << " m\n";
+      const double drift = std::hypot(b[0] - a[0], b[1] - a[1]);
+      std::cout << "alpha " << alpha << " x0 " << x0 << ": trunk height " << b[2] << " m, horizontal drift over 60 s "
+                << drift << " m\n";
       const bool level = alpha == 0.0 || x0 == 0.0;
       EXPECT_LT(drift, level ? 0.01 : 0.15) << "alpha " << alpha << " x0 " << x0;
-      EXPECT_GT(b[2], 0.2) << "trunk on the ground";
+      EXPECT_GT(b[2], 0.15) << "trunk on the ground";
       // Upright: the trunk's up axis stays within 20° of vertical (quaternion w, x, y, z).
       const double qx = b[4], qy = b[5];
       const double up_z = 1 - 2 * (qx * qx + qy * qy);
@@ -80,9 +81,11 @@ TEST(Hexapod, RestsStillOnFlatGroundAndOnTheSteepestTerrain) {
 }
 
 // Hanging in the air (no ground contact), every hip angle follows its servo target; under the
-// legs' own weight the compliant servo leaves a small error: stated tolerance 0.08 in sensor
-// units (≈ 0.07 rad up/down, 0.1 rad front/back). Standing on the ground, the trunk's weight on
-// the same soft servos (torque F·tanh(|2e/range| + damp)) leaves at most 0.25.
+// legs' own weight the compliant servo leaves a small error: stated tolerance 0.15 in sensor
+// units (≈ 0.14 rad up/down, 0.2 rad front/back; it was 0.08 with homeo's former legs, whose
+// thighs pointed 45° down and whose servos kept a torque at the set point, servo_damping 0.05:
+// the reference's horizontal legs have a longer lever and its servo torque vanishes there). Standing on the ground, the
+// trunk's weight on the same soft servos (torque F·tanh(|2e/range| + damp)) leaves at most 0.25.
 TEST(Hexapod, HipAnglesFollowServoTargets) {
   PrepareThreadForPhysics();
   for (bool hang : {true, false}) {
@@ -97,7 +100,7 @@ TEST(Hexapod, HipAnglesFollowServoTargets) {
     w.Sense(x);
     const double worst = (x - y).cwiseAbs().maxCoeff();
     std::cout << (hang ? "hanging" : "standing") << ": worst hip error " << worst << " (sensor units)\n";
-    EXPECT_LT(worst, hang ? 0.08 : 0.25);
+    EXPECT_LT(worst, hang ? 0.15 : 0.25);
   }
 }
 
@@ -167,6 +170,85 @@ TEST(Hexapod, ScriptedTripodGaitWalks) {
   const double moved = std::hypot(b[0] - a[0], b[1] - a[1]);
   std::cout << "tripod gait: moved " << moved << " m in 20 s, mean forward speed " << forward / steps << " m/s\n";
   EXPECT_GT(moved, 0.5);
+}
+
+// The reference simulator's leg geometry (docs/robots.md "Hexapod"): with every joint at 0 the
+// trunk centre stands 0.50 m above the feet; under its own weight on the soft servos and knee
+// springs it settles lower but well off its belly (half height 0.0625 m).
+TEST(Hexapod, StandsAtTheReferenceHeight) {
+  PrepareThreadForPhysics();
+  HexapodParams p;
+  p.sensor_noise = 0.0;
+  Rng rng(6);
+  HexapodWorld w(p, rng);
+  const Eigen::VectorXd y = Eigen::VectorXd::Zero(12);
+  const double start = StateOf(w)[2];
+  for (int i = 0; i < 500; ++i) w.Act(y);
+  const double z = StateOf(w)[2];
+  std::cout << "start height " << start << " m, standing height " << z << " m\n";
+  EXPECT_NEAR(start, 0.512, 0.005);
+  EXPECT_GT(z, 0.35);
+  EXPECT_LT(z, 0.5);
+}
+
+// Scripted commands: all legs fully down push the trunk up above its standing height; all legs
+// fully up lower it onto its belly; all down again lift it off the belly. (homeo's former
+// geometry, thighs 45° down and V = 10, pushed to 0.42 m at most from the belly.)
+TEST(Hexapod, AllLegsDownLiftTheTrunkOffItsBelly) {
+  PrepareThreadForPhysics();
+  HexapodParams p;
+  p.sensor_noise = 0.0;
+  Rng rng(7);
+  HexapodWorld w(p, rng);
+  Eigen::VectorXd y = Eigen::VectorXd::Zero(12);
+  auto hold = [&](double updown, int steps) {
+    for (int i = 0; i < 12; i += 2) y[i] = updown;
+    for (int i = 0; i < steps; ++i) {
+      w.Act(y);
+      EXPECT_FALSE(w.Check().has_value());
+    }
+    return StateOf(w)[2];
+  };
+  const double rest = hold(0.0, 300);
+  const double pushed = hold(-1.0, 300);
+  const double belly = hold(1.0, 300);
+  const double risen = hold(-1.0, 300);
+  std::cout << "rest " << rest << " m, all down " << pushed << " m, all up " << belly << " m, down again " << risen
+            << " m\n";
+  EXPECT_GT(pushed, rest + 0.08);
+  EXPECT_LT(belly, 0.12) << "all legs up: the trunk should lie on its belly";
+  EXPECT_GT(risen, 0.45) << "all legs down: the trunk should rise off its belly";
+}
+
+// Dropped upside down (roll0 = π) with zero commands: the upright operator (the reference
+// simulator's demo keeps its robot from falling over) turns the trunk back onto its feet within
+// 10 s; switched off, the trunk stays on its back.
+TEST(Hexapod, UprightOperatorTurnsAnUpsideDownTrunkOver) {
+  PrepareThreadForPhysics();
+  for (double torque : {30.0, 0.0}) {
+    HexapodParams p;
+    p.sensor_noise = 0.0;
+    p.roll0 = std::numbers::pi;
+    p.upright_torque = torque;
+    Rng rng(8);
+    HexapodWorld w(p, rng);
+    const double up0 = 1 - 2 * (StateOf(w)[4] * StateOf(w)[4] + StateOf(w)[5] * StateOf(w)[5]);
+    EXPECT_LT(up0, -0.99) << "starts upside down";
+    const Eigen::VectorXd y = Eigen::VectorXd::Zero(12);
+    for (int i = 0; i < 1000; ++i) {
+      w.Act(y);
+      ASSERT_FALSE(w.Check().has_value()) << w.Check()->reason;
+    }
+    const Eigen::VectorXd b = StateOf(w);
+    const double up_z = 1 - 2 * (b[4] * b[4] + b[5] * b[5]);
+    std::cout << "upright_torque " << torque << ": up axis z " << up_z << ", trunk height " << b[2] << " m\n";
+    if (torque > 0) {
+      EXPECT_GT(up_z, 0.9);
+      EXPECT_GT(b[2], 0.15);
+    } else {
+      EXPECT_LT(up_z, -0.9);
+    }
+  }
 }
 
 // Same seed, same trajectory, bit for bit; another seed (sensor noise) differs.

@@ -136,3 +136,39 @@ TEST(Rover, SameSeedSameTrajectory) {
   const Eigen::VectorXd a = run(), b = run();
   EXPECT_EQ(0, std::memcmp(a.data(), b.data(), sizeof(double) * 9));
 }
+
+// A rover started on its back ends its trial as "upside down" after exactly kUpsideDownSteps
+// control steps when end_upside_down is set, and never otherwise; an upright rover never ends.
+TEST(Rover, OnItsBackEndsTheTrialAfterOneSecondWhenAsked) {
+  PrepareThreadForPhysics();
+  for (bool end : {true, false}) {
+    RoverParams p;
+    p.roll0 = 3.141592653589793;
+    p.end_upside_down = end;
+    Rng rng(1);
+    RoverWorld w(p, rng);
+    Eigen::VectorXd y = Eigen::VectorXd::Constant(4, 0.5);  // spinning wheels do not turn it over
+    int ended_at = -1;
+    for (int i = 0; i < 300 && ended_at < 0; ++i) {
+      w.Act(y);
+      ASSERT_FALSE(w.Check().has_value()) << w.Check()->reason;
+      if (w.Ended()) ended_at = i + 1;
+    }
+    if (end) {
+      EXPECT_EQ(ended_at, RoverWorld::kUpsideDownSteps);
+      EXPECT_EQ(*w.Ended(), "upside down");
+    } else {
+      EXPECT_EQ(ended_at, -1);
+    }
+    EXPECT_LT(Pose(w)[2], 0.3) << "it fell onto its back";
+  }
+  RoverParams p;
+  p.end_upside_down = true;
+  Rng rng(1);
+  RoverWorld w(p, rng);
+  Eigen::VectorXd y = Eigen::VectorXd::Constant(4, 0.8);
+  for (int i = 0; i < 1000; ++i) {
+    w.Act(y);
+    ASSERT_FALSE(w.Ended().has_value()) << "step " << i;
+  }
+}

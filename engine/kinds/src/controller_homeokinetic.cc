@@ -1,8 +1,11 @@
 // controller.kind = "homeokinetic": homeokinesis, y = tanh(C·x + h), C and h descend the time-loop error (thesis Ch. 3;
 // corrected rules in docs/equations.md).
 
+#include <cmath>
+
 #include "homeo/kinds/registry.h"
 #include "homeo/learners/homeokinetic.h"
+#include "homeo/robots/world.h"
 
 namespace homeo::engine::kinds {
 namespace {
@@ -15,6 +18,7 @@ class Homeokinetic final : public ControllerConfigOf<learners::HomeokineticParam
     learners::HomeokineticParams p = params;
     p.n = n;
     p.m = m;
+    p.learn_start_steps = std::lround(p.learn_start / robots::kControlPeriod);
     return std::make_unique<learners::HomeokineticController>(p, model->MakeModel(n, m, rng));
   }
 };

@@ -16,17 +16,20 @@ class Planar final : public MetricGroup {
   void Add(const Eigen::VectorXd&, const Eigen::VectorXd& s) override {
     grid_.Add(s[x_], s[y_]);
     path_.Add(s[x_], s[y_]);
+    stuck_.Add(s[x_], s[y_]);
   }
   void Values(std::vector<double>& out) const override {
     out.push_back(100.0 * grid_.Fraction());
     out.push_back(path_.Value());
     const double t = static_cast<double>(std::max<std::int64_t>(path_.Samples() - 1, 1)) * robots::kControlPeriod;
     out.push_back(path_.Value() / t);
+    out.push_back(stuck_.Value());
   }
 
  private:
   analysis::GridCoverage grid_;
   analysis::PathLength path_;
+  analysis::StillShare stuck_{kStuckSpeed * robots::kControlPeriod};
   Eigen::Index x_, y_;
 };
 
@@ -47,7 +50,7 @@ class MeanOf final : public MetricGroup {
 }  // namespace
 
 MetricDef PlanarMetrics(const CoverageGrid& grid) {
-  return {{"coverage", "path_length", "mean_speed"},
+  return {{"coverage", "path_length", "mean_speed", "stuck"},
           [grid](const StateLayout& l) { return std::make_unique<Planar>(grid, l); }};
 }
 

@@ -19,8 +19,12 @@ inline CoverageGrid ArenaGrid(const robots::TerrainParams& t, double diameter) {
   return {t.arena_size / 2, robots::CoverageCells(t, diameter)};
 }
 
+/// A body slower than this in the plane (m/s) counts as not moving for the `stuck` metric.
+inline constexpr double kStuckSpeed = 0.02;
+
 /// Thesis Sec 4.5.1: coverage (percent of grid cells visited by the body centre), path length in
-/// the plane (m) and mean planar speed (m/s), from the "pose" dataset's x and y.
+/// the plane (m), mean planar speed (m/s) and `stuck`, the share of control steps in which the body
+/// centre moved slower than kStuckSpeed in the plane; from the "pose" dataset's x and y.
 MetricDef PlanarMetrics(const CoverageGrid& grid);
 
 /// The mean of |state[column]| (abs) or of state[column], as a metric named `name`.

@@ -116,8 +116,13 @@ std::vector<std::string> RobotKind::MetricNames() const {
   return out;
 }
 
+const std::vector<std::string>& TrialMetricNames() {
+  static const std::vector<std::string> names = {"pred_error", "tle", "mean_abs_x", "mean_abs_y", "c_diag"};
+  return names;
+}
+
 std::vector<std::string> MetricNames(const RobotKind& kind) {
-  std::vector<std::string> out = {"pred_error"};
+  std::vector<std::string> out = TrialMetricNames();
   for (auto& m : kind.MetricNames()) out.push_back(std::move(m));
   return out;
 }

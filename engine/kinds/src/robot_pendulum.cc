@@ -1,6 +1,7 @@
 // robot.kind = "pendulum": ODE hinge pendulum with a torque motor too weak to lift it directly
 // (thesis Sec 3.2.5.1).
 
+#include <cmath>
 #include <numbers>
 
 #include "homeo/analysis/metrics.h"
@@ -10,8 +11,9 @@
 namespace homeo::engine::kinds {
 namespace {
 
-/// Full turns (complete 2π rotations in one direction) and the visited fraction of a 20×20
-/// grid over (θ, ω) (thesis Fig 3.6).
+/// Full turns (complete 2π rotations in one direction; all, then those with θ increasing and
+/// decreasing), the visited fraction of a 20×20 grid over (θ, ω) (thesis Fig 3.6) and `upright`,
+/// the share of steps within π/4 of the upright θ = 0 (thesis Sec 3.2.5.1: it visits the upright state).
 class PendulumMetrics final : public MetricGroup {
  public:
   PendulumMetrics(double omega_range, const StateLayout& l)
@@ -21,15 +23,20 @@ class PendulumMetrics final : public MetricGroup {
   void Add(const Eigen::VectorXd&, const Eigen::VectorXd& s) override {
     grid_.Add(s[theta_], s[omega_]);
     turns_.Add(s[theta_]);
+    upright_.Add(std::abs(s[theta_]) < std::numbers::pi / 4 ? 1.0 : 0.0);
   }
   void Values(std::vector<double>& out) const override {
     out.push_back(static_cast<double>(turns_.Value()));
+    out.push_back(static_cast<double>(turns_.Positive()));
+    out.push_back(static_cast<double>(turns_.Negative()));
     out.push_back(grid_.Fraction());
+    out.push_back(upright_.Value());
   }
 
  private:
   analysis::GridCoverage grid_;
   analysis::FullTurns turns_;
+  analysis::Mean upright_;
   Eigen::Index theta_, omega_;
 };
 
@@ -41,7 +48,7 @@ class Pendulum final : public RobotConfigOf<robots::PendulumParams> {
   }
   std::vector<MetricDef> Metrics() const override {
     const double omega = params.coverage_omega;
-    return {{{"full_turns", "state_coverage"},
+    return {{{"full_turns", "full_turns_pos", "full_turns_neg", "state_coverage", "upright"},
              [omega](const StateLayout& l) { return std::make_unique<PendulumMetrics>(omega, l); }}};
   }
 };
@@ -51,7 +58,8 @@ class Pendulum final : public RobotConfigOf<robots::PendulumParams> {
 RobotKind PendulumRobotKind() {
   auto k = MakeKind<RobotKind, Pendulum>("robot", "pendulum", [](auto& v, auto& p) { p.Visit(v); });
   k.plot = TrajectoryPlotDef{
-      "world/theta", {"world/omega"}, false, "Pendulum: the visited state space (θ, ω) (thesis Fig 3.6)", {}};
+      "world/theta",       {"world/omega"}, false, "Pendulum: the visited state space (θ, ω) (thesis Fig 3.6)", {},
+      2 * std::numbers::pi};
   return k;
 }
 

@@ -86,7 +86,7 @@ ParetoResult ComputePareto(data::ResultsDb& db, const ParetoRequest& request) {
   std::vector<std::string> numeric;  // candidates for objectives
   for (const auto& c : columns)
     if (!param_set.count(c) && c != "key" && c != "status" && c != "error" && c != "repetition" && c != "seed" &&
-        c != "error_step")
+        c != "error_step" && c != "end_reason")
       numeric.push_back(c);
   auto check = [&](const std::string& name, const std::vector<std::string>& allowed, const char* what,
                    const char* list) {

@@ -67,6 +67,12 @@ std::string RenderHtml(const ReportDocument& doc) {
     << "<tr><td>" << doc.trials << "</td><td>" << doc.done << "</td><td>" << doc.failed << "</td><td>" << doc.pending
     << "</td></tr></table>\n<p>Each trial: " << doc.duration << " s simulated, the first " << doc.warmup
     << " s excluded from the metrics; " << doc.repetitions << " repetitions per parameter point.</p>\n</section>\n";
+  if (!doc.claims.header.empty()) {
+    h << "<section id=\"claims\">\n<h2>Claims</h2>\n<p>" << doc.claims_passed << " of " << doc.claims.rows.size()
+      << " claims passed (<code>homeo check</code>; mean, ρ or difference with its 95 % confidence interval).</p>\n";
+    Table(h, doc.claims, doc.claims.rows.size());
+    h << "</section>\n";
+  }
   h << "<section id=\"plots\">\n<h2>Plots</h2>\n";
   for (std::size_t i = 0; i < doc.figures.size(); ++i) {
     const auto& f = doc.figures[i];

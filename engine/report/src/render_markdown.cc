@@ -52,6 +52,13 @@ std::string RenderMarkdown(const ReportDocument& doc) {
      << " | " << doc.failed << " | " << doc.pending << " |\n\n";
   md << "Each trial: " << doc.duration << " s simulated, the first " << doc.warmup << " s excluded from the metrics; "
      << doc.repetitions << " repetitions per parameter point.\n\n";
+  if (!doc.claims.header.empty()) {
+    md << "## Claims\n\n"
+       << doc.claims_passed << " of " << doc.claims.rows.size()
+       << " claims passed (`homeo check`; mean, ρ or difference with its 95 % confidence interval).\n\n";
+    Table(md, doc.claims, doc.claims.rows.size());
+    md << "\n";
+  }
   md << "## Plots\n\n";
   for (std::size_t i = 0; i < doc.figures.size(); ++i) {
     const auto& f = doc.figures[i];
@@ -85,7 +92,9 @@ std::string RenderOutline(const ReportDocument& doc) {
     for (const auto& h : t.header) o += " " + Md(h) + " |";
     return o + "\n";
   };
-  std::string o = "# " + Md(doc.title) + "\n## Trials\n| trials | done | failed | pending |\n## Plots\n";
+  std::string o = "# " + Md(doc.title) + "\n## Trials\n| trials | done | failed | pending |\n";
+  if (!doc.claims.header.empty()) o += "## Claims\n" + header(doc.claims);
+  o += "## Plots\n";
   for (std::size_t i = 0; i < doc.figures.size(); ++i) {
     const auto& f = doc.figures[i];
     o += "### " + std::to_string(i + 1) + ". " + Md(f.title) + "\n";

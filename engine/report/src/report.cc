@@ -562,7 +562,11 @@ class Drawer {
         const std::size_t step = std::max<std::size_t>(1, (n + 19999) / 20000);
         dat << "# " << label << ": " << p.x << "\t" << yref
             << (step > 1 ? " (every " + std::to_string(step) + "th row)" : "") << "\n";
-        for (std::size_t i = 0; i < n; i += step) dat << Num(xs.v[i]) << "\t" << Num(ys.v[i]) << "\n";
+        for (std::size_t i = 0; i < n; i += step) {
+          // A periodic x that wraps (θ from +π to −π) starts a new line segment: one blank line.
+          if (p.x_period > 0 && i >= step && std::abs(xs.v[i] - xs.v[i - step]) > p.x_period / 2) dat << "\n";
+          dat << Num(xs.v[i]) << "\t" << Num(ys.v[i]) << "\n";
+        }
         dat << "\n\n";
         plot += std::string(plot.empty() ? "" : ", \\\n     ") + GnuplotQuote(f.data) + " index " +
                 std::to_string(block++) + " using 1:2 with lines lw 1 title " + GnuplotQuote(yref);
@@ -695,7 +699,7 @@ std::vector<PlotSpec> DefaultPlots(const std::vector<std::string>& varying, cons
     if (kind->plot && robot(kind->name)) {
       const TrajectoryPlotDef& d = *kind->plot;
       PlotSpec p;
-      p.kind = "path", p.x = d.x, p.y = d.y, p.cells = d.cells;
+      p.kind = "path", p.x = d.x, p.y = d.y, p.cells = d.cells, p.x_period = d.x_period;
       p.where = "\"robot.kind\" = '" + kind->name + "'";
       for (const auto& g : d.group_if_swept)
         if (varies(g)) p.group.push_back(g);
@@ -864,6 +868,11 @@ ReportSummary WriteReport(const ReportOptions& opt, ReportObserver& observer) {
     doc.description = spec.study.description;
     doc.trials = counts.total(), doc.done = counts.done, doc.failed = counts.failed, doc.pending = counts.pending;
     doc.duration = spec.study.duration, doc.warmup = spec.study.warmup, doc.repetitions = spec.study.repetitions;
+    if (!spec.claims.empty()) {  // the same table as `homeo check` (docs/claims.md)
+      summary.claims = EvaluateClaims(run, spec.claims);
+      doc.claims = ClaimTable(summary.claims);
+      for (const auto& c : summary.claims) doc.claims_passed += c.status == ClaimStatus::kPass;
+    }
     for (auto& f : figures) {
       DocFigure df;
       df.title = f.title, df.error = f.error, df.caption = f.caption, df.data = f.data, df.table = f.table;

@@ -24,7 +24,7 @@ TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* s
   auto ctrl = cfg.controller->MakeController(n, m, cfg.model.get(), learner_rng);
   const StateLayout layout(world->StateGroups());
   std::vector<std::unique_ptr<MetricGroup>> metrics;
-  std::vector<std::string> metric_names = {"pred_error"};
+  std::vector<std::string> metric_names = TrialMetricNames();
   for (const auto& def : cfg.robot->Metrics()) {
     metrics.push_back(def.make(layout));
     metric_names.insert(metric_names.end(), def.names.begin(), def.names.end());
@@ -36,7 +36,10 @@ TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* s
   Eigen::VectorXd x(n), y(m), xhat_prev(n), state(layout.size());
   xhat_prev.setConstant(std::numeric_limits<double>::quiet_NaN());
   y.setZero();
-  analysis::Mean pred;
+  analysis::Mean pred, tle, abs_x, abs_y, c_diag;
+  const Eigen::MatrixXd* C = nullptr;  // the controller matrix, for c_diag
+  for (const auto& nm : ctrl->Parameters())
+    if (nm.name == "controller/C") C = nm.value;
   std::optional<std::string> failure;
   std::int64_t step = 0, fail_step = -1;  // fail_step: index of the control step that failed
   for (; step < steps; ++step) {
@@ -59,6 +62,10 @@ TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* s
     if (layout.size() > 0) world->State(state);
     if (step >= warmup) {
       pred.Add(ctrl->PredictionError());
+      tle.Add(ctrl->TimeLoopError());
+      abs_x.Add(x.cwiseAbs().mean());
+      abs_y.Add(y.cwiseAbs().mean());
+      if (C != nullptr) c_diag.Add(C->diagonal().mean());
       for (auto& mg : metrics) mg->Add(x, state);
     }
     recorder.Record(step, x, y, xhat_prev, state);
@@ -68,6 +75,11 @@ TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* s
       failure = fault->reason;
       fail_step = step;
       ++step;  // this step was simulated
+      break;
+    }
+    if (auto end = world->Ended()) {
+      run.record.end_reason = *end;  // a result: the metrics cover the steps run so far
+      ++step;
       break;
     }
   }
@@ -83,7 +95,7 @@ TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* s
     r.error = *failure;
     r.error_step = fail_step;
   }
-  std::vector<double> values = {pred.Value()};
+  std::vector<double> values = {pred.Value(), tle.Value(), abs_x.Value(), abs_y.Value(), c_diag.Value()};
   for (const auto& mg : metrics) mg->Values(values);
   for (std::size_t i = 0; i < metric_names.size(); ++i)
     r.metrics.emplace_back(metric_names[i],

@@ -58,6 +58,20 @@ Schema BuildSchema() {
   }
   for (auto* sec : {&robot, &controller, &model}) sec->default_kind = sec->kinds.empty() ? "" : sec->kinds.front();
   s.sections = {std::move(robot), std::move(controller), std::move(model)};
+
+  // The keys of a [[claim]] (docs/claims.md).
+  s.claim = {
+      {"name", "string", "yes", "unique in the study; lowercase letters, digits, '_' and '-'"},
+      {"source", "string", "yes", "where the thesis says it (\"Fig 4.5\", \"Sec 3.2\")"},
+      {"statement", "string", "yes", "what the thesis says, in words"},
+      {"query", "string", "yes",
+       "one read-only SQL statement on the run's results: rows (group, value), or (value) for one group; "
+       "NULL values are skipped and counted"},
+      {"relation", "string", "yes", "`range`, `increasing`, `decreasing`, `greater` or `less` (see [Claims](#claims))"},
+      {"min", "real", "range: min or max", "lowest allowed group mean"},
+      {"max", "real", "range: min or max", "highest allowed group mean"},
+      {"query_b", "string", "greater, less", "the other side B of the comparison, of the same shape as query"},
+  };
   return s;
 }
 
@@ -78,6 +92,11 @@ std::string TypeName(const FieldDef& f) {
 }
 
 std::string RangeText(const FieldDef& f) {
+  if (f.type == FieldType::kChoice) {
+    std::string list;
+    for (const auto& c : f.choices) list += (list.empty() ? "" : ", ") + ("`\"" + c + "\"`");
+    return list;
+  }
   if (!f.has_range) return "";
   auto num = [&](double v) {
     if (f.type == FieldType::kInt) return std::to_string(static_cast<long long>(v));
@@ -87,6 +106,11 @@ std::string RangeText(const FieldDef& f) {
 }
 
 }  // namespace
+
+const std::vector<std::string>& ClaimRelations() {
+  static const std::vector<std::string> relations = {"range", "increasing", "decreasing", "greater", "less"};
+  return relations;
+}
 
 const SectionDef* Schema::Section(const std::string& name) const {
   for (const auto& s : sections)
@@ -222,6 +246,40 @@ title = "Fronts at α = 0.5"
 | `x_sense`, `y_sense` | pareto | `min` or `max` (default: minimise x, maximise y) |
 | `log_x`, `log_y` | all | logarithmic axes |
 | `title` | all | the figure's title (text, escaped in HTML) |
+)";
+  o << R"(
+## Claims
+
+What the thesis says about a study's figures, as tests on the run's results: `homeo check DIR`
+evaluates every `[[claim]]` and prints PASS, FAIL or MISSING (too little data) for each, and
+`homeo report` shows the same table. Claims do not change any trial's key or the plan. The
+statistics are in [claims.md](claims.md).
+
+```toml
+[[claim]]
+name = "coverage-falls-with-alpha"
+source = "Fig 4.5"
+statement = "coverage falls as the terrain gets harder"
+query = "SELECT \"robot.terrain.difficulty\", coverage FROM results WHERE \"robot.kind\" = 'rover'"
+relation = "decreasing"
+```
+
+| key | type | required | meaning |
+|---|---|---|---|
+)";
+  for (const auto& k : s.claim)
+    o << "| `" << k.key << "` | " << k.type << " | " << k.required << " | " << k.doc << " |\n";
+  o << R"(
+| relation | passes when |
+|---|---|
+| `range` | every group's mean lies in [`min`, `max`] (either bound may be omitted); each group needs 2 values |
+| `increasing` | the 95 % interval of Spearman's ρ of value against group (Fisher z, se = 1.06/√(n − 3)) lies above 0; needs 4 rows and 2 groups, numeric groups |
+| `decreasing` | that interval lies below 0 |
+| `greater` | for every group, the 95 % Welch interval of mean(A) − mean(B) (A: `query`, B: `query_b`) lies above 0; each side needs 2 values per group, and both the same groups |
+| `less` | that interval lies below 0 |
+
+A claim with too few values is MISSING: neither passed nor failed, and `homeo check` exits 3 as
+for a failed one. A failing `query` is reported with the claim (exit 2).
 )";
   return o.str();
 }

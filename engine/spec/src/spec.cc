@@ -115,9 +115,18 @@ Value CheckValue(const FieldDef& f, const Value& v, const SourceLoc& loc) {
       return Value{x};
     }
     case FieldType::kString:
-    case FieldType::kChoice:
       if (!std::holds_alternative<std::string>(v)) Fail(loc, f.path, "expected a string, found " + ValueFound(v));
       return v;
+    case FieldType::kChoice: {
+      const auto* s = std::get_if<std::string>(&v);
+      if (!s || std::find(f.choices.begin(), f.choices.end(), *s) == f.choices.end()) {
+        std::string list;
+        for (const auto& c : f.choices) list += (list.empty() ? "" : ", ") + std::string("\"") + c + "\"";
+        Fail(loc, f.path,
+             "expected one of " + list + ", found " + ValueFound(v) + (s ? Suggest(*s, f.choices) : std::string()));
+      }
+      return v;
+    }
   }
   return v;
 }
@@ -462,6 +471,98 @@ PlotSpec ParsePlot(const toml::table& t, const std::string& file, std::size_t in
   return p;
 }
 
+/// One [[claim]] table (docs/claims.md). The SQL can only be checked against a run (homeo check).
+ClaimSpec ParseClaim(const toml::table& t, const std::string& file, std::size_t index) {
+  ClaimSpec c;
+  c.loc = Loc(file, t.source());
+  const std::string where = "claim[" + std::to_string(index) + "]";
+  const auto schema = GetSchema();
+  std::vector<std::string> keys;
+  for (const auto& k : schema->claim) keys.push_back(k.key);
+  std::map<std::string, SourceLoc> at;
+  for (auto&& [k, node] : t) {
+    const std::string key(k.str());
+    const std::string path = where + "." + key;
+    const SourceLoc vloc = Loc(file, node.source());
+    at[key] = vloc;
+    if (std::find(keys.begin(), keys.end(), key) == keys.end())
+      Fail(Loc(file, k.source()), path, "unknown key" + Suggest(key, keys));
+    if (key == "min" || key == "max") {
+      double x = 0;
+      if (auto d = node.as_floating_point())
+        x = d->get();
+      else if (auto i = node.as_integer())
+        x = static_cast<double>(i->get());
+      else
+        Fail(vloc, path, "expected a number, found " + Found(node));
+      if (!std::isfinite(x)) Fail(vloc, path, "expected a finite number, found " + Found(node));
+      (key == "min" ? c.min : c.max) = x;
+      continue;
+    }
+    auto str = node.as_string();
+    if (!str) Fail(vloc, path, "expected a string, found " + Found(node));
+    const std::string v = str->get();
+    if (key == "name") {
+      c.name = v;
+      const bool ok = std::all_of(c.name.begin(), c.name.end(), [](unsigned char ch) {
+        return (ch >= 'a' && ch <= 'z') || std::isdigit(ch) || ch == '_' || ch == '-';
+      });
+      if (!ok || c.name.size() > 100)
+        Fail(vloc, where + ".name",
+             "expected a name of lowercase letters, digits, '_' and '-', found string \"" + c.name + "\"");
+    } else if (key == "source")
+      c.source = v;
+    else if (key == "statement")
+      c.statement = v;
+    else if (key == "query")
+      c.query = v;
+    else if (key == "query_b")
+      c.query_b = v;
+    else if (key == "relation")
+      c.relation = v;
+    if (v.find_first_not_of(" \t\r\n") == std::string::npos)
+      Fail(vloc, path, "expected a non-empty string, found \"\"");
+  }
+  for (const char* key : {"name", "source", "statement", "query"})
+    if (!at.count(key)) Fail(c.loc, where + "." + key, "required key is missing");
+  const auto& relations = ClaimRelations();
+  std::string list;
+  for (const auto& r : relations) list += (list.empty() ? "" : ", ") + r;
+  if (!at.count("relation")) Fail(c.loc, where + ".relation", "required key is missing (one of " + list + ")");
+  if (std::find(relations.begin(), relations.end(), c.relation) == relations.end())
+    Fail(at["relation"], where + ".relation",
+         "expected one of " + list + ", found string \"" + c.relation + "\"" + Suggest(c.relation, relations));
+  const bool range = c.relation == "range", compare = c.relation == "greater" || c.relation == "less";
+  if (range && !c.min && !c.max) Fail(c.loc, where + ".min", "required key is missing for a range (min, max or both)");
+  if (!range && (c.min || c.max))
+    Fail(at[c.min ? "min" : "max"], where + (c.min ? ".min" : ".max"), "only range claims have min and max");
+  if (c.min && c.max && *c.min > *c.max)
+    Fail(at["max"], where + ".max",
+         "expected a value >= min = " + ValueText(Value{*c.min}) + ", found " + ValueText(Value{*c.max}));
+  if (compare && c.query_b.empty())
+    Fail(c.loc, where + ".query_b", "required key is missing for " + c.relation + " (the query of side B)");
+  if (!compare && at.count("query_b"))
+    Fail(at["query_b"], where + ".query_b", "only greater and less claims have query_b");
+  return c;
+}
+
+void ParseClaims(const toml::node& node, const SourceLoc& loc, const std::string& file, std::vector<ClaimSpec>& out) {
+  auto arr = node.as_array();
+  if (!arr || !arr->is_array_of_tables() || arr->empty())
+    Fail(loc, "claim", "expected an array of tables ([[claim]]), found " + Found(node));
+  std::map<std::string, SourceLoc> names;
+  for (std::size_t i = 0; i < arr->size(); ++i) {
+    const auto& t = *arr->get(i)->as_table();
+    ClaimSpec c = ParseClaim(t, file, i);
+    auto [it, fresh] = names.emplace(c.name, Loc(file, t.get("name")->source()));
+    if (!fresh)
+      Fail(Loc(file, t.get("name")->source()), "claim[" + std::to_string(i) + "].name",
+           "expected a name unique in the study, found string \"" + c.name + "\" again (first at line " +
+               std::to_string(it->second.line) + ", column " + std::to_string(it->second.column) + ")");
+    out.push_back(std::move(c));
+  }
+}
+
 /// Best-effort key path of a line that failed to parse: the last [table] header above it and the
 /// bare key at the start of the line ("study.seed"), or "" when neither can be told.
 std::string SyntaxErrorKeyPath(const std::string& text, int line) {
@@ -585,8 +686,11 @@ Spec ParseSpecText(const std::string& text, const std::string& file) {
       auto t = node.as_table();
       if (!t) Fail(loc, "report", "expected a table, found " + Found(node));
       ParseReport(*t, file, spec.report);
+    } else if (key == "claim") {
+      ParseClaims(node, loc, file, spec.claims);
     } else {
-      Fail(loc, key, "unknown section" + Suggest(key, {"study", "robot", "controller", "model", "sweep", "report"}));
+      Fail(loc, key,
+           "unknown section" + Suggest(key, {"study", "robot", "controller", "model", "sweep", "report", "claim"}));
     }
   }
   if (!has_name)

@@ -45,8 +45,11 @@ class FullTurns {
  public:
   void Add(double theta);
   std::int64_t Value() const { return turns_; }
+  std::int64_t Positive() const { return positive_; }  ///< turns with the angle increasing
+  std::int64_t Negative() const { return turns_ - positive_; }
 
  private:
+  std::int64_t positive_ = 0;
   bool started_ = false;
   double last_ = 0.0;     // last wrapped angle
   double unwrapped_ = 0;  // accumulated angle
@@ -65,6 +68,20 @@ class PathLength {
  private:
   double x_ = 0, y_ = 0, length_ = 0;
   std::int64_t n_ = 0;
+};
+
+/// Share in [0, 1] of the steps between consecutive planar positions in which the point moved less
+/// than `min_step` (a body that "did not move"); NaN before the second sample.
+class StillShare {
+ public:
+  explicit StillShare(double min_step) : min_step_(min_step) {}
+  void Add(double x, double y);
+  double Value() const;
+
+ private:
+  double min_step_;
+  double x_ = 0, y_ = 0;
+  std::int64_t n_ = 0, still_ = 0;
 };
 
 /// Number of sign changes of a signal (zeros keep the previous sign).

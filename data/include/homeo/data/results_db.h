@@ -30,6 +30,7 @@ struct TrialRecord {
   bool failed = false;
   std::string error;                                    ///< reason when failed
   std::int64_t error_step = -1;                         ///< control step of the failure
+  std::string end_reason;                               ///< why a done trial ended early ("": it ran to the end)
   std::int64_t steps = 0;                               ///< control steps simulated
   double wall_time = 0.0;                               ///< seconds
   std::string trajectory;                               ///< path relative to the run directory

@@ -37,6 +37,9 @@ class Controller {
   /// ‖ξ_t‖² = ‖x_t − x̂_t‖² of the last Step; NaN when undefined (no model, or first step).
   virtual double PredictionError() const = 0;
 
+  /// Time-loop error ηᵀη of the last update (thesis eq 3.13); NaN for controllers without one.
+  virtual double TimeLoopError() const { return std::numeric_limits<double>::quiet_NaN(); }
+
   /// Parameter matrices to snapshot into the trajectory file (pointers stay valid).
   virtual std::vector<NamedMatrix> Parameters() const = 0;
 

@@ -4,6 +4,7 @@
 // extended) the update rules are those of docs/equations.md.
 
 #include <Eigen/Dense>
+#include <limits>
 #include <memory>
 
 #include "homeo/learners/controller.h"
@@ -24,16 +25,23 @@ struct HomeokineticParams {
   double pinv_lambda = 1e-6;
   double clip_c = 0.05;
   bool log_error = false;
+  double cause_aware = 0.0;  ///< c: the model learns from ŷ = y + c·M_y⁺ξ instead of y
+  double damping = 0.0;      ///< d: C += clip(d·(c_native·I − C)³) per step (elementwise cube)
+  double c_native = 1.2;     ///< the matrix the C damping pulls towards, c_native·I
+  double learn_start = 0.0;  ///< s of simulated time before C, h and the model start learning
+  /// learn_start in control steps (set by whoever knows the control period; not a spec key).
+  long learn_start_steps = 0;
   // model.*
-  double eps_a = 0.1;     ///< model learning rate ε_A (0 freezes A, b, S)
-  double a_init = 1.0;    ///< A₀ = a_init · I (n×m)
-  double b_init = 0.0;    ///< b₀ = b_init · 1
-  bool extended = false;  ///< use x̂ = A y + b + S x
-  double s_init = 0.05;   ///< S₀ = s_init · I (n×n), only when extended
-  double clip_a = 0.1;    ///< |ΔA_ij|, |Δb_i|, |ΔS_ij| clipped to this per step (0 = none)
+  double eps_a = 0.1;      ///< model learning rate ε_A (0 freezes A, b, S)
+  double a_init = 1.0;     ///< A₀ = a_init · I (n×m)
+  double b_init = 0.0;     ///< b₀ = b_init · 1
+  bool extended = false;   ///< use x̂ = A y + b + S x
+  double s_init = 0.05;    ///< S₀ = s_init · I (n×n), only when extended
+  double clip_a = 0.1;     ///< |ΔA_ij|, |Δb_i|, |ΔS_ij| clipped to this per step (0 = none)
+  double damping_a = 0.0;  ///< model damping (LinearModelParams::damping)
 
   /// The linear model's part of these parameters.
-  LinearModelParams Linear() const { return {eps_a, a_init, b_init, extended, s_init, clip_a}; }
+  LinearModelParams Linear() const { return {eps_a, a_init, b_init, extended, s_init, clip_a, damping_a}; }
 
   /// Its fields as spec keys: name, range, unit and meaning, for the schema, the binding of a
   /// trial's values and docs/spec.md (the archive is homeo::engine::FieldCollector or FieldBinder).
@@ -46,6 +54,16 @@ struct HomeokineticParams {
     v.Real("pinv_lambda", pinv_lambda, 0, 1, "", "λ added to L·Lᵀ in the pseudo-inverse L⁺ = Lᵀ(L·Lᵀ + λI)⁻¹");
     v.Real("clip", clip_c, 0, 100, "", "each element of ΔC and Δh is clipped to ±clip per step (0: off)");
     v.Bool("log_error", log_error, "logarithmic error: scale the controller update by 0.1/(ηᵀη + 0.001)");
+    v.Real("cause_aware", cause_aware, 0, 1, "",
+           "cause-aware model update: the model learns from ŷ = y + c·M_y⁺ξ, M_y⁺ the pseudo-inverse of the model's "
+           "motor Jacobian (0: off; 0.01: the reference simulator's default with the extended model)");
+    v.Real("damping", damping, 0, 0.1, "",
+           "controller damping d: each step C += clip(d·(c_native·I − C)³), the cube elementwise (0: off; 1e-5: the "
+           "reference simulator's default)");
+    v.Real("c_native", c_native, -10, 10, "", "the controller damping pulls C towards c_native·I");
+    v.Real("learn_start", learn_start, 0, 1e6, "s",
+           "simulated time before the controller and its model start learning (thesis Figs 3.4-3.6: 7 s); until "
+           "then C, h and the model keep their initial values");
   }
 };
 
@@ -58,7 +76,7 @@ struct HomeokineticSignals {
   Eigen::VectorXd mu;    ///< m, μ = G' M_yᵀ χ
   Eigen::VectorXd zeta;  ///< m, ζ = C η
   Eigen::VectorXd tau;   ///< m, the model's curvature term (zero for motor-space models)
-  double tle = 0.0;      ///< time-loop error E = ηᵀη
+  double tle = 0.0;      ///< time-loop error E = ηᵀη (NaN before the first update)
 };
 
 /// Homeokinetic controller y = tanh(C x + h) with a forward model; one object per trial.
@@ -84,6 +102,8 @@ class HomeokineticController final : public Controller {
   const Eigen::MatrixXd& S() const;
   ForwardModel& model() { return *model_; }
   const HomeokineticSignals& signals() const { return sig_; }
+  /// ηᵀη of the last update (NaN before the first).
+  double TimeLoopError() const override { return have_update_ ? sig_.tle : std::numeric_limits<double>::quiet_NaN(); }
 
   /// Unclipped, unscaled controller gradient step for the given quantities:
   /// dC = ε_C (μ ηᵀ − 2 (μ ⊙ ζ ⊙ y) xᵀ), dh = −2 ε_C (μ ⊙ ζ ⊙ y), with L built from (C, h, A, S)
@@ -106,6 +126,8 @@ class HomeokineticController final : public Controller {
   Eigen::MatrixXd C_, h_, S_zero_;
   Eigen::VectorXd x_prev_, y_prev_, xhat_next_;
   bool have_prev_ = false;
+  long steps_ = 0;            ///< Step calls so far
+  bool have_update_ = false;  ///< sig_ holds an update
   double pred_error_;
   HomeokineticSignals sig_;
   // preallocated workspaces
@@ -118,6 +140,10 @@ class HomeokineticController final : public Controller {
   Eigen::MatrixXd gram_;               ///< n×n, L Lᵀ + λI
   Eigen::VectorXd tmp_n_;              ///< n, scratch for the two solves
   Eigen::LDLT<Eigen::MatrixXd> ldlt_;  ///< factorisation of gram_
+  // cause-aware model update: ŷ = y + c·M_y⁺ξ with M_y⁺ξ = (M_yᵀM_y + λI)⁻¹M_yᵀξ
+  Eigen::VectorXd yhat_;                 ///< m
+  Eigen::MatrixXd gram_m_;               ///< m×m, M_yᵀM_y + λI
+  Eigen::LDLT<Eigen::MatrixXd> ldlt_m_;  ///< its factorisation
 };
 
 }  // namespace homeo::learners

@@ -64,6 +64,7 @@ struct LinearModelParams {
   bool extended = false;
   double s_init = 0.05;
   double clip = 0.1;
+  double damping = 0.0;
 
   /// Its fields as spec keys: name, range, unit and meaning, for the schema, the binding of a
   /// trial's values and docs/spec.md (the archive is homeo::engine::FieldCollector or FieldBinder).
@@ -75,6 +76,10 @@ struct LinearModelParams {
     v.Bool("extended", extended, "extended model x̂ = A·y + b + S·x");
     v.Real("s_init", s_init, -10, 10, "", "initial S_0 = s_init·I (n×n), extended model only");
     v.Real("clip", clip, 0, 100, "", "each element of ΔA, Δb, ΔS is clipped to ±clip per step (0: off)");
+    v.Real("damping", damping, 0, 0.1, "",
+           "model damping d, while the model learns: A += clip(d·(a_init·I − A)³) (cube elementwise), and the "
+           "updates of S and b gain the decay terms −10·d·S and −d·b (0: off; 1e-5: the reference simulator's "
+           "default)");
   }
 };
 
@@ -84,6 +89,7 @@ struct RlsModelParams {
   double forgetting = 0.999;
   double delta = 0.01;
   double a_init = 1.0;
+  double eps_a = 1.0;
 
   /// Its fields as spec keys: name, range, unit and meaning, for the schema, the binding of a
   /// trial's values and docs/spec.md (the archive is homeo::engine::FieldCollector or FieldBinder).
@@ -92,6 +98,9 @@ struct RlsModelParams {
     v.Real("forgetting", forgetting, 1e-3, 1, "", "RLS forgetting factor λ (1: none; < 1 tracks a changing map)");
     v.Real("delta", delta, 1e-9, 1e6, "", "initial inverse correlation P_0 = I/δ");
     v.Real("a_init", a_init, -10, 10, "", "initial model matrix A_0 = a_init·I (n×m)");
+    v.Real("eps_a", eps_a, 0, 100, "",
+           "step scale: θ += eps_a·ξ·kᵀ (1: plain RLS; the thesis's Ch. 4 program: its ε_A, with forgetting 1 and "
+           "delta 0.001, docs/equations.md \"RLS\")");
   }
 };
 
@@ -132,6 +141,7 @@ struct EsnModelParams {
   bool rls_readout = false;
   double forgetting = 0.9999;
   double delta = 0.01;
+  double xo_init = 0.0;
 
   /// Its fields as spec keys: name, range, unit and meaning, for the schema, the binding of a
   /// trial's values and docs/spec.md (the archive is homeo::engine::FieldCollector or FieldBinder).
@@ -142,7 +152,10 @@ struct EsnModelParams {
     v.Real("spectral_radius", spectral_radius, 0, 2, "", "W^ss is scaled to this spectral radius (< 1: echo states)");
     v.Real("input_scaling", input_scaling, 0, 10, "", "input weights W^xs, W^ys uniform in ±input_scaling");
     v.Real("eps_a", eps_a, 0, 100, "", "learning rate of the output weights W^xo, W^yo, W^so and bias b");
-    v.Real("a_init", a_init, -10, 10, "", "initial W^yo = a_init·I; W^xo, W^so, b start at 0");
+    v.Real("a_init", a_init, -10, 10, "", "initial W^yo = a_init·I; W^so and b start at 0");
+    v.Real("xo_init", xo_init, -10, 10, "",
+           "initial W^xo = xo_init·I (0: the output starts as x̂ = a_init·y; the thesis's Ch. 4 program: 1, "
+           "x̂ = x + y, with input_scaling 1)");
     v.Real("clip", clip, 0, 100, "", "each element of an output-weight update is clipped to ±clip per step (0: off)");
     v.Bool("rls_readout", rls_readout,
            "learn the output weights by RLS instead of gradient descent (eps_a, clip unused)");

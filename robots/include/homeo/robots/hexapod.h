@@ -8,6 +8,7 @@
 
 #include "homeo/core/rng.h"
 #include "homeo/robots/terrain.h"
+#include "homeo/robots/noise.h"
 #include "homeo/robots/world.h"
 
 namespace homeo::robots {
@@ -31,24 +32,39 @@ struct HexapodParams {
   double trunk_mass_fraction = 0.5;
   double leg_length = 0.6;
   double leg_radius = 0.04;
-  double tarsus_length = 0.1;
+  double tarsus_length = 0.15;
+  double tarsus_radius = 0.01875;
+  double hip_drop = 1.0 / 3;
+  double leg_spacing = 0.45;
+  double thigh_slope = 0.0;
+  double leg_spread = 0.2617993877991494;
+  double knee_bend = 1.5;
+  double tarsus_bend = 0.2617993877991494;
   double servo_power = 1.5;
-  double servo_damping = 0.05;
-  double servo_velocity = 10.0;
+  double servo_damping = 0.0;
+  double servo_velocity = 30.0;
+  double stop_factor = 1.3;
   double updown_limit = 0.9;
   double frontback_limit = 1.3;
-  double knee_stiffness = 1.0;
-  double knee_damping = 0.05;
+  double knee_stiffness = 0.8;
+  double knee_damping = 0.01;
+  double knee_max_torque = 0.8;
   double knee_limit = 1.8;
-  double tarsus_stiffness = 0.3;
-  double tarsus_damping = 0.005;
-  double tarsus_limit = 0.8;
+  double tarsus_stiffness = 0.2;
+  double tarsus_damping = 0.002;
+  double tarsus_limit = 1.8;
+  bool rubber_body = true;
   double gravity = 6.0;
+  double upright_angle = 1.5707963267948966;
+  double upright_torque = 30.0;
   int substeps = 2;
+  int max_contacts = 3;
   double sensor_noise = 0.05;
+  double sensor_noise_tau = 1.0;
   bool hang = false;
   double x0 = 0.0, y0 = 0.0;
   double yaw0 = 0.0;
+  double roll0 = 0.0;
   double max_speed = 20.0;
 
   /// Its fields as spec keys: name, range, unit and meaning, for the schema, the binding of a
@@ -61,33 +77,63 @@ struct HexapodParams {
     v.Real("trunk_height", trunk_height, 0.02, 2, "m", "trunk box height");
     v.Real("mass", mass, 0.05, 100, "kg", "total mass");
     v.Real("trunk_mass_fraction", trunk_mass_fraction, 0.1, 0.95, "",
-           "share of the mass in the trunk; each leg gets an equal share of the rest, a tenth of it in the tarsus");
+           "share of the mass in the trunk; thigh and shin each get a twelfth of the rest, the tarsus a tenth of that "
+           "(so the total is (1 + (1 − share)/20) × mass, as in the reference simulator)");
     v.Real("leg_length", leg_length, 0.1, 3, "m", "thigh + shin, two capsules of half this length");
-    v.Real("leg_radius", leg_radius, 0.005, 0.2, "m", "leg capsule radius");
-    v.Real("tarsus_length", tarsus_length, 0.01, 0.5, "m", "tarsus (foot) capsule length; rubber(20) contact");
+    v.Real("leg_radius", leg_radius, 0.005, 0.2, "m", "thigh and shin capsule radius");
+    v.Real("tarsus_length", tarsus_length, 0.01, 0.5, "m", "tarsus (foot) capsule length");
+    v.Real("tarsus_radius", tarsus_radius, 0.005, 0.1, "m", "tarsus capsule radius");
+    v.Real("hip_drop", hip_drop, 0, 0.5, "", "hips sit this fraction of the trunk height below the trunk centre");
+    v.Real("leg_spacing", leg_spacing, 0.1, 0.5, "",
+           "front and rear hips at ± this fraction of the trunk length from the middle hips");
+    v.Real("thigh_slope", thigh_slope, -0.5, 1.2, "rad",
+           "thigh below the horizontal at up/down angle 0 (0: horizontal, as in the reference simulator)");
+    v.Real("leg_spread", leg_spread, 0, 0.8, "rad", "front legs point forwards, rear legs backwards by this angle");
+    v.Real("knee_bend", knee_bend, 0, 2.5, "rad", "shin below the thigh's line at knee angle 0 (1.5: nearly vertical)");
+    v.Real("tarsus_bend", tarsus_bend, 0, 1, "rad",
+           "tarsus turned outwards from the shin's line (front and rear tarsi also forwards/backwards) by this angle");
     v.Real("servo_power", servo_power, 0, 100, "N·m",
            "hip servo power F: torque limit F·tanh(|2·error/range| + servo_damping)");
-    v.Real("servo_damping", servo_damping, 0, 10, "", "damp term of the servo torque law");
+    v.Real("servo_damping", servo_damping, 0, 10, "",
+           "damp term of the servo torque law (0 as in the reference simulator: no torque at the set point)");
     v.Real("servo_velocity", servo_velocity, 0.1, 1000, "rad/s", "servo V: commanded velocity (V/2)·error");
+    v.Real("stop_factor", stop_factor, 1, 2, "", "hip hard stops at this multiple of the servo range");
     v.Real("updown_limit", updown_limit, 0.05, 1.4, "rad", "hip up/down range ±; sensor = angle / limit");
     v.Real("frontback_limit", frontback_limit, 0.05, 1.4, "rad", "hip front/back range ±; sensor = angle / limit");
-    v.Real("knee_stiffness", knee_stiffness, 0, 50, "N·m/rad", "passive knee spring, held at angle 0");
+    v.Real("knee_stiffness", knee_stiffness, 0, 50, "N·m/rad",
+           "passive knee spring, held at angle 0 (the reference simulator's KP 0.8)");
     v.Real("knee_damping", knee_damping, 0, 0.4, "N·m·s/rad", "passive knee damping");
+    v.Real("knee_max_torque", knee_max_torque, 0, 50, "N·m", "the knee spring's torque is clipped to ± this");
     v.Real("knee_limit", knee_limit, 0.05, 2.5, "rad", "knee range ± (hard stops)");
     v.Real("tarsus_stiffness", tarsus_stiffness, 0, 5, "N·m/rad", "passive tarsus spring, held at angle 0");
-    v.Real("tarsus_damping", tarsus_damping, 0, 0.015, "N·m·s/rad",
+    v.Real("tarsus_damping", tarsus_damping, 0, 0.01, "N·m·s/rad",
            "passive tarsus damping (explicit torque: larger values are unstable for the light tarsus)");
     v.Real("tarsus_limit", tarsus_limit, 0.05, 2.5, "rad", "tarsus range ± (hard stops)");
+    v.Bool("rubber_body", rubber_body,
+           "trunk, thighs and shins of rubber(20) like the tarsi (the reference simulator); false: plastic");
     v.Real("gravity", gravity, 0, 100, "m/s²",
            "gravitational acceleration (6 as in the reference simulation, docs/robots.md: the hip servos are soft, "
            "at 9.81 the trunk sags by about 0.2 of their range)");
+    v.Real("upright_angle", upright_angle, 0.1, 3.141592653589793, "rad",
+           "the upright operator acts once the trunk's up axis tilts more than this from the vertical, until it is "
+           "back within half of it (the reference simulator's operator that keeps the robot from falling over)");
+    v.Real("upright_torque", upright_torque, 0, 1000, "N·m/rad",
+           "upright operator: torque k·(tilt − upright_angle/2 + 0.1) towards upright, k growing by 1 % per control "
+           "step while it acts (30 as in the reference simulator); 0 switches it off");
     v.Int("substeps", substeps, 1, 20, "", "physics steps per 0.01 s control step (2: control every 2nd step)");
+    v.Int("max_contacts", max_contacts, 1, 10, "",
+          "contact points per colliding geom pair (the reference simulator allows many more; 3 keeps the step fast)");
     v.Real("sensor_noise", sensor_noise, 0, 1, "", "amplitude of uniform noise added to every sensor");
+    v.Real("sensor_noise_tau", sensor_noise_tau, 0.001, 1, "",
+           "colour τ of the sensor noise: each channel low-passes its uniform draws, m ← (1−τ)·m + √τ·u; "
+           "1 = white, 0.1 = the reference simulator's coloured noise (docs/robots.md)");
     v.Bool("hang", hang,
            "hold the trunk fixed in the air, feet 0.3 m above the ground (scaffolding, thesis Sec 3.2.5)");
     v.Real("x0", x0, -200, 200, "m", "start position x of the trunk centre");
     v.Real("y0", y0, -200, 200, "m", "start position y of the trunk centre");
     v.Real("yaw0", yaw0, -3.141592653589793, 3.141592653589793, "rad", "start heading (0: forward along +x)");
+    v.Real("roll0", roll0, -3.141592653589793, 3.141592653589793, "rad",
+           "start roll about the forward axis (π: upside down, as the reference simulator's demo drops it)");
     v.Real("max_speed", max_speed, 0.1, 1000, "m/s", "a faster trunk fails the trial");
   }
 };
@@ -125,6 +171,7 @@ class HexapodWorld final : public World {
   struct Impl;
   HexapodParams p_;
   Rng& rng_;
+  SensorNoise noise_;
   std::unique_ptr<Impl> impl_;
 };
 

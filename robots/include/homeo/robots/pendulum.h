@@ -7,6 +7,7 @@
 #include <memory>
 
 #include "homeo/core/rng.h"
+#include "homeo/robots/noise.h"
 #include "homeo/robots/world.h"
 
 namespace homeo::robots {
@@ -29,6 +30,7 @@ struct PendulumParams {
   /// controller escapes the resting position by amplifying this noise (thesis Sec 3.2.5.1). With
   /// 0.01 the pendulum stays near rest for 30 min.
   double sensor_noise = 0.1;
+  double sensor_noise_tau = 1.0;
   double max_speed = 1000.0;
   /// rad/s; the state_coverage metric's grid spans ω ∈ [−coverage_omega, coverage_omega]
   /// (metric only; independent of the sensor scaling so coverage compares across scalings).
@@ -51,6 +53,9 @@ struct PendulumParams {
     v.Real("sensor_noise", sensor_noise, 0, 1, "",
            "amplitude of uniform noise added to every sensor (0.1 as in LpzRobots; the controller "
            "escapes rest by amplifying it)");
+    v.Real("sensor_noise_tau", sensor_noise_tau, 0.001, 1, "",
+           "colour τ of the sensor noise: each channel low-passes its uniform draws, m ← (1−τ)·m + √τ·u; "
+           "1 = white, 0.1 = the reference simulator's coloured noise (docs/robots.md)");
     v.Real("max_speed", max_speed, 1, 1e5, "rad/s", "an angular speed above this fails the trial");
     v.Real("coverage_omega", coverage_omega, 1e-3, 1e3, "rad/s",
            "metric only: the state_coverage grid (20×20) spans θ ∈ [−π, π], ω ∈ [−coverage_omega, coverage_omega]");
@@ -83,6 +88,7 @@ class PendulumWorld final : public World {
   struct Impl;
   PendulumParams p_;
   Rng& rng_;
+  SensorNoise noise_;
   std::unique_ptr<Impl> impl_;
 };
 

@@ -6,6 +6,7 @@
 
 #include "homeo/core/rng.h"
 #include "homeo/robots/terrain.h"
+#include "homeo/robots/noise.h"
 #include "homeo/robots/world.h"
 
 namespace homeo::robots {
@@ -21,6 +22,7 @@ struct SphereParams {
   double kd = 0.1;
   double max_slider_speed = 10.0;
   double sensor_noise = 0.05;
+  double sensor_noise_tau = 1.0;
   double x0 = 0.0, y0 = 0.0;  ///< m, start position of the shell centre
   double max_speed = 50.0;
 
@@ -41,6 +43,9 @@ struct SphereParams {
     v.Real("kd", kd, 0, 1e3, "s", "servo derivative gain, relative to kp");
     v.Real("max_slider_speed", max_slider_speed, 0.01, 100, "m/s", "servo speed limit");
     v.Real("sensor_noise", sensor_noise, 0, 1, "", "amplitude of uniform noise added to every sensor");
+    v.Real("sensor_noise_tau", sensor_noise_tau, 0.001, 1, "",
+           "colour τ of the sensor noise: each channel low-passes its uniform draws, m ← (1−τ)·m + √τ·u; "
+           "1 = white, 0.1 = the reference simulator's coloured noise (docs/robots.md)");
     v.Real("max_speed", max_speed, 0.1, 1000, "m/s", "a faster shell fails the trial");
   }
 };
@@ -72,6 +77,7 @@ class SphereWorld final : public World {
   struct Impl;
   SphereParams p_;
   Rng& rng_;
+  SensorNoise noise_;
   std::unique_ptr<Impl> impl_;
 };
 

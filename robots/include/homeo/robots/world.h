@@ -45,6 +45,9 @@ class World {
   virtual void State(Eigen::VectorXd& s) const = 0;
   /// A fault if the world left its valid physical range; nullopt while all is well.
   virtual std::optional<WorldFault> Check() const = 0;
+  /// Why the trial ends here as a result, not a failure (e.g. "upside down": thesis Ch. 4 stops
+  /// a rover trial whose body turned over); nullopt while it goes on. Checked after Check().
+  virtual std::optional<std::string> Ended() const { return std::nullopt; }
 };
 
 inline std::vector<std::string> World::SensorNames() const {

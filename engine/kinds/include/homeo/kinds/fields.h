@@ -6,6 +6,7 @@
 // so a field is described exactly once.
 
 #include <cstdint>
+#include <initializer_list>
 #include <map>
 #include <string>
 #include <variant>
@@ -51,6 +52,11 @@ struct FieldCollector {
   void Bool(const char* name, bool& ref, const char* doc) {
     out->push_back({prefix + name, FieldType::kBool, Value{ref}, 0, 0, false, {}, kind, "", doc});
   }
+  /// A string that must be one of `choices` (the parser rejects any other).
+  void Choice(const char* name, std::string& ref, std::initializer_list<const char*> choices, const char* doc) {
+    out->push_back(
+        {prefix + name, FieldType::kChoice, Value{ref}, 0, 0, false, {choices.begin(), choices.end()}, kind, "", doc});
+  }
 };
 
 /// Archive that writes the resolved values of a parameter set into a parameter struct (fields
@@ -75,6 +81,10 @@ struct FieldBinder {
   void Bool(const char* name, bool& ref, const char*) {
     if (const Value* v = Find(name))
       if (auto b = std::get_if<bool>(v)) ref = *b;
+  }
+  void Choice(const char* name, std::string& ref, std::initializer_list<const char*>, const char*) {
+    if (const Value* v = Find(name))
+      if (auto s = std::get_if<std::string>(v)) ref = *s;
   }
 };
 

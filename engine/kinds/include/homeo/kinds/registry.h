@@ -97,6 +97,7 @@ struct TrajectoryPlotDef {
   bool cells = false;          ///< shade the visited coverage cells
   std::string title;
   std::vector<std::string> group_if_swept;  ///< one panel per value of these, when swept
+  double x_period = 0.0;                    ///< x wraps with this period (PlotSpec::x_period)
 };
 
 /// One row of the table of kinds.
@@ -119,7 +120,13 @@ struct ControllerKind : Kind<ControllerConfig> {
 };
 struct ModelKind : Kind<ModelConfig> {};
 
-/// Every metric a trial of this robot kind reports: pred_error, then the kind's own.
+/// Every metric a trial of this robot kind reports: TrialMetricNames(), then the kind's own.
+/// The metrics every trial has, first in its column order: pred_error (mean ‖ξ‖²), tle (mean
+/// time-loop error ηᵀη, NULL for controllers without one), mean_abs_x and mean_abs_y (mean |x_i|
+/// and |y_j| over all channels), c_diag (mean diagonal element of the controller matrix C, NULL
+/// without one); all over the steps after warm-up.
+const std::vector<std::string>& TrialMetricNames();
+
 std::vector<std::string> MetricNames(const RobotKind& kind);
 
 /// The kinds in registration order (the built-in ones first, in registry.cc's order).

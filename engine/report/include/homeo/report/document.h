@@ -36,6 +36,8 @@ struct ReportDocument {
   std::int64_t trials = 0, done = 0, failed = 0, pending = 0;
   double duration = 0, warmup = 0;
   std::int64_t repetitions = 0;
+  DocTable claims;                ///< the study's claims as `homeo check` prints them (empty header: none)
+  std::size_t claims_passed = 0;  ///< rows of `claims` that passed
   std::vector<DocFigure> figures;
   DocTable points;               ///< every parameter point (mean ± CI as text)
   std::size_t points_shown = 0;  ///< rows of `points` the pages show (all are in points.csv)

@@ -8,6 +8,7 @@
 
 #include <filesystem>
 
+#include "homeo/report/claims.h"
 #include "homeo/report/document.h"
 #include "homeo/spec/spec.h"
 
@@ -33,9 +34,10 @@ class ReportObserver {
 struct ReportSummary {
   std::filesystem::path index, markdown;
   std::size_t figures = 0, drawn = 0;
-  int bad = 0;                ///< declared plots that could not be drawn
-  std::string gnuplot_error;  ///< gnuplot could not run at all (the pages are written regardless)
-  ReportDocument document;    ///< what the pages show
+  int bad = 0;                      ///< declared plots that could not be drawn
+  std::string gnuplot_error;        ///< gnuplot could not run at all (the pages are written regardless)
+  std::vector<ClaimResult> claims;  ///< the spec's claims, evaluated (their SQL failing: bad input, exit 2)
+  ReportDocument document;          ///< what the pages show
 };
 
 /// The default plots for a study whose done trials vary `varying` parameters and include these

@@ -24,10 +24,22 @@ struct SectionDef {
   std::vector<std::string> active_kinds;
 };
 
-/// The whole schema: the [study] fields and the kinded sections.
+/// A key of a [[claim]] table (claims are not parameters, so they are not FieldDefs).
+struct ClaimKeyDef {
+  std::string key;       ///< "relation"
+  std::string type;      ///< "string" or "real"
+  std::string required;  ///< "yes", "" or when it is required ("range: min or max")
+  std::string doc;
+};
+
+/// The relations a claim may state, in the order the reference lists them.
+const std::vector<std::string>& ClaimRelations();
+
+/// The whole schema: the [study] fields, the kinded sections and the keys of a claim.
 struct Schema {
   std::vector<FieldDef> study;
   std::vector<SectionDef> sections;
+  std::vector<ClaimKeyDef> claim;
   const SectionDef* Section(const std::string& name) const;
   /// Field of section `s` applicable to kind `kind`, or nullptr.
   const FieldDef* Field(const std::string& path, const std::string& kind) const;

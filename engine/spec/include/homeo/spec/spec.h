@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <variant>
@@ -85,6 +86,9 @@ struct PlotSpec {
   std::string x_sense = "min", y_sense = "max";  ///< pareto plots: the objectives' directions
   bool log_x = false, log_y = false;
   bool cells = false;  ///< path plots: shade the coverage cells the robot visited
+  /// Path plots: x is periodic with this period (an angle wrapped to ±π: 2π); the line breaks where
+  /// it wraps instead of crossing the plot. 0: not periodic. Set by a kind's default plot.
+  double x_period = 0.0;
   SourceLoc loc;
 };
 
@@ -92,6 +96,20 @@ struct PlotSpec {
 struct ReportSettings {
   std::vector<PlotSpec> plots;
   bool defaults = true;  ///< also draw the default plots (default: only if no plot is declared)
+};
+
+/// One [[claim]]: what the thesis says about a figure, in words and as a test `homeo check` runs
+/// on a run's results (docs/claims.md). Claims are analysis, not parameters: they never enter a
+/// trial's key or the plan.
+struct ClaimSpec {
+  std::string name;                ///< unique in the study, [a-z0-9_-]+
+  std::string source;              ///< the thesis reference ("Fig 4.5", "Sec 3.2")
+  std::string statement;           ///< the thesis's statement, in words
+  std::string query;               ///< read-only SQL: rows (group, value) or (value)
+  std::string query_b;             ///< greater/less: the other side, of the same shape
+  std::string relation;            ///< range, increasing, decreasing, greater or less
+  std::optional<double> min, max;  ///< range: bounds of every group's mean (at least one)
+  SourceLoc loc;
 };
 
 /// A parsed, validated spec.
@@ -106,6 +124,7 @@ struct Spec {
   std::vector<Variant> variants;
   SourceLoc sweep_loc;  ///< the [sweep] table (size errors point here)
   ReportSettings report;
+  std::vector<ClaimSpec> claims;
 };
 
 /// A trial's robot, controller and model as typed configurations of their kinds, bound once
