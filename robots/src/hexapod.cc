@@ -34,6 +34,7 @@ struct HexapodWorld::Impl {
   std::array<dBodyID, kLegs> thigh{}, shin{}, tarsus{};
   std::array<dJointID, kLegs> hip{}, knee{}, ankle{};
   dJointID hang = nullptr;
+  long steps = 0;  // control steps taken, for hang_time
   bool righting = false;     // the upright operator is acting
   double righting_gain = 0;  // its current torque gain (N·m/rad)
 };
@@ -256,8 +257,13 @@ void HexapodWorld::Act(const Eigen::VectorXd& y) {
   Impl& m = *impl_;
   const double dt = kControlPeriod / p_.substeps;
   // The upright operator (docs/robots.md "Hexapod"), evaluated once per control step.
+  if (m.hang && p_.hang_time > 0 && static_cast<double>(m.steps) * kControlPeriod >= p_.hang_time) {
+    dJointDisable(m.hang);  // the scaffolding is released; the trunk drops to the ground
+    m.hang = nullptr;
+  }
+  ++m.steps;
   dVector3 righting{0, 0, 0};
-  if (p_.upright_torque > 0 && !p_.hang) {
+  if (p_.upright_torque > 0 && !m.hang) {
     const dReal* R = dBodyGetRotation(m.trunk);  // row-major 3×4; column 2 = the trunk's up axis
     const double ux = R[2], uy = R[6], uz = R[10];
     const double tilt = std::acos(std::clamp(uz, -1.0, 1.0));

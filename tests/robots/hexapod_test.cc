@@ -271,3 +271,30 @@ TEST(Hexapod, SameSeedSameTrajectory) {
   EXPECT_EQ(0, std::memcmp(a.data(), b.data(), sizeof(double) * 11));
   EXPECT_NE(0, std::memcmp(a.data(), c.data(), sizeof(double) * 11));
 }
+
+// The hanging scaffolding with hang_time: the trunk stays where it hangs until hang_time, then
+// drops to the ground and stands; without hang_time it hangs for good.
+TEST(Hexapod, HangTimeReleasesTheTrunk) {
+  PrepareThreadForPhysics();
+  for (double hang_time : {0.0, 1.0}) {
+    HexapodParams p;
+    p.sensor_noise = 0.0;
+    p.hang = true;
+    p.hang_time = hang_time;
+    Rng rng(7);
+    HexapodWorld w(p, rng);
+    const Eigen::VectorXd y = Eigen::VectorXd::Zero(12);
+    const double start = StateOf(w)[2];
+    for (int i = 0; i < 90; ++i) w.Act(y);  // 0.9 s: still hanging either way
+    EXPECT_NEAR(StateOf(w)[2], start, 1e-3) << "hang_time " << hang_time;
+    for (int i = 0; i < 400; ++i) w.Act(y);  // to 4.9 s
+    const double z = StateOf(w)[2];
+    std::cout << "hang_time " << hang_time << ": start " << start << " m, at 4.9 s " << z << " m\n";
+    if (hang_time == 0.0) {
+      EXPECT_NEAR(z, start, 1e-3);
+    } else {
+      EXPECT_LT(z, start - 0.2);  // it dropped the 0.3 m it hung above its standing height
+      EXPECT_GT(z, 0.35);         // and stands on its legs
+    }
+  }
+}

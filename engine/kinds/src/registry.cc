@@ -116,8 +116,30 @@ std::vector<std::string> RobotKind::MetricNames() const {
   return out;
 }
 
+const char* TrialMetricName(TrialMetric metric) {
+  switch (metric) {
+    case kPredError:
+      return "pred_error";
+    case kTimeLoopError:
+      return "tle";
+    case kMeanAbsX:
+      return "mean_abs_x";
+    case kMeanAbsY:
+      return "mean_abs_y";
+    case kCDiag:
+      return "c_diag";
+    case kTrialMetricCount:
+      break;
+  }
+  return "";
+}
+
 const std::vector<std::string>& TrialMetricNames() {
-  static const std::vector<std::string> names = {"pred_error", "tle", "mean_abs_x", "mean_abs_y", "c_diag"};
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> v;
+    for (std::size_t i = 0; i < kTrialMetricCount; ++i) v.emplace_back(TrialMetricName(static_cast<TrialMetric>(i)));
+    return v;
+  }();
   return names;
 }
 

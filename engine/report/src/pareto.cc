@@ -78,16 +78,13 @@ ParetoResult ComputePareto(data::ResultsDb& db, const ParetoRequest& request) {
     throw data::QueryError("--ref has " + std::to_string(req.reference.size()) + " values for " +
                            std::to_string(req.objectives.size()) + " objectives");
 
-  // What the run has: parameter paths and the other columns of the results view.
-  std::vector<std::string> params, columns;
+  // What the run has: parameter paths, and as candidates for objectives its metrics (the
+  // metric_names table, which the results view's metric columns come from) and the trials'
+  // numeric bookkeeping columns.
+  std::vector<std::string> params;
   for (const auto& r : db.Query("SELECT DISTINCT path FROM parameters ORDER BY path").rows) params.push_back(*r[0]);
-  columns = db.Query("SELECT * FROM results LIMIT 0").columns;
-  const std::set<std::string> param_set(params.begin(), params.end());
-  std::vector<std::string> numeric;  // candidates for objectives
-  for (const auto& c : columns)
-    if (!param_set.count(c) && c != "key" && c != "status" && c != "error" && c != "repetition" && c != "seed" &&
-        c != "error_step" && c != "end_reason")
-      numeric.push_back(c);
+  std::vector<std::string> numeric = {"wall_time", "steps"};
+  for (const auto& r : db.Query("SELECT name FROM metric_names ORDER BY name").rows) numeric.push_back(*r[0]);
   auto check = [&](const std::string& name, const std::vector<std::string>& allowed, const char* what,
                    const char* list) {
     if (std::find(allowed.begin(), allowed.end(), name) != allowed.end()) return;

@@ -1,5 +1,6 @@
 #include "homeo/run/trial.h"
 
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -36,7 +37,7 @@ TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* s
   Eigen::VectorXd x(n), y(m), xhat_prev(n), state(layout.size());
   xhat_prev.setConstant(std::numeric_limits<double>::quiet_NaN());
   y.setZero();
-  analysis::Mean pred, tle, abs_x, abs_y, c_diag;
+  std::array<analysis::Mean, kTrialMetricCount> trial_metric;  // indexed by TrialMetric
   const Eigen::MatrixXd* C = nullptr;  // the controller matrix, for c_diag
   for (const auto& nm : ctrl->Parameters())
     if (nm.name == "controller/C") C = nm.value;
@@ -61,11 +62,11 @@ TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* s
     }
     if (layout.size() > 0) world->State(state);
     if (step >= warmup) {
-      pred.Add(ctrl->PredictionError());
-      tle.Add(ctrl->TimeLoopError());
-      abs_x.Add(x.cwiseAbs().mean());
-      abs_y.Add(y.cwiseAbs().mean());
-      if (C != nullptr) c_diag.Add(C->diagonal().mean());
+      trial_metric[kPredError].Add(ctrl->PredictionError());
+      trial_metric[kTimeLoopError].Add(ctrl->TimeLoopError());
+      trial_metric[kMeanAbsX].Add(x.cwiseAbs().mean());
+      trial_metric[kMeanAbsY].Add(y.cwiseAbs().mean());
+      if (C != nullptr) trial_metric[kCDiag].Add(C->diagonal().mean());
       for (auto& mg : metrics) mg->Add(x, state);
     }
     recorder.Record(step, x, y, xhat_prev, state);
@@ -95,7 +96,8 @@ TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* s
     r.error = *failure;
     r.error_step = fail_step;
   }
-  std::vector<double> values = {pred.Value(), tle.Value(), abs_x.Value(), abs_y.Value(), c_diag.Value()};
+  std::vector<double> values;
+  for (const auto& mean : trial_metric) values.push_back(mean.Value());
   for (const auto& mg : metrics) mg->Values(values);
   for (std::size_t i = 0; i < metric_names.size(); ++i)
     r.metrics.emplace_back(metric_names[i],

@@ -62,6 +62,7 @@ struct HexapodParams {
   double sensor_noise = 0.05;
   double sensor_noise_tau = 1.0;
   bool hang = false;
+  double hang_time = 0.0;  ///< s; > 0: the hanging scaffolding is released after this time
   double x0 = 0.0, y0 = 0.0;
   double yaw0 = 0.0;
   double roll0 = 0.0;
@@ -129,6 +130,9 @@ struct HexapodParams {
            "1 = white, 0.1 = the reference simulator's coloured noise (docs/robots.md)");
     v.Bool("hang", hang,
            "hold the trunk fixed in the air, feet 0.3 m above the ground (scaffolding, thesis Sec 3.2.5)");
+    v.Real("hang_time", hang_time, 0, 1e6, "s",
+           "with hang: release the trunk after this time and let it drop to the ground (0: hang for the "
+           "whole trial)");
     v.Real("x0", x0, -200, 200, "m", "start position x of the trunk centre");
     v.Real("y0", y0, -200, 200, "m", "start position y of the trunk centre");
     v.Real("yaw0", yaw0, -3.141592653589793, 3.141592653589793, "rad", "start heading (0: forward along +x)");

@@ -126,6 +126,12 @@ struct ModelKind : Kind<ModelConfig> {};
 /// and |y_j| over all channels), c_diag (mean diagonal element of the controller matrix C, NULL
 /// without one); all over the steps after warm-up.
 const std::vector<std::string>& TrialMetricNames();
+/// The metrics every trial has, as indices into TrialMetricNames() (the trial accumulates them in
+/// an array indexed by these, so names and values cannot drift apart).
+enum TrialMetric : std::size_t { kPredError, kTimeLoopError, kMeanAbsX, kMeanAbsY, kCDiag, kTrialMetricCount };
+/// Its column name; a switch without default, so a new enumerator without a name is a warning
+/// (an error with HOMEO_WERROR).
+const char* TrialMetricName(TrialMetric metric);
 
 std::vector<std::string> MetricNames(const RobotKind& kind);
 
