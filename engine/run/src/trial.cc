@@ -38,7 +38,7 @@ TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* s
   xhat_prev.setConstant(std::numeric_limits<double>::quiet_NaN());
   y.setZero();
   std::array<analysis::Mean, kTrialMetricCount> trial_metric;  // indexed by TrialMetric
-  const Eigen::MatrixXd* C = nullptr;  // the controller matrix, for c_diag
+  const Eigen::MatrixXd* C = nullptr;                          // the controller matrix, for c_diag
   for (const auto& nm : ctrl->Parameters())
     if (nm.name == "controller/C") C = nm.value;
   std::optional<std::string> failure;
