@@ -34,7 +34,7 @@ struct HexapodWorld::Impl {
   std::array<dBodyID, kLegs> thigh{}, shin{}, tarsus{};
   std::array<dJointID, kLegs> hip{}, knee{}, ankle{};
   dJointID hang = nullptr;
-  long steps = 0;  // control steps taken, for hang_time
+  long steps = 0;            // control steps taken, for hang_time
   bool righting = false;     // the upright operator is acting
   double righting_gain = 0;  // its current torque gain (N·m/rad)
 };
