@@ -17,7 +17,9 @@ struct SphereWorld::Impl {
   dBodyID shell = nullptr;
   std::array<dBodyID, 3> masses{};
   std::array<dJointID, 3> sliders{};
-  std::array<double, 3> integral{};  // PID integral term per servo
+  std::array<double, 3> integral{};    // PID integral term per servo
+  std::array<double, 3> last_error{};  // the error of the previous control step (reference_pid)
+  bool first_step = true;              // the reference PID outputs no force on its first call
 };
 
 SphereWorld::SphereWorld(const SphereParams& p, Rng& rng)
@@ -47,7 +49,9 @@ SphereWorld::SphereWorld(const SphereParams& p, Rng& rng)
     dBodySetMass(b, &mm);
     dBodySetPosition(b, p_.x0, p_.y0, z0);
     dJointID j = m.world.Own(dJointCreateSlider(w, nullptr));
-    dJointAttach(j, b, m.shell);  // position = mass relative to the shell along the axis
+    // As the reference robot: body 1 is the shell, so the slider position is the shell relative
+    // to the mass, and a positive command moves the mass towards the negative end of its axis.
+    dJointAttach(j, m.shell, b);
     dJointSetSliderAxis(j, i == 0, i == 1, i == 2);
     dJointSetSliderParam(j, dParamLoStop, -stop);
     dJointSetSliderParam(j, dParamHiStop, stop);
@@ -74,13 +78,29 @@ void SphereWorld::Act(const Eigen::VectorXd& y) {
     const double target = std::clamp(y[i], -1.0, 1.0) * p_.travel * p_.diameter;
     const double pos = dJointGetSliderPosition(j), vel = dJointGetSliderPositionRate(j);
     const double err = target - pos;
-    double& integ = impl_->integral[static_cast<std::size_t>(i)];
-    integ = std::clamp(integ + err * kControlPeriod, -1.0, 1.0);
-    // force = KP·(e + KI·∫e + KD·ė): the integral and derivative gains are relative to KP (with
-    // an absolute KD = 0.1 the 1-kg masses ring almost undamped).
-    double f = std::clamp(p_.kp * (err + p_.ki * integ - p_.kd * vel), -p_.kp, p_.kp);
+    const auto ii = static_cast<std::size_t>(i);
+    double& integ = impl_->integral[ii];
+    double f = 0;
+    if (p_.reference_pid) {
+      // The reference's PID: I = Σ ki·e·Δt clipped to ±0.5, D = kd·(e − e_prev)/Δt clipped to
+      // ±0.9, force = kp·(e + I + D); no force on the first call (it has no previous error).
+      integ = std::clamp(integ + p_.ki * err * kControlPeriod, -0.5, 0.5);
+      const double d = std::clamp(p_.kd * (err - impl_->last_error[ii]) / kControlPeriod, -0.9, 0.9);
+      impl_->last_error[ii] = err;
+      if (!impl_->first_step) f = std::clamp(p_.kp * (err + integ + d), -p_.kp, p_.kp);
+    } else {
+      integ = std::clamp(integ + err * kControlPeriod, -1.0, 1.0);
+      // force = KP·(e + KI·∫e + KD·ė): the integral and derivative gains are relative to KP (with
+      // an absolute KD = 0.1 the 1-kg masses ring almost undamped).
+      f = std::clamp(p_.kp * (err + p_.ki * integ - p_.kd * vel), -p_.kp, p_.kp);
+    }
     if ((vel > p_.max_slider_speed && f > 0) || (vel < -p_.max_slider_speed && f < 0)) f = 0;
     dJointAddSliderForce(j, f);
+  }
+  impl_->first_step = false;
+  if (p_.spin_damping > 0) {
+    const dReal* w = dBodyGetAngularVel(impl_->shell);
+    if (std::abs(w[2]) > 0.2) dBodyAddTorque(impl_->shell, 0, 0, -p_.spin_damping * w[2]);
   }
   impl_->world.Step(kControlPeriod);
 }

@@ -95,9 +95,11 @@ TEST(TerrainGolden, SphereOnTheDefaultBumpsIsUnchanged) {
     w.Act(y);
   }
   ExpectPinned(Hex(w, 10),
-               {"-0x1.99326f75e8a55p+0", "-0x1.653c4fe333062p+0", "0x1.0ba9779a35149p-1", "-0x1.534dee3974958p-3",
-                "0x1.1d6595f121a23p-2", "0x1.e2b917ecfe69ap-1", "0x1.3c65d5912e9cfp-4", "-0x1.5e7d85040d4dep+0",
-                "-0x1.5a8af839a87f5p-2", "0x1.fb04583d4d66p-3"},
+               // Re-pinned when the sphere took the reference's slider sign and servo PID
+               // (docs/robots.md "Sphere"); the terrain is unchanged.
+               {"-0x1.7c091f96a7011p-3", "-0x1.3e6b89f833adep+1", "0x1.f60cfd15417e3p-2", "-0x1.9e19e037dcf89p-2",
+                "-0x1.839f248e6f09cp-2", "-0x1.a957357e68278p-1", "0x1.c3a19ea8a207cp-5", "0x1.15e81d07412cfp+0",
+                "0x1.aae0847a3e0e7p-1", "-0x1.6a95b30e05314p-2"},
                "sphere sines");
 }
 
