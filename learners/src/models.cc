@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -237,6 +238,141 @@ class LwrModel final : public ForwardModel {
   int next_ = 0, count_ = 0;
   MatrixXd theta_, A_, b_, My_;
   VectorXd y_lin_;
+};
+
+// Eigen-decomposition of a symmetric matrix by cyclic Jacobi rotations, in place and without heap
+// allocation: on entry a is symmetric; on return its diagonal holds the eigenvalues and a_in = v·diag·vᵀ
+// with v orthogonal (its columns the eigenvectors), to round-off. An off-diagonal element is rotated
+// away unless it is negligible next to its diagonal pair (|a_pq| ≤ ε·√|a_pp|·√|a_qq|, the criterion that
+// keeps small eigenvalues relatively accurate) or to the matrix (≤ ε²·max|a|); sweeps stop when none is left.
+void SymmetricEigenInPlace(MatrixXd& a, MatrixXd& v) {
+  const Eigen::Index m = a.rows();
+  const double eps = std::numeric_limits<double>::epsilon();
+  v.setIdentity();
+  const double floor = eps * eps * (m > 0 ? a.cwiseAbs().maxCoeff() : 0.0);
+  for (int sweep = 0; sweep < 64; ++sweep) {
+    bool rotated = false;
+    for (Eigen::Index q = 1; q < m; ++q) {
+      for (Eigen::Index p = 0; p < q; ++p) {
+        const double apq = a(p, q);
+        if (std::abs(apq) <= floor ||
+            std::abs(apq) <= eps * std::sqrt(std::abs(a(p, p))) * std::sqrt(std::abs(a(q, q))))
+          continue;
+        rotated = true;
+        // rotation J (J_pp = J_qq = c, J_pq = s, J_qp = −s) with (JᵀaJ)_pq = 0
+        const double theta = (a(q, q) - a(p, p)) / (2.0 * apq);
+        const double t = (theta >= 0.0 ? 1.0 : -1.0) / (std::abs(theta) + std::hypot(theta, 1.0));
+        const double c = 1.0 / std::sqrt(t * t + 1.0), s = t * c;
+        for (Eigen::Index k = 0; k < m; ++k) {  // a ← a J
+          const double akp = a(k, p), akq = a(k, q);
+          a(k, p) = c * akp - s * akq;
+          a(k, q) = s * akp + c * akq;
+        }
+        for (Eigen::Index k = 0; k < m; ++k) {  // a ← Jᵀ a
+          const double apk = a(p, k), aqk = a(q, k);
+          a(p, k) = c * apk - s * aqk;
+          a(q, k) = s * apk + c * aqk;
+        }
+        a(p, q) = a(q, p) = 0.0;
+        for (Eigen::Index k = 0; k < m; ++k) {  // v ← v J
+          const double vkp = v(k, p), vkq = v(k, q);
+          v(k, p) = c * vkp - s * vkq;
+          v(k, q) = s * vkp + c * vkq;
+        }
+      }
+    }
+    if (!rotated) return;
+  }
+}
+
+// LWR in the thesis author's Ch. 4 program's form (LwrModelParams, kernel = "sensor"; docs/equations.md
+// "LWR model"). At a query x: w_k = exp(−‖x − x_k‖/(2σ²)), G = Σ w_k y_k y_kᵀ = YᵀWY, R = Σ w_k y_k x_kᵀ = YᵀWX,
+// Aᵀ = G⁺R + a_init·(I − G⁺G)·I_{m×n}: the pseudo-inverse fit where the weighted samples span motor space,
+// the prior a_init·I in the directions they do not (all of them while the buffer is empty). G⁺ comes from
+// G = V Λ Vᵀ with eigenvalues ≤ m·ε·λ_max counted as zero. No per-step heap allocation.
+class LwrSensorModel final : public ForwardModel {
+ public:
+  LwrSensorModel(const LwrModelParams& p, int n, int m) : p_(p), n_(n), m_(m) {
+    CheckShape(n, m, "lwr model");
+    if (p_.window < 1) throw std::invalid_argument("lwr model: window must be >= 1");
+    if (!(p_.sigma_sq > 0.0)) throw std::invalid_argument("lwr model: sigma_sq must be > 0");
+    X_ = MatrixXd::Zero(n, p_.window);
+    Y_ = MatrixXd::Zero(m, p_.window);
+    work_ = Work(n, m, p_.window);
+    A_ = p_.a_init * MatrixXd::Identity(n, m);
+    S_ = p_.s_fixed * MatrixXd::Identity(n, n);
+  }
+  int n() const override { return n_; }
+  int m() const override { return m_; }
+  void Map(const VectorXd& x, const VectorXd& y, VectorXd& xhat) const override {
+    Work work(n_, m_, p_.window);
+    MatrixXd a(n_, m_);
+    Fit(x, work, a);
+    xhat = a * y;
+  }
+  void Linearise(const VectorXd& x, const VectorXd&) override { Fit(x, work_, A_); }
+  const MatrixXd& My() const override { return A_; }
+  const MatrixXd* Mx() const override { return p_.s_fixed != 0.0 ? &S_ : nullptr; }
+  void Predict(const VectorXd& x, const VectorXd& y, VectorXd& xhat) override {
+    Fit(x, work_, A_);
+    xhat.noalias() = A_ * y;  // the program's prediction: no S x, even when M_x = S
+  }
+  void Learn(const VectorXd& x_prev, const VectorXd& y_prev, const VectorXd& x, const VectorXd&) override {
+    // forward pair: the motor y_{t−1} with the sensors x_t that followed it; same-step pair: y_{t−1} with
+    // x_{t−1}, the sensors it was computed from
+    X_.col(next_) = p_.same_step_pairs ? x_prev : x;
+    Y_.col(next_) = y_prev;
+    next_ = (next_ + 1) % p_.window;
+    count_ = std::min(count_ + 1, p_.window);
+  }
+  std::vector<NamedMatrix> Parameters() const override { return {{"model/A", &A_}}; }
+  bool Finite() const override { return A_.allFinite(); }
+
+ private:
+  struct Work {
+    Work() = default;
+    Work(int n, int m, int window)
+        : WY(MatrixXd::Zero(m, window)),
+          G(MatrixXd::Zero(m, m)),
+          V(MatrixXd::Zero(m, m)),
+          R(MatrixXd::Zero(m, n)),
+          T(MatrixXd::Zero(m, n)) {}
+    MatrixXd WY, G, V, R, T;
+  };
+
+  // The weighted fit at query x into a (n×m), using work's preallocated buffers.
+  void Fit(const VectorXd& x, Work& k, MatrixXd& a) const {
+    const int c = count_;
+    const double inv = 1.0 / (2.0 * p_.sigma_sq);
+    if (c == 0) {
+      k.G.setZero();
+      k.R.setZero();
+    } else {
+      for (int j = 0; j < c; ++j) k.WY.col(j) = std::exp(-(X_.col(j) - x).norm() * inv) * Y_.col(j);
+      k.G.noalias() = k.WY.leftCols(c) * Y_.leftCols(c).transpose();  // YᵀWY, m×m
+      k.R.noalias() = k.WY.leftCols(c) * X_.leftCols(c).transpose();  // YᵀWX, m×n
+    }
+    SymmetricEigenInPlace(k.G, k.V);  // G = V Λ Vᵀ, Λ on G's diagonal
+    const double lmax = k.G.diagonal().maxCoeff();
+    const double tol = m_ * std::numeric_limits<double>::epsilon() * lmax;
+    k.T.noalias() = k.V.transpose() * k.R;  // in eigen-coordinates: Λ⁺ VᵀR, or the prior's Vᵀ a_init·I_{m×n}
+    for (int i = 0; i < m_; ++i) {
+      const double l = k.G(i, i);
+      if (lmax > 0.0 && l > tol) {
+        k.T.row(i) /= l;
+      } else {
+        for (int j = 0; j < n_; ++j) k.T(i, j) = j < m_ ? p_.a_init * k.V(j, i) : 0.0;
+      }
+    }
+    a.noalias() = k.T.transpose() * k.V.transpose();  // A = (V T)ᵀ
+  }
+
+  LwrModelParams p_;
+  int n_, m_;
+  MatrixXd X_, Y_;  // samples x_k, y_k, ring buffer
+  int next_ = 0, count_ = 0;
+  Work work_;
+  MatrixXd A_, S_;
 };
 
 // Echo-state network, thesis eqs 4.3-4.4 with docs/equations.md (trained: output weights). The one-step
@@ -510,7 +646,9 @@ std::unique_ptr<ForwardModel> MakeRlsModel(const RlsModelParams& p, int n, int m
   return std::make_unique<RlsModel>(p, n, m);
 }
 std::unique_ptr<ForwardModel> MakeLwrModel(const LwrModelParams& p, int n, int m) {
-  return std::make_unique<LwrModel>(p, n, m);
+  if (p.kernel == "motor") return std::make_unique<LwrModel>(p, n, m);
+  if (p.kernel == "sensor") return std::make_unique<LwrSensorModel>(p, n, m);
+  throw std::invalid_argument("lwr model: kernel must be \"motor\" or \"sensor\" (got \"" + p.kernel + "\")");
 }
 std::unique_ptr<ForwardModel> MakeEsnModel(const EsnModelParams& p, int n, int m, Rng& rng) {
   return std::make_unique<EsnModel>(p, n, m, rng);

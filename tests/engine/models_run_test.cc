@@ -139,3 +139,38 @@ set = { "controller.kind" = "noise" }
   }
   EXPECT_EQ(files, 12);
 }
+
+// The thesis program's LWR (model.kind = "lwr", model.kernel = "sensor"; docs/equations.md "LWR model")
+// drives the rover in a short homeokinetic trial, with forward pairs and with the program's same-step pairs
+// and fixed S = 0.05·I: both complete every step with a finite prediction error, the two differ, and the
+// kernel is a column of the results.
+TEST(Models, SensorKernelLwrDrivesTheRover) {
+  const fs::path d = TempDir("lwr-sensor");
+  Write(d / "s.toml", R"([study]
+name = "lwr-sensor"
+seed = 4
+duration = 30.0
+warmup = 5.0
+record_every = 100
+[robot]
+kind = "rover"
+terrain.difficulty = 0.5
+[model]
+kind = "lwr"
+kernel = "sensor"
+[[sweep.variants]]
+set = { "model.same_step_pairs" = false }
+[[sweep.variants]]
+set = { "model.same_step_pairs" = true, "model.s_fixed" = 0.05 }
+)");
+  const auto r = Homeo("run " + (d / "s.toml").string() + " --out " + (d / "out").string() + " -q");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto db = d / "out" / "results.sqlite";
+  EXPECT_EQ(Count(db, "SELECT count(*) FROM trials WHERE status = 'done'"), 2);
+  EXPECT_EQ(Count(db, "SELECT count(*) FROM results WHERE steps = 3000 AND \"model.kernel\" = 'sensor'"), 2);
+  EXPECT_EQ(Count(db,
+                  "SELECT count(*) FROM results WHERE pred_error IS NOT NULL AND pred_error >= 0 AND "
+                  "pred_error < 1e3"),
+            2);
+  EXPECT_EQ(Count(db, "SELECT count(DISTINCT pred_error) FROM results"), 2);
+}

@@ -618,6 +618,36 @@ TEST(HomeokineticAllocation, StepDoesNotAllocate) {
 #endif
 }
 
+// Step with the thesis program's LWR (model.kind = "lwr", kernel = "sensor", fixed S) does no heap
+// allocation either, through the ring buffer's wrap-around (docs/equations.md "LWR model").
+TEST(HomeokineticAllocation, StepWithTheSensorKernelLwrDoesNotAllocate) {
+#ifdef HOMEO_HAVE_MALLOC_HOOK
+  Rng rng(4);
+  for (const Shape& s : kShapes) {
+    SCOPED_TRACE(ShapeName(s, true));
+    HomeokineticParams p;
+    p.m = s.m;
+    p.n = s.n;
+    LwrModelParams lp;
+    lp.kernel = "sensor";
+    lp.window = 60;
+    lp.s_fixed = 0.05;
+    HomeokineticController ctl(p, MakeLwrModel(lp, s.n, s.m));
+    std::vector<VectorXd> inputs;
+    for (int t = 0; t < 150; ++t) inputs.push_back(RandomVector(rng, s.n, -1.0, 1.0));
+    VectorXd y(s.m);
+    g_alloc_count = 0;
+    g_count_allocs = true;
+    for (const VectorXd& x : inputs) ctl.Step(x, y);
+    g_count_allocs = false;
+    EXPECT_EQ(g_alloc_count.load(), 0);
+    EXPECT_TRUE(ctl.Finite());
+  }
+#else
+  GTEST_SKIP() << "malloc interposition unavailable on this platform/configuration";
+#endif
+}
+
 // -------------------------------------------------------------------------------------------
 // 6. Finite(), initial state, parameters, first step.
 

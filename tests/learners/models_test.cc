@@ -35,6 +35,9 @@ double RelErr(const MatrixXd& a, const MatrixXd& ref) { return (a - ref).norm() 
 struct Kind {
   std::string name;
   std::function<std::unique_ptr<ForwardModel>(int n, int m, Rng& rng)> make;
+  /// False for the thesis program's LWR (kernel = "sensor"): its fit depends on x through the weights,
+  /// which its M_x (a fixed s·I) leaves out by design (docs/equations.md "LWR model").
+  bool exact_in_x = true;
 };
 
 std::vector<Kind> Kinds() {
@@ -53,6 +56,15 @@ std::vector<Kind> Kinds() {
          p.window = 200;
          return MakeLwrModel(p, n, m);
        }},
+      {"lwr-sensor",
+       [](int n, int m, Rng&) {
+         LwrModelParams p;
+         p.kernel = "sensor";
+         p.window = 200;
+         p.s_fixed = 0.05;
+         return MakeLwrModel(p, n, m);
+       },
+       false},
       {"esn",
        [](int n, int m, Rng& rng) {
          EsnModelParams p;
@@ -145,7 +157,23 @@ TEST(Models, JacobianAndItsDerivativesMatchFiniteDifferencesOfTheOneStepMap) {
         Lfd.col(j) = (F(*model, C, h, xp) - F(*model, C, h, xm)) / (2 * e);
       }
       const MatrixXd L = AnalyticL(*model, C, h, x);
-      EXPECT_LT(RelErr(L, Lfd), 1e-5) << "L\n" << L << "\nfd\n" << Lfd;
+      if (kind.exact_in_x) {
+        EXPECT_LT(RelErr(L, Lfd), 1e-5) << "L\n" << L << "\nfd\n" << Lfd;
+      } else {  // only M_y is exact: against finite differences of the map in y at fixed x
+        const VectorXd y0 = (C * x + h).array().tanh().matrix();
+        model->Linearise(x, y0);
+        MatrixXd Myfd(s.n, s.m);
+        VectorXd xp(s.n), xm(s.n);
+        for (int k = 0; k < s.m; ++k) {
+          VectorXd yp = y0, ym = y0;
+          yp[k] += e;
+          ym[k] -= e;
+          model->Map(x, yp, xp);
+          model->Map(x, ym, xm);
+          Myfd.col(k) = (xp - xm) / (2 * e);
+        }
+        EXPECT_LT(RelErr(model->My(), Myfd), 1e-5) << "My\n" << model->My() << "\nfd\n" << Myfd;
+      }
       // χᵀ (∂L/∂C_kl) η and χᵀ (∂L/∂h_k) η: analytic (μ ηᵀ − 2 (y⊙μ⊙ζ) xᵀ + (G'τ) xᵀ) vs FD of L.
       const VectorXd chi = RandomV(rng, s.n, -1, 1), eta = RandomV(rng, s.n, -1, 1);
       const VectorXd y = (C * x + h).array().tanh().matrix();

@@ -6,6 +6,7 @@
 
 #include <Eigen/Dense>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "homeo/core/rng.h"
@@ -104,26 +105,56 @@ struct RlsModelParams {
   }
 };
 
-/// Locally weighted regression (thesis Sec 4.2.1.2, docs/equations.md): for a query y, sample k of the last
-/// `window` samples weighs w_k = exp(−‖y − y_k‖²/(2σ²)); θ = [A b]ᵀ solves the weighted ridge
-/// problem (Σ w_k φ_k φ_kᵀ + λI) θ = Σ w_k φ_k x_kᵀ + λ θ₀ with φ = [y; 1] and the prior
-/// θ₀ = [a_init·I 0]ᵀ (what the model predicts before it has data); x̂ = θᵀ φ_q. M_y is the
-/// exact derivative of that prediction (weights included); its y-derivatives are taken by
-/// central differences (2m extra fits per controller step).
+/// Locally weighted regression (thesis Sec 4.2.1.2, eq 4.2; docs/equations.md "LWR model") in one of two
+/// forms, chosen by `kernel`:
+///  - "motor" (default, homeo's corrected form): for a query y, sample k of the last `window` samples
+///    weighs w_k = exp(−‖y − y_k‖²/(2σ²)); θ = [A b]ᵀ solves the weighted ridge problem
+///    (Σ w_k φ_k φ_kᵀ + λI) θ = Σ w_k φ_k x_kᵀ + λ θ₀ with φ = [y; 1] and the prior θ₀ = [a_init·I 0]ᵀ
+///    (what the model predicts before it has data); x̂ = θᵀ φ_q. M_y is the exact derivative of that
+///    prediction (weights included); its y-derivatives are taken by central differences (2m extra fits
+///    per controller step).
+///  - "sensor" (the thesis author's Ch. 4 program's form): for a query x, sample k weighs
+///    w_k = exp(−‖x − x_k‖/(2·sigma_sq)) (sensor-space distance, not squared);
+///    A = ((YᵀWY)⁺ YᵀWX)ᵀ with no intercept and no ridge, x̂ = A y; in the motor directions the weighted
+///    samples do not span (all of them before any data) A keeps the prior a_init·I. M_y = A, no
+///    curvature; M_x = s_fixed·I (not part of the prediction) or none. Samples are forward pairs
+///    (y_{t−1}, x_t), or with same_step_pairs the program's (x_t, y_t = g(C x_t + h)).
 struct LwrModelParams {
+  std::string kernel = "motor";
   int window = 2000;
   double sigma = 0.5;
   double ridge = 1e-3;
   double a_init = 1.0;
+  double sigma_sq = 0.2;
+  bool same_step_pairs = false;
+  double s_fixed = 0.0;
+
+  bool SensorKernel() const { return kernel == "sensor"; }
 
   /// Its fields as spec keys: name, range, unit and meaning, for the schema, the binding of a
   /// trial's values and docs/spec.md (the archive is homeo::engine::FieldCollector or FieldBinder).
   template <class V>
   void Visit(V& v) {
-    v.Int("window", window, 1, 100000, "samples", "ω: the last ω samples are kept and weighted");
-    v.Real("sigma", sigma, 1e-3, 100, "", "Gaussian kernel width σ in motor space: w = exp(−‖y − y_k‖²/(2σ²))");
-    v.Real("ridge", ridge, 1e-9, 1e6, "", "ridge λ, towards the prior A = a_init·I, b = 0");
-    v.Real("a_init", a_init, -10, 10, "", "prior slope (the prediction before any data)");
+    v.Choice("kernel", kernel, {"motor", "sensor"},
+             "the form: \"motor\", homeo's corrected LWR (kernel on the squared motor-space distance, ridge towards "
+             "the prior, intercept, exact M_y with curvature; keys sigma, ridge); \"sensor\", the thesis author's "
+             "Ch. 4 program's form (kernel on the unsquared sensor-space distance, A = ((YᵀWY)⁺YᵀWX)ᵀ without "
+             "intercept or ridge, M_y = A; keys sigma_sq, same_step_pairs, s_fixed); docs/equations.md \"LWR model\"");
+    v.Int("window", window, 1, 100000, "samples", "both forms: ω, the last ω samples are kept and weighted");
+    v.Real("sigma", sigma, 1e-3, 100, "",
+           "motor kernel: Gaussian kernel width σ in motor space: w = exp(−‖y − y_k‖²/(2σ²))");
+    v.Real("ridge", ridge, 1e-9, 1e6, "", "motor kernel: ridge λ, towards the prior A = a_init·I, b = 0");
+    v.Real("a_init", a_init, -10, 10, "",
+           "both forms: prior slope (the prediction x̂ = a_init·y before any data; sensor kernel: also the slope "
+           "along motor directions the weighted samples do not span)");
+    v.Real("sigma_sq", sigma_sq, 1e-6, 1e4, "",
+           "sensor kernel: σ² in w = exp(−‖x − x_k‖/(2σ²)), the distance not squared (the program's value: 0.2)");
+    v.Bool("same_step_pairs", same_step_pairs,
+           "sensor kernel: store each sensor vector x_t with the motor vector y_t = g(C x_t + h) computed from it (the "
+           "program's pairing) instead of the forward pair (y_{t−1}, x_t)");
+    v.Real("s_fixed", s_fixed, -10, 10, "",
+           "sensor kernel: fixed M_x = s_fixed·I in L = A G′C + M_x, not in the prediction x̂ = A y (0: no M_x; the "
+           "program's extended model: 0.05)");
   }
 };
 
