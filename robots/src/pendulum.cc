@@ -1,6 +1,8 @@
 #include "homeo/robots/pendulum.h"
 
+#include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include "ode_world.h"
 
@@ -13,7 +15,11 @@ struct PendulumWorld::Impl {
 };
 
 PendulumWorld::PendulumWorld(const PendulumParams& p, Rng& rng)
-    : p_(p), rng_(rng), noise_(3, p.sensor_noise, p.sensor_noise_tau), impl_(std::make_unique<Impl>()) {
+    : p_(p),
+      rng_(rng),
+      noise_(3, p.sensor_noise, p.sensor_noise_tau),
+      servo_(p.motor == "servo"),
+      impl_(std::make_unique<Impl>()) {
   dWorldID w = impl_->world.id();
   dWorldSetGravity(w, 0, 0, -p_.gravity);
   impl_->bob = impl_->world.Own(dBodyCreate(w));
@@ -47,15 +53,31 @@ double PendulumWorld::Omega() const { return dBodyGetAngularVel(impl_->bob)[1]; 
 
 void PendulumWorld::Sense(Eigen::VectorXd& x) {
   const double th = Theta();
-  x[0] = std::cos(th) + noise_.Next(0, rng_);
-  x[1] = std::sin(th) + noise_.Next(1, rng_);
+  x[0] = std::sin(th) + noise_.Next(0, rng_);
+  x[1] = std::cos(th) + noise_.Next(1, rng_);
   x[2] = Omega() / p_.omega_scale + noise_.Next(2, rng_);
 }
 
 void PendulumWorld::Act(const Eigen::VectorXd& y) {
   // m l² ω̇ = −μ ω + m g l sin θ + u (gravity from ODE, friction and motor as torques).
-  const double u = p_.max_torque * std::clamp(y[0], -1.0, 1.0);
-  dBodyAddTorque(impl_->bob, 0, u - p_.friction * Omega(), 0);
+  const double w = Omega();
+  double u = 0;
+  if (servo_) {
+    // Servo (thesis eqs 2.19, 2.20 as docs/robots.md "Servo motor model", range [−π, π]) on the hinge
+    // angle from the hanging rest, the joint's own angle: at y = ±1 the target is upright from
+    // either side, and as the angle wraps past upright the error jumps by 2π, so a saturated
+    // command keeps the pendulum turning in its direction. ODE's joint motor reaches the
+    // commanded velocity within the step unless that needs more than the torque limit.
+    constexpr double kPi = std::numbers::pi;
+    double phi = Theta() - kPi;
+    if (phi <= -kPi) phi += 2 * kPi;
+    const double err = kPi * std::clamp(y[0], -1.0, 1.0) - phi;
+    dJointSetHingeParam(impl_->hinge, dParamVel, p_.servo_velocity / 2 * err);
+    dJointSetHingeParam(impl_->hinge, dParamFMax, p_.max_torque * std::tanh(std::abs(err) / kPi));
+  } else {
+    u = p_.max_torque * std::clamp(y[0], -1.0, 1.0);
+  }
+  dBodyAddTorque(impl_->bob, 0, u - p_.friction * w, 0);
   impl_->world.Step(kControlPeriod);
 }
 

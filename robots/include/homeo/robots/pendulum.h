@@ -1,10 +1,14 @@
 #pragma once
 // ODE pendulum (thesis Sec 3.2.5.1, docs/robots.md): point-like mass m on a massless arm of length l,
-// hinge at the origin about the y axis, θ = 0 upright, θ = ±π hanging. Torque motor
-// (torque = max_torque·y with max_torque < m g l), as in LpzRobots' own pendulum example
-// (dω/dt = −sin φ − μω + maxForce·y, maxForce = 0.5 in units of m g l, sensor noise 0.1).
+// hinge at the origin about the y axis, θ = 0 upright, θ = ±π hanging. Two motors (key `motor`):
+// "torque", torque = max_torque·y with max_torque < m g l, as in LpzRobots' own pendulum example
+// (dω/dt = −sin φ − μω + maxForce·y, maxForce = 0.5 in units of m g l, sensor noise 0.1); "servo",
+// the thesis's set-up (Sec 3.2.5.1: "the motor command is the desired angle", servo of Sec 2.5.3,
+// eqs 2.19–2.20) on the hinge angle φ measured from the hanging rest position (docs/robots.md
+// "Pendulum").
 
 #include <memory>
+#include <string>
 
 #include "homeo/core/rng.h"
 #include "homeo/robots/noise.h"
@@ -18,6 +22,8 @@ struct PendulumParams {
   double friction = 0.01;
   double gravity = 9.8;
   double max_torque = 5.0;
+  std::string motor = "torque";
+  double servo_velocity = 10.0;
   double theta0 = 3.141592653589793;
   double omega0 = 0.0;
   /// rad/s; sensor x_3 = ω / omega_scale. 2 rad/s puts ω on the scale of cos θ, sin θ during the
@@ -44,7 +50,14 @@ struct PendulumParams {
     v.Real("length", length, 1e-2, 1e2, "m", "arm length l, pivot to mass");
     v.Real("friction", friction, 0, 100, "N·m·s/rad", "viscous pivot friction μ");
     v.Real("gravity", gravity, 0, 100, "m/s²", "gravitational acceleration g");
-    v.Real("max_torque", max_torque, 0, 1e3, "N·m", "motor torque at y = ±1 (torque = max_torque·y)");
+    v.Real("max_torque", max_torque, 0, 1e3, "N·m",
+           "torque motor: torque at y = ±1 (torque = max_torque·y); servo: its power F");
+    v.Choice("motor", motor, {"torque", "servo"},
+             "\"torque\": the motor applies max_torque·y; \"servo\": y is the desired hinge angle φ* = π·y, "
+             "φ measured from the hanging rest (φ = θ − π wrapped to (−π, π]), driven at velocity "
+             "(servo_velocity/2)·(φ* − φ) with torque limit max_torque·tanh(|φ* − φ|/π) (thesis Sec 3.2.5.1 "
+             "and eqs 2.19–2.20; docs/robots.md \"Pendulum\")");
+    v.Real("servo_velocity", servo_velocity, 0.1, 1000, "1/s", "servo motor: V, commanded velocity (V/2)·error");
     v.Real("theta0", theta0, -3.141592653589793, 3.141592653589793, "rad",
            "initial angle θ_0; 0 is upright, ±π hanging");
     v.Real("omega0", omega0, -100, 100, "rad/s", "initial angular velocity ω_0");
@@ -68,10 +81,14 @@ class PendulumWorld final : public World {
   ~PendulumWorld() override;
   int SensorCount() const override { return 3; }
   int MotorCount() const override { return 1; }
-  /// x = (cos θ, sin θ, ω / omega_scale) + noise.
+  /// x = (θ_x, θ_y, ω / omega_scale) + noise with θ_x = sin θ, θ_y = cos θ: the bob's horizontal
+  /// and vertical position over l (thesis Sec 3.2.5.1's Cartesian coordinates). The order
+  /// matters: A₀ = a_init·I (n×m) couples the motor to x_1, and with the odd θ_x first the
+  /// controller is mirror-symmetric (θ, ω, y → −θ, −ω, −y), so neither turning direction is
+  /// preferred; with the even cos θ first every seed turned the same way (docs/robots.md).
   void Sense(Eigen::VectorXd& x) override;
   void Act(const Eigen::VectorXd& y) override;
-  std::vector<std::string> SensorNames() const override { return {"cos_theta", "sin_theta", "omega_scaled"}; }
+  std::vector<std::string> SensorNames() const override { return {"theta_x", "theta_y", "omega_scaled"}; }
   std::vector<std::string> MotorNames() const override { return {"torque"}; }
   std::vector<StateGroup> StateGroups() const override {
     return {{"world/theta", {"theta"}, "rad"},
@@ -89,6 +106,7 @@ class PendulumWorld final : public World {
   PendulumParams p_;
   Rng& rng_;
   SensorNoise noise_;
+  bool servo_;
   std::unique_ptr<Impl> impl_;
 };
 
