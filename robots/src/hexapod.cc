@@ -102,7 +102,10 @@ dBodyID Capsule(detail::OdeWorld& world, dSpaceID space, double mass, double rad
 }  // namespace
 
 HexapodWorld::HexapodWorld(const HexapodParams& p, Rng& rng)
-    : p_(p), rng_(rng), noise_(12, p.sensor_noise, p.sensor_noise_tau), impl_(std::make_unique<Impl>()) {
+    : p_(p),
+      rng_(rng),
+      noise_(p.sense_rates ? 24 : 12, p.sensor_noise, p.sensor_noise_tau),
+      impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   dWorldID w = m.world.id();
   dWorldSetGravity(w, 0, 0, -p_.gravity);
@@ -218,10 +221,13 @@ std::vector<std::string> HexapodWorld::SensorNames() const {
     v.push_back(std::string(l) + "_updown");
     v.push_back(std::string(l) + "_frontback");
   }
+  if (p_.sense_rates)
+    for (int i = 0; i < 2 * kLegs; ++i) v.push_back(v[static_cast<std::size_t>(i)] + "_rate");
   return v;
 }
 std::vector<std::string> HexapodWorld::MotorNames() const {
   auto v = SensorNames();
+  v.resize(2 * kLegs);
   for (auto& s : v) s = "servo_" + s;
   return v;
 }
@@ -250,6 +256,12 @@ void HexapodWorld::Sense(Eigen::VectorXd& x) {
   for (int l = 0; l < kLegs; ++l) {
     x[2 * l] = HipAngle(l, 0) / p_.updown_limit + noise_.Next(2 * l, rng_);
     x[2 * l + 1] = HipAngle(l, 1) / p_.frontback_limit + noise_.Next(2 * l + 1, rng_);
+  }
+  if (!p_.sense_rates) return;
+  for (int l = 0; l < kLegs; ++l) {
+    dJointID h = impl_->hip[static_cast<std::size_t>(l)];
+    x[12 + 2 * l] = dJointGetUniversalAngle1Rate(h) / p_.rate_scale + noise_.Next(12 + 2 * l, rng_);
+    x[13 + 2 * l] = dJointGetUniversalAngle2Rate(h) / p_.rate_scale + noise_.Next(13 + 2 * l, rng_);
   }
 }
 

@@ -298,3 +298,39 @@ TEST(Hexapod, HangTimeReleasesTheTrunk) {
     }
   }
 }
+
+// sense_rates: 12 more sensors, each hip axis' rate / rate_scale, in the angles' order; they
+// agree with the angle sensors' change over a control step while the legs swing (hanging; after
+// the first half second, whose jump to the first targets is too fast for a one-step difference).
+TEST(Hexapod, RateSensorsFollowTheAnglesChange) {
+  PrepareThreadForPhysics();
+  HexapodParams p;
+  p.hang = true;
+  p.sensor_noise = 0.0;
+  p.sense_rates = true;
+  Rng rng(4);
+  HexapodWorld w(p, rng);
+  ASSERT_EQ(w.SensorCount(), 24);
+  ASSERT_EQ(w.MotorCount(), 12);
+  EXPECT_EQ(w.SensorNames()[12], "front_left_updown_rate");
+  EXPECT_EQ(w.MotorNames().size(), 12u);
+  Eigen::VectorXd y(12), a(24), b(24);
+  double err2 = 0, rate2 = 0;
+  for (int i = 0; i < 200; ++i) {
+    for (int j = 0; j < 12; ++j) y[j] = 0.8 * std::sin(0.05 * i + 0.5 * j);
+    w.Sense(a);
+    w.Act(y);
+    w.Sense(b);
+    if (i < 50) continue;
+    for (int j = 0; j < 12; ++j) {
+      const double limit = j % 2 == 0 ? p.updown_limit : p.frontback_limit;
+      const double fd = (b[j] - a[j]) * limit / kControlPeriod;  // rad/s over the step
+      const double mid = (a[12 + j] + b[12 + j]) / 2 * p.rate_scale;
+      err2 += (fd - mid) * (fd - mid);
+      rate2 += fd * fd;
+    }
+  }
+  std::cout << "rms rate " << std::sqrt(rate2 / 1800) << " rad/s, rms mismatch " << std::sqrt(err2 / 1800) << "\n";
+  EXPECT_GT(rate2 / 1800, 0.5 * 0.5);
+  EXPECT_LT(err2, 0.05 * 0.05 * rate2);
+}

@@ -61,6 +61,8 @@ struct HexapodParams {
   int max_contacts = 3;
   double sensor_noise = 0.05;
   double sensor_noise_tau = 1.0;
+  bool sense_rates = false;
+  double rate_scale = 4.0;
   bool hang = false;
   double hang_time = 0.0;  ///< s; > 0: the hanging scaffolding is released after this time
   double x0 = 0.0, y0 = 0.0;
@@ -128,6 +130,10 @@ struct HexapodParams {
     v.Real("sensor_noise_tau", sensor_noise_tau, 0.001, 1, "",
            "colour τ of the sensor noise: each channel low-passes its uniform draws, m ← (1−τ)·m + √τ·u; "
            "1 = white, 0.1 = the reference simulator's coloured noise (docs/robots.md)");
+    v.Bool("sense_rates", sense_rates,
+           "12 more sensors after the angles: each hip axis' angular rate / rate_scale (n = 24; the Ch. 5 hexapod "
+           "senses each axis' angle and rate, thesis Sec 5.5.2.2)");
+    v.Real("rate_scale", rate_scale, 0.01, 1000, "rad/s", "with sense_rates: a rate sensor reads rate / rate_scale");
     v.Bool("hang", hang,
            "hold the trunk fixed in the air, feet 0.3 m above the ground (scaffolding, thesis Sec 3.2.5)");
     v.Real("hang_time", hang_time, 0, 1e6, "s",
@@ -146,11 +152,12 @@ class HexapodWorld final : public World {
  public:
   HexapodWorld(const HexapodParams& p, Rng& rng);
   ~HexapodWorld() override;
-  int SensorCount() const override { return 12; }
+  int SensorCount() const override { return p_.sense_rates ? 24 : 12; }
   int MotorCount() const override { return 12; }
   /// Leg l (front-left, front-right, middle-left, middle-right, rear-left, rear-right) gives
   /// x_{2l} = up/down angle / updown_limit (+1: leg up), x_{2l+1} = front/back angle /
-  /// frontback_limit (+1: foot forward), plus noise.
+  /// frontback_limit (+1: foot forward), plus noise; with sense_rates, x_{12+2l}, x_{13+2l} are
+  /// the same axes' angular rates / rate_scale, plus noise.
   void Sense(Eigen::VectorXd& x) override;
   /// y in the same order: servo targets in [−1, 1] over each axis' range.
   void Act(const Eigen::VectorXd& y) override;
