@@ -3,6 +3,7 @@ add_library(homeo_learners
   src/models.cc
   src/noise.cc
   src/curiosity.cc
+  src/actor_critic.cc
 )
 add_library(homeo::learners ALIAS homeo_learners)
 target_include_directories(homeo_learners PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
