@@ -17,7 +17,7 @@
 namespace homeo::data {
 namespace {
 
-constexpr int kSchemaVersion = 2;  // 2: trials.end_reason
+constexpr int kSchemaVersion = 3;  // 3: the episodes table; 2: trials.end_reason
 
 const char* kSchema = R"SQL(
 CREATE TABLE IF NOT EXISTS meta(
@@ -60,6 +60,14 @@ CREATE TABLE IF NOT EXISTS metrics(
   PRIMARY KEY (trial_key, name)) WITHOUT ROWID;
 CREATE TABLE IF NOT EXISTS metric_names(
   name TEXT PRIMARY KEY);
+CREATE TABLE IF NOT EXISTS episode_rows(
+  trial_key TEXT NOT NULL REFERENCES trials(key),
+  episode   INTEGER NOT NULL,
+  return    REAL,
+  t_up      REAL,
+  failed    INTEGER NOT NULL,
+  steps     INTEGER NOT NULL,
+  PRIMARY KEY (trial_key, episode)) WITHOUT ROWID;
 CREATE TABLE IF NOT EXISTS events(
   id      INTEGER PRIMARY KEY,
   time    TEXT NOT NULL,
@@ -226,9 +234,12 @@ ResultsDb ResultsDb::OpenWriter(const std::string& path) {
       v.Reset();
       if (found == 1) {
         // Version 1 lacked trials.end_reason: add it (NULL: every old trial ran to its end).
+        // The episodes table (version 3) was created above, empty: old runs had no learning runs.
         db.impl_->Exec(
             "ALTER TABLE trials ADD COLUMN end_reason TEXT;"
-            "UPDATE meta SET value = '2' WHERE name = 'schema_version';");
+            "UPDATE meta SET value = '3' WHERE name = 'schema_version';");
+      } else if (found == 2) {
+        db.impl_->Exec("UPDATE meta SET value = '3' WHERE name = 'schema_version';");
       } else if (found != kSchemaVersion) {
         throw StorageError(path + " has schema version " + std::to_string(found) + "; this homeo writes " +
                            std::to_string(kSchemaVersion));
@@ -343,8 +354,13 @@ void ResultsDb::RegisterPlan(const std::string& study, std::int64_t study_seed, 
       view += ",\n  (SELECT value FROM metrics WHERE trial_key = t.key AND name = " + QuoteLiteral(n) + ") AS " +
               QuoteIdent(n);
     view += "\nFROM trials t WHERE t.active = 1 ORDER BY t.point, t.repetition;";
-    impl_->Exec("DROP VIEW IF EXISTS results;");
+    impl_->Exec("DROP VIEW IF EXISTS episodes; DROP VIEW IF EXISTS results;");
     impl_->Exec(view);
+    // A learning run's episodes, each row with its trial's columns (docs/schema.md "episodes").
+    impl_->Exec(
+        "CREATE VIEW episodes AS SELECT r.*, e.episode AS episode, e.return AS return, e.t_up AS t_up, "
+        "e.failed AS failed, e.steps AS episode_steps FROM episode_rows e JOIN results r ON r.key = e.trial_key "
+        "ORDER BY e.trial_key, e.episode;");
     Stmt(db, "INSERT INTO events(time, kind, message) VALUES (?, 'plan', ?)")
         .Bind(1, now)
         .Bind(2, "registered " + std::to_string(trials.size()) + " trials, spec " + spec_hash)
@@ -379,11 +395,14 @@ void ResultsDb::MarkPending(const std::vector<std::string>& keys, const std::str
   Transaction tx(*this);
   Stmt s(impl_->db, "UPDATE trials SET status = 'pending', finished_at = NULL WHERE key = ?");
   Stmt m(impl_->db, "DELETE FROM metrics WHERE trial_key = ?");
+  Stmt e(impl_->db, "DELETE FROM episode_rows WHERE trial_key = ?");
   for (const auto& k : keys) {
     s.Bind(1, k);
     s.Run();
     m.Bind(1, k);
     m.Run();
+    e.Bind(1, k);
+    e.Run();
     Event("rerun", k + ": " + why);
   }
   tx.Commit();
@@ -430,6 +449,15 @@ void ResultsDb::RecordRows(const TrialRecord& r) {
   for (const auto& [name, value] : r.metrics) {
     ins.Bind(1, r.key).Bind(2, name).Bind(3, value);
     ins.Run();
+  }
+  Stmt del_ep(db, "DELETE FROM episode_rows WHERE trial_key = ?");
+  del_ep.Bind(1, r.key).Run();
+  Stmt ins_ep(db,
+              "INSERT INTO episode_rows(trial_key, episode, return, t_up, failed, steps) VALUES (?, ?, ?, ?, ?, ?)");
+  for (const auto& e : r.episodes) {
+    ins_ep.Bind(1, r.key).Bind(2, e.episode).Bind(3, e.ret).Bind(4, e.t_up);
+    ins_ep.Bind(5, static_cast<std::int64_t>(e.failed ? 1 : 0)).Bind(6, e.steps);
+    ins_ep.Run();
   }
   if (r.failed) Event("failed", r.key + " at step " + std::to_string(r.error_step) + ": " + r.error);
   if (!r.failed && !r.end_reason.empty())

@@ -237,8 +237,14 @@ int PlanCommand(const std::string& spec_path, int rows, std::int64_t max_trials)
     const auto& trials = plan.trials;
     int points = trials.empty() ? 0 : trials.back().point + 1;
     std::cout << "study \"" << spec.study.name << "\": " << trials.size() << " trials (" << points
-              << " parameter points x " << spec.study.repetitions << " repetitions), " << spec.study.duration
-              << " s simulated each\n";
+              << " parameter points x " << spec.study.repetitions << " repetitions), ";
+    if (!trials.empty() && trials.front().config.task) {
+      // Learning runs: their length is the task's (study.duration does not apply).
+      const EpisodeRules r = trials.front().config.task->Rules();
+      std::cout << "learning runs of " << r.episodes << " episodes of up to " << r.steps * r.Dt() << " s each\n";
+    } else {
+      std::cout << spec.study.duration << " s simulated each\n";
+    }
     if (trials.empty()) return kExitOk;
     // Columns: key, repetition, seed, robot.kind, then every swept path; widths fit the rows shown.
     std::vector<std::string> header = {"key", "rep", "seed", "robot.kind"};

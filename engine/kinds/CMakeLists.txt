@@ -10,11 +10,14 @@ add_library(homeo_kinds
   src/controller_homeokinetic.cc
   src/controller_noise.cc
   src/controller_curiosity.cc
+  src/controller_actor_critic.cc
+  src/controller_energy_pump.cc
   src/model_linear.cc
   src/model_rls.cc
   src/model_lwr.cc
   src/model_esn.cc
   src/model_rtrl.cc
+  src/task_swing_up.cc
 )
 add_library(homeo::kinds ALIAS homeo_kinds)
 target_include_directories(homeo_kinds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -1,6 +1,7 @@
 add_library(homeo_run
   src/recorder.cc
   src/trial.cc
+  src/learning_run.cc
   src/run_dir.cc
   src/study.cc
 )

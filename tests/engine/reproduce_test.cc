@@ -23,7 +23,7 @@ int CountOf(const std::string& text, const std::string& what) {
 
 TEST(Reproduce, EveryQuickStudyRunsAndEveryClaimIsEvaluated) {
   int studies = 0;
-  for (const char* dir : {"studies/reproduce/quick", "studies/reference/quick"}) {
+  for (const char* dir : {"studies/reproduce/quick", "studies/reference/quick", "studies/rl/quick"}) {
     for (const auto& e : fs::directory_iterator(fs::path(HOMEO_SOURCE_DIR) / dir)) {
       if (e.path().extension() != ".toml") continue;
       SCOPED_TRACE(e.path().string());

@@ -183,7 +183,7 @@ TEST(EndToEnd, BadInputExitsTwoAndCreatesNothing) {
       {"[study]\nname = \"b\"\n[sweep.grid]\n\"controller.eps_c\" = []\n",
        "b.toml:4:22: controller.eps_c: expected a non-empty list of values, found an empty list"},
       {"[study]\nname = \"b\"\n[sweep.grid]\n\"controller.nope\" = [1.0]\n",
-       "b.toml:4:1: controller.nope: unknown parameter"},
+       "b.toml:4:1: controller.nope: unknown parameter (did you mean \"controller.noise\"?)"},
       {"[study]\nname = \"b\"\n[robot]\nkind = \"toy1d\"\nalpha = 20.0\n",
        "b.toml:5:9: robot.alpha: expected a value in [-10.0, 10.0], found float 20.0"},
       {"[study]\nname = \"b\"\n[robot]\nkind = \"toy1d\"\nalpha = \"x\"\n",
@@ -455,7 +455,8 @@ roll0 = 3.141592653589793
 }
 
 // A results database of schema version 1 (before trials.end_reason) is migrated when a writer
-// opens it: the column is added, NULL for the old trials, and nothing else changes.
+// opens it: the column is added, NULL for the old trials, the (empty) episode table is created
+// (version 3), and nothing else changes.
 TEST(Storage, SchemaVersionOneIsMigrated) {
   const fs::path d = TempDir("migrate");
   const fs::path db_path = d / "results.sqlite";
@@ -473,8 +474,9 @@ TEST(Storage, SchemaVersionOneIsMigrated) {
   ASSERT_EQ(sqlite3_exec(db, v1, nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(db);
   sqlite3_close(db);
   { auto w = homeo::data::ResultsDb::OpenWriter(db_path.string()); }
-  EXPECT_EQ(Sql(db_path, "SELECT value FROM meta WHERE name = 'schema_version'"), (Rows{{"2"}}));
+  EXPECT_EQ(Sql(db_path, "SELECT value FROM meta WHERE name = 'schema_version'"), (Rows{{"3"}}));
   EXPECT_EQ(Sql(db_path, "SELECT key, status, end_reason FROM trials"), (Rows{{"k", "done", "NULL"}}));
+  EXPECT_EQ(Sql(db_path, "SELECT count(*) FROM episode_rows"), (Rows{{"0"}}));
   // A database of a version this homeo does not know is refused.
   ASSERT_EQ(sqlite3_open(db_path.c_str(), &db), SQLITE_OK);
   ASSERT_EQ(sqlite3_exec(db, "UPDATE meta SET value = '9' WHERE name = 'schema_version'", nullptr, nullptr, nullptr),

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -206,11 +207,18 @@ TEST(Docs, SpecReferenceIsUpToDate) {
 }
 
 TEST(Docs, EveryStudyInTheRepositoryParses) {
-  for (const char* s :
-       {"quickstart.toml", "rover-terrain.toml", "rover-terrain-quick.toml", "sphere.toml", "sphere-quick.toml"}) {
-    const auto spec = ParseSpecFile(std::string(HOMEO_SOURCE_DIR) + "/studies/" + s);
-    EXPECT_GT(Expand(spec).size(), 0u) << s;
+  int studies = 0;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(std::string(HOMEO_SOURCE_DIR) + "/studies")) {
+    if (e.path().extension() != ".toml") continue;
+    ++studies;
+    try {
+      const auto spec = ParseSpecFile(e.path().string());
+      EXPECT_GT(Expand(spec).size(), 0u) << e.path();
+    } catch (const std::exception& ex) {
+      ADD_FAILURE() << e.path() << ": " << ex.what();
+    }
   }
+  EXPECT_GE(studies, 30);
 }
 
 TEST(Expand, HugeSweepsAreRefusedWithoutOverflow) {

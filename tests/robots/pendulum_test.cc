@@ -5,7 +5,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
 #include <numbers>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "homeo/robots/pendulum.h"
@@ -116,6 +119,85 @@ TEST(Pendulum, TorqueMotorAppliesMaxTorqueTimesTheCommand) {
   w.Act(u);
   const double inertia = p.mass * p.length * p.length * (1 + 0.4 * 0.02 * 0.02);
   EXPECT_NEAR(w.Omega(), 0.5 * p.max_torque / inertia * kControlPeriod, 1e-3);
+}
+
+}  // namespace
+}  // namespace homeo::robots
+
+namespace homeo::robots {
+namespace {
+
+// The rk4 integrator against the pendulum's exact behaviour (Doya's plant, m = l = 1, g = 9.8):
+// energy is conserved without friction and motor, a constant full torque from the hanging rest
+// swings it out by 1.134 rad (5φ = 9.8(1 − cos φ)) and never over the top, and small swings take
+// 2π/√9.8 = 2.007 s. The ODE hinge is compared on the first, to say how far it is off.
+TEST(PendulumRk4, ConservesEnergySwingsOutAndOscillatesAsTheExactPlant) {
+  auto energy = [](const PendulumWorld& w) { return 0.5 * w.Omega() * w.Omega() + 9.8 * std::cos(w.Theta()); };
+  for (const char* integrator : {"rk4", "ode"}) {
+    PendulumParams p = Quiet("torque");
+    p.integrator = integrator;
+    p.friction = 0;
+    p.theta0 = kPi / 2;
+    Rng rng(1);
+    PendulumWorld w(p, rng);
+    Eigen::VectorXd u(1);
+    u << 0.0;
+    const double e0 = energy(w);
+    double drift = 0;
+    for (int i = 0; i < 2000; ++i) {
+      w.Act(u);
+      drift = std::max(drift, std::abs(energy(w) - e0));
+    }
+    std::cout << integrator << ": energy drift over 20 s " << drift << " (of 9.8)\n";
+    if (std::string(integrator) == "rk4") {
+      EXPECT_LT(drift, 1e-4);
+    }
+  }
+  {
+    PendulumParams p = Quiet("torque");
+    p.integrator = "rk4";
+    Rng rng(1);
+    PendulumWorld w(p, rng);
+    Eigen::VectorXd u(1);
+    u << 1.0;
+    double most = 0;
+    for (int i = 0; i < 1000; ++i) {
+      w.Act(u);
+      double phi = w.Theta() - kPi;
+      if (phi <= -kPi) phi += 2 * kPi;
+      most = std::max(most, std::abs(phi));
+    }
+    EXPECT_NEAR(most, 1.134, 0.01);
+  }
+  {
+    PendulumParams p = Quiet("torque");
+    p.integrator = "rk4";
+    p.friction = 0;
+    p.theta0 = kPi - 1 * kPi / 180;  // 1° from the bottom
+    Rng rng(1);
+    PendulumWorld w(p, rng);
+    Eigen::VectorXd u(1);
+    u << 0.0;
+    // Times of the upward zero crossings of ω, interpolated.
+    std::vector<double> ups;
+    double last = w.Omega();
+    for (int i = 1; i <= 1000; ++i) {
+      w.Act(u);
+      const double now = w.Omega();
+      if (last < 0 && now >= 0) ups.push_back((i - 1 + last / (last - now)) * kControlPeriod);
+      last = now;
+    }
+    ASSERT_GE(ups.size(), 3u);
+    const double period = (ups.back() - ups.front()) / static_cast<double>(ups.size() - 1);
+    EXPECT_NEAR(period, 2 * kPi / std::sqrt(9.8), 0.005 * 2.007);
+  }
+}
+
+TEST(PendulumRk4, RefusesTheServo) {
+  PendulumParams p = Quiet("servo");
+  p.integrator = "rk4";
+  Rng rng(1);
+  EXPECT_THROW(PendulumWorld(p, rng), std::invalid_argument);
 }
 
 }  // namespace

@@ -9,19 +9,23 @@ namespace homeo::engine {
 
 // ---- The built-in kinds: one line each, in the order the docs and the defaults list them. ----
 #define HOMEO_ROBOT_KINDS(X) X(Toy1d) X(Pendulum) X(Rover) X(Sphere) X(Hexapod)
-#define HOMEO_CONTROLLER_KINDS(X) X(Homeokinetic) X(Noise) X(Curiosity)
+#define HOMEO_CONTROLLER_KINDS(X) X(Homeokinetic) X(Noise) X(Curiosity) X(ActorCritic) X(EnergyPump)
 #define HOMEO_MODEL_KINDS(X) X(Linear) X(Rls) X(Lwr) X(Esn) X(Rtrl)
+#define HOMEO_TASK_KINDS(X) X(SwingUp)
 
 namespace kinds {
 #define HOMEO_ROBOT(Name) RobotKind Name##RobotKind();
 #define HOMEO_CONTROLLER(Name) ControllerKind Name##ControllerKind();
 #define HOMEO_MODEL(Name) ModelKind Name##ModelKind();
+#define HOMEO_TASK(Name) TaskKind Name##TaskKind();
 HOMEO_ROBOT_KINDS(HOMEO_ROBOT)
 HOMEO_CONTROLLER_KINDS(HOMEO_CONTROLLER)
 HOMEO_MODEL_KINDS(HOMEO_MODEL)
+HOMEO_TASK_KINDS(HOMEO_TASK)
 #undef HOMEO_ROBOT
 #undef HOMEO_CONTROLLER
 #undef HOMEO_MODEL
+#undef HOMEO_TASK
 }  // namespace kinds
 
 namespace {
@@ -84,7 +88,27 @@ Table<ModelKind>& Models() {
   return t;
 }
 
+Table<TaskKind>& Tasks() {
+#define HOMEO_TASK(Name) kinds::Name##TaskKind(),
+  static Table<TaskKind> t({HOMEO_TASK_KINDS(HOMEO_TASK)});
+#undef HOMEO_TASK
+  return t;
+}
+
 }  // namespace
+
+std::unique_ptr<learners::EpisodicAgent> ControllerConfig::MakeAgent(int, int, const std::vector<StateAxis>&, double,
+                                                                     const ModelConfig*, Rng&) const {
+  throw std::logic_error("this controller kind does not learn from a reward (it is not episodic)");
+}
+
+double EpisodeRules::Dt() const { return control_steps * robots::kControlPeriod; }
+
+const std::vector<std::string>& LearningMetricNames() {
+  static const std::vector<std::string> names = {"episodes_to_criterion", "late_t_up", "mean_t_up",
+                                                 "mean_return",           "successes", "failures"};
+  return names;
+}
 
 StateLayout::StateLayout(std::vector<robots::StateGroup> groups) : groups_(std::move(groups)) {
   for (const auto& g : groups_) size_ += static_cast<Eigen::Index>(g.columns.size());
@@ -152,12 +176,15 @@ std::vector<std::string> MetricNames(const RobotKind& kind) {
 std::vector<std::shared_ptr<const RobotKind>> RobotKinds() { return Robots().All(); }
 std::vector<std::shared_ptr<const ControllerKind>> ControllerKinds() { return Controllers().All(); }
 std::vector<std::shared_ptr<const ModelKind>> ModelKinds() { return Models().All(); }
+std::vector<std::shared_ptr<const TaskKind>> TaskKinds() { return Tasks().All(); }
 std::shared_ptr<const RobotKind> FindRobotKind(const std::string& name) { return Robots().Find(name); }
 std::shared_ptr<const ControllerKind> FindControllerKind(const std::string& name) { return Controllers().Find(name); }
 std::shared_ptr<const ModelKind> FindModelKind(const std::string& name) { return Models().Find(name); }
+std::shared_ptr<const TaskKind> FindTaskKind(const std::string& name) { return Tasks().Find(name); }
 std::uint64_t RegistryGeneration() { return g_generation.load(); }
 KindRegistration RegisterRobotKind(RobotKind kind) { return Robots().Add(std::move(kind)); }
 KindRegistration RegisterControllerKind(ControllerKind kind) { return Controllers().Add(std::move(kind)); }
 KindRegistration RegisterModelKind(ModelKind kind) { return Models().Add(std::move(kind)); }
+KindRegistration RegisterTaskKind(TaskKind kind) { return Tasks().Add(std::move(kind)); }
 
 }  // namespace homeo::engine

@@ -65,8 +65,13 @@ std::string RenderHtml(const ReportDocument& doc) {
   h << "<section "
        "id=\"trials\">\n<h2>Trials</h2>\n<table><tr><th>trials</th><th>done</th><th>failed</th><th>pending</th></tr>"
     << "<tr><td>" << doc.trials << "</td><td>" << doc.done << "</td><td>" << doc.failed << "</td><td>" << doc.pending
-    << "</td></tr></table>\n<p>Each trial: " << doc.duration << " s simulated, the first " << doc.warmup
-    << " s excluded from the metrics; " << doc.repetitions << " repetitions per parameter point.</p>\n</section>\n";
+    << "</td></tr></table>\n<p>";
+  if (!doc.trial_note.empty())
+    h << HtmlEscape(doc.trial_note);
+  else
+    h << "Each trial: " << doc.duration << " s simulated, the first " << doc.warmup << " s excluded from the metrics; "
+      << doc.repetitions << " repetitions per parameter point.";
+  h << "</p>\n</section>\n";
   if (!doc.claims.header.empty()) {
     h << "<section id=\"claims\">\n<h2>Claims</h2>\n<p>" << doc.claims_passed << " of " << doc.claims.rows.size()
       << " claims passed (<code>homeo check</code>; mean, ρ or difference with its 95 % confidence interval).</p>\n";
@@ -83,8 +88,9 @@ std::string RenderHtml(const ReportDocument& doc) {
     }
     for (const auto& p : f.panels)
       h << "<img src=\"plots/" << HtmlEscape(p.file) << "\" alt=\"" << HtmlEscape(p.title) << "\">\n";
-    h << "<figcaption>" << HtmlEscape(f.caption) << " Data: <a href=\"plots/" << HtmlEscape(f.data) << "\">"
-      << HtmlEscape(f.data) << "</a>.</figcaption>\n";
+    h << "<figcaption>" << HtmlEscape(f.caption);
+    if (!f.data.empty()) h << " Data: <a href=\"plots/" << HtmlEscape(f.data) << "\">" << HtmlEscape(f.data) << "</a>.";
+    h << "</figcaption>\n";
     if (!f.table.header.empty()) Table(h, f.table, f.table.rows.size());
     h << "</figure>\n";
   }

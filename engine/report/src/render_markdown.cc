@@ -50,8 +50,11 @@ std::string RenderMarkdown(const ReportDocument& doc) {
   if (!doc.description.empty()) md << Md(doc.description) << "\n\n";
   md << "## Trials\n\n| trials | done | failed | pending |\n|---|---|---|---|\n| " << doc.trials << " | " << doc.done
      << " | " << doc.failed << " | " << doc.pending << " |\n\n";
-  md << "Each trial: " << doc.duration << " s simulated, the first " << doc.warmup << " s excluded from the metrics; "
-     << doc.repetitions << " repetitions per parameter point.\n\n";
+  if (!doc.trial_note.empty())
+    md << Md(doc.trial_note) << "\n\n";
+  else
+    md << "Each trial: " << doc.duration << " s simulated, the first " << doc.warmup << " s excluded from the metrics; "
+       << doc.repetitions << " repetitions per parameter point.\n\n";
   if (!doc.claims.header.empty()) {
     md << "## Claims\n\n"
        << doc.claims_passed << " of " << doc.claims.rows.size()
@@ -68,7 +71,9 @@ std::string RenderMarkdown(const ReportDocument& doc) {
       continue;
     }
     for (const auto& p : f.panels) md << "![" << Md(p.title) << "](plots/" << p.file << ")\n";
-    md << "\n" << Md(f.caption) << " Data: [" << Md(f.data) << "](plots/" << f.data << ").\n\n";
+    md << "\n" << Md(f.caption);
+    if (!f.data.empty()) md << " Data: [" << Md(f.data) << "](plots/" << f.data << ").";
+    md << "\n\n";
     if (!f.table.header.empty()) {
       Table(md, f.table, f.table.rows.size());
       md << "\n";

@@ -16,6 +16,7 @@
 #include <optional>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 #include "homeo/analysis/metrics.h"
 #include "homeo/analysis/pareto.h"
@@ -201,6 +202,158 @@ class Drawer {
       f.error = e.what();
       f.panels.clear();
     }
+    return f;
+  }
+
+  /// Learning curves of the run's learning runs (docs/rl.md): t_up and the return per episode,
+  /// mean and 95 % CI over the runs of each parameter point (labelled by `varying`). Null when
+  /// the run has no episodes.
+  std::optional<Figure> LearningCurves(int number, const std::vector<std::string>& varying) {
+    const Table& t = Trials("");
+    const auto rows = db_.Query("SELECT key, episode, t_up, return FROM episodes ORDER BY key, episode");
+    if (rows.rows.empty()) return std::nullopt;
+    Figure f;
+    f.title = "Learning curves: t_up and return per episode";
+    base_ = (number < 10 ? "0" : "") + std::to_string(number) + "-learning";
+    f.data = base_ + ".dat";
+    f.script = base_ + ".gp";
+    // key → its point's label; point label → episode → (t_up values, return values)
+    std::map<std::string, std::string> label_of;
+    const int kc = Col(t, "key");
+    std::vector<std::string> order;
+    for (std::size_t r = 0; r < t.rows.size(); ++r) {
+      std::string label;
+      for (const auto& v : varying)
+        label += (label.empty() ? "" : ", ") + v + " = " + (Col(t, v) >= 0 ? TextAt(t, r, Col(t, v)) : "");
+      if (label.empty()) label = "all runs";
+      label_of[TextAt(t, r, kc)] = label;
+      if (std::find(order.begin(), order.end(), label) == order.end()) order.push_back(label);
+    }
+    std::map<std::string, std::map<long, std::pair<std::vector<double>, std::vector<double>>>> curves;
+    std::map<std::string, std::set<std::string>> runs;
+    for (const auto& row : rows.rows) {
+      const auto it = label_of.find(row[0].value_or(""));
+      if (it == label_of.end() || !row[1] || !row[2] || !row[3]) continue;
+      auto& e = curves[it->second][std::stol(*row[1])];
+      e.first.push_back(std::stod(*row[2]));
+      e.second.push_back(std::stod(*row[3]));
+      runs[it->second].insert(it->first);
+    }
+    if (curves.empty()) return std::nullopt;
+    std::ostringstream dat;
+    dat << "# episode\tt_up\tt_up_ci95\treturn\treturn_ci95\truns\n";
+    std::string plot_t, plot_r;
+    std::size_t block = 0;
+    for (const auto& label : order) {
+      const auto c = curves.find(label);
+      if (c == curves.end()) continue;
+      dat << "# " << label << "\n";
+      for (const auto& [ep, v] : c->second) {
+        const auto a = analysis::Summarise(v.first), b = analysis::Summarise(v.second);
+        dat << ep << "\t" << Num(a.mean) << "\t" << Num(a.n > 1 ? a.ci95 : 0) << "\t" << Num(b.mean) << "\t"
+            << Num(b.n > 1 ? b.ci95 : 0) << "\t" << a.n << "\n";
+      }
+      dat << "\n\n";
+      const std::string title = label + " (" + std::to_string(runs[label].size()) + " runs)";
+      const std::string idx = GnuplotQuote(f.data) + " index " + std::to_string(block);
+      plot_t += (plot_t.empty() ? "plot " : ", \\\n     ") + idx +
+                " using 1:($2-$3):($2+$3) with filledcurves fs transparent solid 0.2 noborder lc " +
+                std::to_string(block + 1) + " notitle, " + idx + " using 1:2 with lines lw 1.5 lc " +
+                std::to_string(block + 1) + " title " + GnuplotQuote(title);
+      plot_r += (plot_r.empty() ? "plot " : ", \\\n     ") + idx +
+                " using 1:($4-$5):($4+$5) with filledcurves fs transparent solid 0.2 noborder lc " +
+                std::to_string(block + 1) + " notitle, " + idx + " using 1:4 with lines lw 1.5 lc " +
+                std::to_string(block + 1) + " title " + GnuplotQuote(title);
+      ++block;
+    }
+    Write(f.data, dat.str());
+    std::string scripts;
+    for (const auto& [suffix, what, plot] :
+         {std::tuple<std::string, std::string, std::string>{"-t_up", "t_up (s)", plot_t},
+          {"-return", "return", plot_r}}) {
+      const std::string svg = base_ + suffix + ".svg", gp = base_ + suffix + ".gp";
+      PlotSpec ps;
+      ps.x = "episode";
+      ps.y = {what};
+      Write(gp, Header(ps, svg, what + " per episode") + plot + "\n");
+      f.panels.push_back(svg);
+      f.panel_titles.push_back(what + " per episode");
+      scripts += (scripts.empty() ? "" : " ") + gp;
+    }
+    f.script = scripts;
+    f.caption =
+        "mean over the learning runs of each parameter point, shaded: 95 % confidence interval of the mean; "
+        "t_up is the time within π/4 of upright (swing_up), the return Σ r·Δt.";
+    return f;
+  }
+
+  /// The learned value and policy over the task's 2-D state at the end of the first learning
+  /// run of each parameter point (at most 6), from its trajectory's last map snapshot.
+  std::optional<Figure> ValueMaps(int number, const std::vector<std::string>& varying) {
+    const Table& t = Trials("");
+    const int tc = Col(t, "__trajectory"), kc = Col(t, "key"), pc = Col(t, "__point");
+    if (tc < 0 || Col(t, "episodes_to_criterion") < 0) return std::nullopt;
+    Figure f;
+    f.title = "Learned value V(θ, ω) and policy at the end of learning";
+    base_ = (number < 10 ? "0" : "") + std::to_string(number) + "-value-policy";
+    f.data = base_ + ".dat";
+    std::set<std::string> seen;
+    std::string scripts;
+    for (std::size_t r = 0; r < t.rows.size() && seen.size() < 6; ++r) {
+      if (t.kinds[r][static_cast<std::size_t>(tc)] == data::CellKind::kNull) continue;
+      if (!seen.insert(TextAt(t, r, pc)).second) continue;
+      const std::string file = (fs::path(run_dir_) / TextAt(t, r, tc)).string();
+      std::vector<std::uint64_t> dv, dx, dy;
+      std::vector<double> value, policy, ax, ay;
+      try {
+        value = data::ReadDataset(file, "rl/value_map", &dv);
+        policy = data::ReadDataset(file, "rl/policy_map", nullptr);
+        ax = data::ReadDataset(file, "rl/map_axis0", &dx);
+        ay = data::ReadDataset(file, "rl/map_axis1", &dy);
+      } catch (const std::exception&) {
+        continue;  // no maps recorded (task.record_every = 0)
+      }
+      if (dv.size() != 3 || dv[0] == 0) continue;
+      const std::size_t k = dv[0] - 1, rows = dv[1], cols = dv[2];
+      std::string label;
+      for (const auto& v : varying)
+        label += (label.empty() ? "" : ", ") + v + " = " + (Col(t, v) >= 0 ? TextAt(t, r, Col(t, v)) : "");
+      label = (label.empty() ? "" : label + ", ") + "trial " + TextAt(t, r, kc);
+      for (const auto& [what, m] :
+           {std::pair<std::string, const std::vector<double>*>{"value", &value}, {"policy", &policy}}) {
+        const std::string stem = base_ + "-" + std::to_string(seen.size()) + "-" + what;
+        std::ostringstream dat;
+        dat << cols;
+        for (std::size_t c = 0; c < cols; ++c) dat << " " << Num(ax[k * cols + c]);
+        dat << "\n";
+        for (std::size_t i = 0; i < rows; ++i) {
+          dat << Num(ay[k * rows + i]);
+          for (std::size_t c = 0; c < cols; ++c) dat << " " << Num((*m)[(k * rows + i) * cols + c]);
+          dat << "\n";
+        }
+        Write(stem + ".dat", dat.str());
+        PlotSpec ps;
+        ps.x = "θ (rad)";
+        ps.y = {"ω (rad/s)"};
+        std::string script = Header(ps, stem + ".svg", what + ": " + label, 560, 440);
+        script +=
+            "unset grid\nset datafile separator whitespace\nset autoscale xfix\nset autoscale yfix\n"
+            "set palette defined (0 '#2166ac', 0.5 '#f7f7f7', 1 "
+            "'#b2182b')\n";
+        if (what == "policy") script += "set cbrange [-1:1]\n";
+        script += "plot " + GnuplotQuote(stem + ".dat") + " matrix nonuniform with image notitle\n";
+        Write(stem + ".gp", script);
+        f.panels.push_back(stem + ".svg");
+        f.panel_titles.push_back(what + ": " + label);
+        scripts += (scripts.empty() ? "" : " ") + stem + ".gp";
+      }
+    }
+    if (f.panels.empty()) return std::nullopt;
+    f.script = scripts;
+    f.data.clear();
+    f.caption =
+        "value V (the critic's estimate of the discounted future reward) and the policy's mean command "
+        "s(A(θ, ω)) in [−1, 1] (the torque over its limit), θ = 0 upright (thesis Fig 5.1, Doya 2000).";
     return f;
   }
 
@@ -760,20 +913,26 @@ ReportSummary WriteReport(const ReportOptions& opt, ReportObserver& observer) {
           break;
         }
     }
+    // A learning run records its own trajectory (docs/rl.md): no robot trajectory plot for a robot
+    // kind whose every trial is one.
+    std::vector<std::string> trajectory_kinds;
+    for (const auto& k : kinds)
+      if (std::any_of(plan.begin(), plan.end(),
+                      [&](const auto& kv) { return kv.second.config.robot_kind->name == k && !kv.second.config.task; }))
+        trajectory_kinds.push_back(k);
+    const auto learning = std::find_if(plan.begin(), plan.end(), [](const auto& kv) { return kv.second.config.task; });
     std::vector<PlotSpec> plots = spec.report.plots;
     const std::size_t declared = plots.size();
     if (spec.report.defaults)
-      for (auto& p : DefaultPlots(varying, kinds, metrics)) plots.push_back(std::move(p));
+      for (auto& p : DefaultPlots(varying, trajectory_kinds, metrics)) plots.push_back(std::move(p));
 
     fs::create_directories(out / "plots");
     for (const auto& e : fs::directory_iterator(out / "plots")) fs::remove(e.path());  // no stale plots
     std::vector<Figure> figures;
     int bad = 0;
     std::string gnuplot_error;
-    for (std::size_t i = 0; i < plots.size(); ++i) {
-      observer.Plot(static_cast<int>(i + 1), static_cast<int>(plots.size()), plots[i]);
-      Figure f = drawer.Draw(plots[i], static_cast<int>(i + 1));
-      f.declared = i < declared;
+    // Runs a figure's scripts (space-separated) with gnuplot; its error, or gnuplot's absence.
+    auto render = [&](Figure& f) {
       if (f.error.empty() && gnuplot_error.empty()) {
         std::stringstream ss(f.script);
         std::string s;
@@ -786,6 +945,12 @@ ReportSummary WriteReport(const ReportOptions& opt, ReportObserver& observer) {
         }
       }
       if (!gnuplot_error.empty() && f.error.empty()) f.error = "not drawn: " + gnuplot_error;
+    };
+    for (std::size_t i = 0; i < plots.size(); ++i) {
+      observer.Plot(static_cast<int>(i + 1), static_cast<int>(plots.size()), plots[i]);
+      Figure f = drawer.Draw(plots[i], static_cast<int>(i + 1));
+      f.declared = i < declared;
+      render(f);
       if (!f.error.empty()) {
         f.panels.clear();
         const bool fatal = f.declared && !f.no_data;
@@ -793,6 +958,19 @@ ReportSummary WriteReport(const ReportOptions& opt, ReportObserver& observer) {
         if (fatal) ++bad;
       }
       figures.push_back(std::move(f));
+    }
+
+    // Learning runs: their curves and value/policy maps (docs/rl.md).
+    for (int which = 0; which < 2; ++which) {
+      const int number = static_cast<int>(figures.size() + 1);
+      auto f = which == 0 ? drawer.LearningCurves(number, varying) : drawer.ValueMaps(number, varying);
+      if (!f) continue;
+      render(*f);
+      if (!f->error.empty()) {
+        f->panels.clear();
+        observer.Problem(number, f->title, f->error, false);
+      }
+      figures.push_back(std::move(*f));
     }
 
     // The parameter points: every varying parameter, then each metric's mean ± 95 % CI.
@@ -868,6 +1046,13 @@ ReportSummary WriteReport(const ReportOptions& opt, ReportObserver& observer) {
     doc.description = spec.study.description;
     doc.trials = counts.total(), doc.done = counts.done, doc.failed = counts.failed, doc.pending = counts.pending;
     doc.duration = spec.study.duration, doc.warmup = spec.study.warmup, doc.repetitions = spec.study.repetitions;
+    if (learning != plan.end()) {
+      const EpisodeRules r = learning->second.config.task->Rules();
+      std::ostringstream note;
+      note << "Each trial: a learning run of " << r.episodes << " episodes of up to " << r.steps * r.Dt()
+           << " s (docs/rl.md); " << spec.study.repetitions << " repetitions per parameter point.";
+      doc.trial_note = note.str();
+    }
     if (!spec.claims.empty()) {  // the same table as `homeo check` (docs/claims.md)
       summary.claims = EvaluateClaims(run, spec.claims);
       doc.claims = ClaimTable(summary.claims);

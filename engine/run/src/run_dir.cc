@@ -4,6 +4,7 @@
 #include <sys/file.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <fstream>
@@ -165,6 +166,9 @@ Reconciliation RunDir::Reconcile(const Spec& spec, const std::vector<Trial>& pla
   std::vector<std::string> metric_names;
   for (const auto& [name, kind] : kinds)
     for (const auto& m : MetricNames(*kind)) metric_names.push_back(m);
+  // A learning run's metrics (docs/rl.md), when the plan has one.
+  if (std::any_of(plan.begin(), plan.end(), [](const Trial& t) { return t.config.task != nullptr; }))
+    for (const auto& m : LearningMetricNames()) metric_names.push_back(m);
   // What changed since the last plan registered in this directory.
   const std::vector<std::string> before = d.ActiveKeys();
   const auto before_hash = d.SpecHash(spec.study.name);

@@ -9,10 +9,22 @@
 #include "homeo/analysis/metrics.h"
 #include "homeo/core/rng.h"
 #include "homeo/run/run_dir.h"
+#include "learning_run.h"
 
 namespace homeo::engine {
 
+void SetOutcome(TrialRun& run, std::int64_t steps, const std::optional<std::string>& failure, std::int64_t fail_step) {
+  run.steps = steps;
+  run.record.steps = steps;
+  run.record.failed = failure.has_value() && !run.interrupted;
+  if (run.record.failed) {
+    run.record.error = *failure;
+    run.record.error_step = fail_step;
+  }
+}
+
 TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* sink) {
+  if (trial.config.task) return RunLearningRun(trial, opt, sink);
   const auto t0 = std::chrono::steady_clock::now();
   const StudySettings& st = *opt.study;
   const TrialConfig& cfg = trial.config;
@@ -84,17 +96,11 @@ TrialRun RunTrial(const Trial& trial, const TrialOptions& opt, TrajectorySink* s
       break;
     }
   }
-  run.steps = step;
+  SetOutcome(run, step, failure, fail_step);
   auto& r = run.record;
-  r.steps = step;
   if (run.interrupted) {
     recorder.Abandon();
     return run;
-  }
-  r.failed = failure.has_value();
-  if (failure) {
-    r.error = *failure;
-    r.error_step = fail_step;
   }
   std::vector<double> values;
   for (const auto& mean : trial_metric) values.push_back(mean.Value());

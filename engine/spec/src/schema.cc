@@ -25,7 +25,8 @@ Schema BuildSchema() {
   study("repetitions", FieldType::kInt, Value{d.repetitions}, 1, 100000, true, "",
         "trials per parameter point (repetition index is part of the trial key)");
   study("duration", FieldType::kReal, Value{d.duration}, 0.01, 1e7, true, "s",
-        "simulated seconds per trial (one control step = 0.01 s)");
+        "simulated seconds per trial (one control step = 0.01 s); a learning run's length is its task's "
+        "episodes instead");
   study("warmup", FieldType::kReal, Value{d.warmup}, 0, 1e7, true, "s",
         "simulated seconds excluded from metrics; must be < duration");
   study("record_every", FieldType::kInt, Value{d.record_every}, 1, 1e9, true, "steps",
@@ -56,8 +57,27 @@ Schema BuildSchema() {
     model.kinds.push_back(k->name);
     for (auto& f : k->fields()) model.fields.push_back(std::move(f));
   }
-  for (auto* sec : {&robot, &controller, &model}) sec->default_kind = sec->kinds.empty() ? "" : sec->kinds.front();
-  s.sections = {std::move(robot), std::move(controller), std::move(model)};
+  std::vector<std::string> episodic;
+  for (const auto& k : ControllerKinds())
+    if (k->episodic) episodic.push_back(k->name);
+  std::string which_episodic;
+  for (std::size_t i = 0; i < episodic.size(); ++i)
+    which_episodic += (i == 0 ? "" : i + 1 == episodic.size() ? " and " : ", ") + ("\"" + episodic[i] + "\"");
+  SectionDef task{"task",
+                  {},
+                  "",
+                  {},
+                  "the learning task of a learning run: robot, reward and episodes (controller.kind " + which_episodic +
+                      "; docs/rl.md)",
+                  "controller",
+                  episodic};
+  for (const auto& k : TaskKinds()) {
+    task.kinds.push_back(k->name);
+    for (auto& f : k->fields()) task.fields.push_back(std::move(f));
+  }
+  for (auto* sec : {&robot, &controller, &model, &task})
+    sec->default_kind = sec->kinds.empty() ? "" : sec->kinds.front();
+  s.sections = {std::move(robot), std::move(controller), std::move(model), std::move(task)};
 
   // The keys of a [[claim]] (docs/claims.md).
   s.claim = {

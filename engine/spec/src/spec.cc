@@ -131,7 +131,7 @@ Value CheckValue(const FieldDef& f, const Value& v, const SourceLoc& loc) {
   return v;
 }
 
-bool IsParamSection(const std::string& s) { return s == "robot" || s == "controller" || s == "model"; }
+bool IsParamSection(const std::string& s) { return s == "robot" || s == "controller" || s == "model" || s == "task"; }
 
 /// Flattens a parameter section table into dotted assignments.
 void Flatten(const toml::table& t, const std::string& prefix, const std::string& file, std::vector<Assignment>& out) {
@@ -334,6 +334,7 @@ std::vector<std::string> ResultColumns() {
   for (const auto& kind : RobotKinds())
     for (const auto& m : MetricNames(*kind))
       if (std::find(out.begin(), out.end(), m) == out.end()) out.push_back(m);
+  for (const auto& m : LearningMetricNames()) out.push_back(m);
   for (const char* c : {"wall_time", "steps", "repetition"}) out.push_back(c);
   return out;
 }
@@ -690,7 +691,8 @@ Spec ParseSpecText(const std::string& text, const std::string& file) {
       ParseClaims(node, loc, file, spec.claims);
     } else {
       Fail(loc, key,
-           "unknown section" + Suggest(key, {"study", "robot", "controller", "model", "sweep", "report", "claim"}));
+           "unknown section" +
+               Suggest(key, {"study", "robot", "controller", "model", "task", "sweep", "report", "claim"}));
     }
   }
   if (!has_name)
@@ -854,6 +856,19 @@ std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials) {
             config.robot = config.robot_kind->bind(params);
             config.controller = controller->bind(params);
             if (model) config.model = model->bind(params);
+            if (controller->episodic) {
+              const auto task = FindTaskKind(kinds["task"]);
+              if (!task) throw std::logic_error("a kind was unregistered while a spec using it was expanded");
+              if (std::find(task->robots.begin(), task->robots.end(), kinds["robot"]) == task->robots.end()) {
+                std::string ok;
+                for (const auto& r : task->robots) ok += (ok.empty() ? "\"" : ", \"") + r + "\"";
+                const auto it = merged.find("task.kind");
+                Fail(it != merged.end() ? it->second->value_loc : SourceLoc{spec.file, 1, 1}, "task.kind",
+                     "expected robot.kind " + ok + " for task.kind = \"" + kinds["task"] + "\", found robot.kind = \"" +
+                         kinds["robot"] + "\"");
+              }
+              config.task = task->bind(params);
+            }
             for (std::int64_t r = 0; r < spec.study.repetitions; ++r) {
               Trial t;
               t.key = HashHex(study_canon + canon + "repetition=" + std::to_string(r) + "\n");

@@ -24,6 +24,15 @@ struct PlannedTrial {
   std::vector<std::pair<std::string, DbValue>> parameters;
 };
 
+/// One episode of a learning run (docs/schema.md "episodes").
+struct EpisodeRecord {
+  std::int64_t episode = 0;  ///< 0-based index in the learning run
+  double ret = 0;            ///< return: Σ r·Δt over the episode (penalty steps included)
+  double t_up = 0;           ///< time in the task's goal region (s)
+  bool failed = false;       ///< the task's failure rule ended it
+  std::int64_t steps = 0;    ///< RL steps
+};
+
 /// The outcome of one trial, written by the single writer.
 struct TrialRecord {
   std::string key;
@@ -35,6 +44,7 @@ struct TrialRecord {
   double wall_time = 0.0;                               ///< seconds
   std::string trajectory;                               ///< path relative to the run directory
   std::vector<std::pair<std::string, double>> metrics;  ///< NaN is stored as NULL
+  std::vector<EpisodeRecord> episodes;                  ///< a learning run's episodes (none otherwise)
 };
 
 /// The kind of a query result cell.

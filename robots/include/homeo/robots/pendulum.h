@@ -23,6 +23,7 @@ struct PendulumParams {
   double gravity = 9.8;
   double max_torque = 5.0;
   std::string motor = "torque";
+  std::string integrator = "ode";
   double servo_velocity = 10.0;
   double theta0 = 3.141592653589793;
   double omega0 = 0.0;
@@ -57,6 +58,11 @@ struct PendulumParams {
              "φ measured from the hanging rest (φ = θ − π wrapped to (−π, π]), driven at velocity "
              "(servo_velocity/2)·(φ* − φ) with torque limit max_torque·tanh(|φ* − φ|/π) (thesis Sec 3.2.5.1 "
              "and eqs 2.19–2.20; docs/robots.md \"Pendulum\")");
+    v.Choice("integrator", integrator, {"ode", "rk4"},
+             "\"ode\": the bob is an ODE body on a hinge (soft constraints: at ω ≈ 10 rad/s it turns about 3 % "
+             "slower than the exact dynamics); \"rk4\": the equation of motion of a point mass, integrated exactly "
+             "enough by one Runge–Kutta step per 0.01 s (Doya's plant, docs/robots.md \"Pendulum\"; torque motor "
+             "only)");
     v.Real("servo_velocity", servo_velocity, 0.1, 1000, "1/s", "servo motor: V, commanded velocity (V/2)·error");
     v.Real("theta0", theta0, -3.141592653589793, 3.141592653589793, "rad",
            "initial angle θ_0; 0 is upright, ±π hanging");
@@ -106,7 +112,7 @@ class PendulumWorld final : public World {
   PendulumParams p_;
   Rng& rng_;
   SensorNoise noise_;
-  bool servo_;
+  bool servo_, rk4_;
   std::unique_ptr<Impl> impl_;
 };
 

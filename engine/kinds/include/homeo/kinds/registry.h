@@ -1,5 +1,5 @@
 #pragma once
-// The table of kinds: one entry per robot, controller and model kind. The spec schema (and so
+// The table of kinds: one entry per robot, controller, model and task kind. The spec schema (and so
 // the parser, the defaults and docs/spec.md), the plan's typed trial configurations, the result
 // columns, the report's default plots and the benchmark all iterate this table; nothing else
 // in homeo names a kind. Adding a kind is one file (its parameter struct's visitor, its config
@@ -15,6 +15,7 @@
 
 #include "homeo/core/rng.h"
 #include "homeo/kinds/fields.h"
+#include "homeo/learners/agent.h"
 #include "homeo/learners/controller.h"
 #include "homeo/learners/model.h"
 #include "homeo/robots/world.h"
@@ -60,6 +61,13 @@ struct MetricDef {
   std::function<std::unique_ptr<MetricGroup>(const StateLayout&)> make;
 };
 
+/// One dimension of a task's RL state: its name, range and whether it wraps (an angle).
+struct StateAxis {
+  std::string name;
+  double lo = -1, hi = 1;
+  bool periodic = false;
+};
+
 /// A robot kind's parameters, bound once from a trial's parameter set.
 class RobotConfig {
  public:
@@ -88,6 +96,50 @@ class ControllerConfig {
   /// controllers without one); random numbers from `rng`.
   virtual std::unique_ptr<learners::Controller> MakeController(int n, int m, const ModelConfig* model,
                                                                Rng& rng) const = 0;
+  /// The agent of a learning run (controller kinds with `episodic`): n sensors, m motors, the
+  /// task's state space and RL step. The others throw std::logic_error.
+  virtual std::unique_ptr<learners::EpisodicAgent> MakeAgent(int n, int m, const std::vector<StateAxis>& state,
+                                                             double dt, const ModelConfig* model, Rng& rng) const;
+};
+
+/// The episode protocol of a learning run, as its task sets it (docs/rl.md "Tasks and episodes").
+struct EpisodeRules {
+  int episodes = 1;                ///< episodes per learning run
+  int control_steps = 2;           ///< control periods (0.01 s) per RL step; the command is held
+  std::int64_t steps = 1000;       ///< RL steps per episode
+  std::int64_t penalty_steps = 0;  ///< after a failure: RL steps with the penalty reward, then the end
+  double penalty_reward = -1;
+  double success_time = 10;  ///< an episode succeeds when its t_up exceeds this (s)
+  int criterion = 10;        ///< episodes_to_criterion: episodes until this many have succeeded
+  int late_episodes = 50;    ///< late_t_up: mean t_up over this many last episodes
+  int record_every = 10;     ///< trajectory rows of episode 0, every k-th and the last
+  int map_points = 61;       ///< value and policy maps: points per state axis (2-D states)
+  double Dt() const;         ///< RL step Δt = control_steps · 0.01 s
+};
+
+/// One learning run's task state: the world of each episode and the reward.
+class Task {
+ public:
+  virtual ~Task() = default;
+  /// The world of the next episode: its start state drawn from `task_rng`, its sensor noise from
+  /// `world_rng`. Resets the episode's bookkeeping.
+  virtual std::unique_ptr<robots::World> StartEpisode(Rng& world_rng, Rng& task_rng) = 0;
+  /// At the start and after every RL step: the RL state s and the reward r from the world's
+  /// state vector (its StateGroups() layout); accumulates t_up and checks the failure rule.
+  virtual void Observe(const Eigen::VectorXd& world_state, Eigen::VectorXd& s, double& r) = 0;
+  /// The failure rule fired in this episode.
+  virtual bool Failed() const = 0;
+  /// t_up of this episode so far (s): time in the task's goal region.
+  virtual double GoalTime() const = 0;
+};
+
+/// A task kind's parameters, bound once.
+class TaskConfig {
+ public:
+  virtual ~TaskConfig() = default;
+  virtual std::unique_ptr<Task> MakeTask(const RobotConfig& robot, const StateLayout& layout) const = 0;
+  virtual std::vector<StateAxis> State() const = 0;
+  virtual EpisodeRules Rules() const = 0;
 };
 
 /// A default trajectory plot of a robot kind for `homeo report` (thesis Figs 3.2, 3.6, 4.3).
@@ -117,8 +169,12 @@ struct RobotKind : Kind<RobotConfig> {
 };
 struct ControllerKind : Kind<ControllerConfig> {
   bool has_model = false;  ///< the [model] section applies
+  bool episodic = false;   ///< it learns from a reward: the [task] section applies, trials are learning runs
 };
 struct ModelKind : Kind<ModelConfig> {};
+struct TaskKind : Kind<TaskConfig> {
+  std::vector<std::string> robots;  ///< the robot kinds it runs on
+};
 
 /// Every metric a trial of this robot kind reports: TrialMetricNames(), then the kind's own.
 /// The metrics every trial has, first in its column order: pred_error (mean ‖ξ‖²), tle (mean
@@ -134,15 +190,20 @@ enum TrialMetric : std::size_t { kPredError, kTimeLoopError, kMeanAbsX, kMeanAbs
 const char* TrialMetricName(TrialMetric metric);
 
 std::vector<std::string> MetricNames(const RobotKind& kind);
+/// The metrics of a learning run (docs/rl.md), after TrialMetricNames(): episodes_to_criterion,
+/// late_t_up, mean_t_up, mean_return, successes, failures.
+const std::vector<std::string>& LearningMetricNames();
 
 /// The kinds in registration order (the built-in ones first, in registry.cc's order).
 std::vector<std::shared_ptr<const RobotKind>> RobotKinds();
 std::vector<std::shared_ptr<const ControllerKind>> ControllerKinds();
 std::vector<std::shared_ptr<const ModelKind>> ModelKinds();
+std::vector<std::shared_ptr<const TaskKind>> TaskKinds();
 /// The kind of this name, or null.
 std::shared_ptr<const RobotKind> FindRobotKind(const std::string& name);
 std::shared_ptr<const ControllerKind> FindControllerKind(const std::string& name);
 std::shared_ptr<const ModelKind> FindModelKind(const std::string& name);
+std::shared_ptr<const TaskKind> FindTaskKind(const std::string& name);
 
 /// Changes whenever a kind is registered or unregistered (the schema is rebuilt then).
 std::uint64_t RegistryGeneration();
@@ -166,6 +227,7 @@ class KindRegistration {
 [[nodiscard]] KindRegistration RegisterRobotKind(RobotKind kind);
 [[nodiscard]] KindRegistration RegisterControllerKind(ControllerKind kind);
 [[nodiscard]] KindRegistration RegisterModelKind(ModelKind kind);
+[[nodiscard]] KindRegistration RegisterTaskKind(TaskKind kind);
 
 // ---- Helpers for writing a kind in one file --------------------------------------------------
 
@@ -183,6 +245,8 @@ template <class P>
 using ModelConfigOf = ConfigOf<P, ModelConfig>;
 template <class P>
 using ControllerConfigOf = ConfigOf<P, ControllerConfig>;
+template <class P>
+using TaskConfigOf = ConfigOf<P, TaskConfig>;
 
 /// The kind entry of config class C (a ConfigOf<P, ...>) in section `section` whose parameter
 /// struct P is described by `visit(archive, P&)`.

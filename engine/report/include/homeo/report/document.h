@@ -35,6 +35,7 @@ struct ReportDocument {
   std::string title, description;
   std::int64_t trials = 0, done = 0, failed = 0, pending = 0;
   double duration = 0, warmup = 0;
+  std::string trial_note;  ///< replaces the "Each trial: … s simulated" line when set (learning runs)
   std::int64_t repetitions = 0;
   DocTable claims;                ///< the study's claims as `homeo check` prints them (empty header: none)
   std::size_t claims_passed = 0;  ///< rows of `claims` that passed

@@ -134,6 +134,7 @@ struct TrialConfig {
   std::shared_ptr<const RobotConfig> robot;
   std::shared_ptr<const ControllerConfig> controller;
   std::shared_ptr<const ModelConfig> model;  ///< null for controllers without a model
+  std::shared_ptr<const TaskConfig> task;    ///< a learning run's task; null for other trials
 };
 
 /// One trial of the expanded table.

@@ -1,0 +1,273 @@
+// A learning run (docs/rl.md "Tasks and episodes"): one trial of an episodic controller is many
+// episodes of its task. Each episode starts a new world from the task's start rule; the agent
+// keeps what it learned. Per RL step: the agent acts on (sensors, task state, reward), the
+// command is held for the task's control periods, then the task observes the new state. A
+// failure (the task's rule) gives the penalty reward for the penalty steps, then the episode
+// ends. Per episode: return, t_up, failed, steps, stored in the episodes table; per trial the
+// learning metrics. A killed learning run starts again from its first episode on resume.
+
+#include "learning_run.h"
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <optional>
+
+#include "homeo/core/build_info.h"
+#include "homeo/core/rng.h"
+#include "homeo/run/run_dir.h"
+
+namespace homeo::engine {
+namespace {
+
+/// The trajectory of a learning run: rows of the recorded episodes (episode 0, every k-th, the
+/// last), and at each recorded episode's end a snapshot of the agent's weights and of its value
+/// and policy maps over the task's state grid (2-D states; the first motor's policy).
+class LearningRecorder {
+ public:
+  LearningRecorder(const Trial& trial, const StudySettings& study, const robots::World& world,
+                   const learners::EpisodicAgent& agent, const std::vector<StateAxis>& axes, int map_points,
+                   std::size_t chunk_rows, TrajectorySink* sink)
+      : key_(trial.key), sink_(sink), chunk_rows_(chunk_rows), axes_(axes), points_(map_points) {
+    if (!sink_) return;
+    const int cr = static_cast<int>(chunk_rows);
+    std::vector<std::string> names;
+    for (const auto& a : axes) names.push_back(a.name);
+    series_ = {{"t", 0, 1, "s", {}, cr},
+               {"episode", 0, 1, "", {}, cr},
+               {"rl/state", 0, static_cast<int>(axes.size()), "", names, cr},
+               {"x", 0, world.SensorCount(), "", world.SensorNames(), cr},
+               {"y", 0, world.MotorCount(), "", world.MotorNames(), cr},
+               {"rl/reward", 0, 1, "", {}, cr},
+               {"rl/value", 0, 1, "", {}, cr},
+               {"rl/td_error", 0, 1, "", {}, cr},
+               {"rl/sigma", 0, 1, "", {}, cr}};
+    rows_series_ = series_.size();
+    series_.push_back({"snapshot_t", 0, 1, "s", {}});
+    series_.push_back({"snapshot_episode", 0, 1, "", {}});
+    params_ = agent.Parameters();
+    for (const auto& nm : params_)
+      series_.push_back({nm.name, static_cast<int>(nm.value->rows()), static_cast<int>(nm.value->cols()), "", {}});
+    maps_ = axes.size() == 2;
+    if (maps_) {
+      // Map rows follow the second axis (ω), columns the first (θ): map(i, j) at
+      // (θ_j, ω_i), both over their axis' [lo, hi] in `points` steps.
+      series_.push_back({"rl/value_map", points_, points_, "", {}});
+      series_.push_back({"rl/policy_map", points_, points_, "", {}});
+      series_.push_back({"rl/map_axis0", 1, points_, "", {}});  // the θ of the map's columns
+      series_.push_back({"rl/map_axis1", 1, points_, "", {}});  // the ω of its rows
+    }
+    data::TrajectoryAttributes attrs{trial.key,        trial.seed,           study.name, ParamsJson(trial.params),
+                                     homeo::Version(), homeo::ModelVersion()};
+    chunk_.data.resize(series_.size());
+    sink_->Open(key_, series_, attrs);
+  }
+  bool active() const { return sink_ != nullptr; }
+
+  void Row(double t, std::int64_t episode, const Eigen::VectorXd& s, const Eigen::VectorXd& x, const Eigen::VectorXd& y,
+           double r, const learners::EpisodicAgent& agent) {
+    if (!sink_) return;
+    auto& d = chunk_.data;
+    d[0].push_back(t);
+    d[1].push_back(static_cast<double>(episode));
+    d[2].insert(d[2].end(), s.data(), s.data() + s.size());
+    d[3].insert(d[3].end(), x.data(), x.data() + x.size());
+    d[4].insert(d[4].end(), y.data(), y.data() + y.size());
+    d[5].push_back(r);
+    d[6].push_back(agent.LastValue());
+    d[7].push_back(agent.LastTdError());
+    d[8].push_back(agent.LastSigma());
+    if (++rows_ >= chunk_rows_) Flush();
+  }
+
+  void Snapshot(double t, std::int64_t episode, const learners::EpisodicAgent& agent) {
+    if (!sink_) return;
+    auto& d = chunk_.data;
+    std::size_t i = rows_series_;
+    d[i++].push_back(t);
+    d[i++].push_back(static_cast<double>(episode));
+    for (const auto& nm : params_) {
+      const Eigen::MatrixXd& mat = *nm.value;
+      for (Eigen::Index r = 0; r < mat.rows(); ++r)
+        for (Eigen::Index c = 0; c < mat.cols(); ++c) d[i].push_back(mat(r, c));  // row-major
+      ++i;
+    }
+    if (maps_) {
+      Eigen::VectorXd s(2);
+      auto at = [&](const StateAxis& a, int k) { return a.lo + (a.hi - a.lo) * k / (points_ - 1); };
+      for (int r = 0; r < points_; ++r)
+        for (int c = 0; c < points_; ++c) {
+          s << at(axes_[0], c), at(axes_[1], r);
+          d[i].push_back(agent.Value(s));
+          agent.Policy(s, policy_);
+          d[i + 1].push_back(policy_.size() > 0 ? policy_[0] : std::numeric_limits<double>::quiet_NaN());
+        }
+      for (int c = 0; c < points_; ++c) d[i + 2].push_back(at(axes_[0], c));
+      for (int r = 0; r < points_; ++r) d[i + 3].push_back(at(axes_[1], r));
+    }
+  }
+
+  void Finish(data::TrialRecord&& record) {
+    if (!sink_) return;
+    sink_->Finish(key_, std::move(chunk_), std::move(record));
+    sink_ = nullptr;
+  }
+  void Abandon() {
+    if (!sink_) return;
+    sink_->Abandon(key_);
+    sink_ = nullptr;
+  }
+  void SetMotors(int m) { policy_.resize(m); }
+
+ private:
+  void Flush() {
+    sink_->Chunk(key_, std::move(chunk_));
+    chunk_ = data::TrajectoryChunk{};
+    chunk_.data.resize(series_.size());
+    rows_ = 0;
+  }
+  std::string key_;
+  TrajectorySink* sink_;
+  std::size_t chunk_rows_;
+  std::vector<StateAxis> axes_;
+  int points_;
+  bool maps_ = false;
+  std::vector<data::SeriesSpec> series_;
+  std::vector<learners::NamedMatrix> params_;
+  std::size_t rows_series_ = 0, rows_ = 0;
+  data::TrajectoryChunk chunk_;
+  Eigen::VectorXd policy_;
+};
+
+}  // namespace
+
+TrialRun RunLearningRun(const Trial& trial, const TrialOptions& opt, TrajectorySink* sink) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const StudySettings& st = *opt.study;
+  const TrialConfig& cfg = trial.config;
+  TrialRun run;
+  run.record.key = trial.key;
+  // Three streams, all from the trial's seed: the world's (sensor noise), the learner's
+  // (exploration, initial weights) and the task's (episode starts).
+  Rng rng(trial.seed);
+  Rng learner_rng(MixSeed(trial.seed, 0x6c6561726e6572ULL));  // "learner"
+  Rng task_rng(MixSeed(trial.seed, 0x7461736bULL));           // "task"
+  const EpisodeRules rules = cfg.task->Rules();
+  const std::vector<StateAxis> axes = cfg.task->State();
+  const double dt = rules.Dt();
+
+  auto world = [&] {
+    Rng scratch(0);  // a world only for its shape (draws nothing from the trial's streams)
+    return cfg.robot->MakeWorld(scratch);
+  }();
+  const int n = world->SensorCount(), m = world->MotorCount();
+  const StateLayout layout(world->StateGroups());
+  auto task = cfg.task->MakeTask(*cfg.robot, layout);
+  auto agent = cfg.controller->MakeAgent(n, m, axes, dt, cfg.model.get(), learner_rng);
+  LearningRecorder recorder(trial, st, *world, *agent, axes, rules.map_points, opt.chunk_rows,
+                            opt.record ? sink : nullptr);
+  recorder.SetMotors(m);
+  world.reset();
+
+  Eigen::VectorXd x(n), y(m), s(static_cast<Eigen::Index>(axes.size())), state(layout.size());
+  y.setZero();
+  std::optional<std::string> failure;
+  std::int64_t control_steps = 0, fail_step = -1;
+  double t_run = 0;  // simulated time over the whole run (s)
+  int successes = 0, criterion_at = -1, failures = 0;
+  double sum_t_up = 0, sum_return = 0;
+  auto& episodes = run.record.episodes;
+  episodes.reserve(static_cast<std::size_t>(rules.episodes));
+  for (int ep = 0; ep < rules.episodes && !failure; ++ep) {
+    if (opt.abort && opt.abort->load(std::memory_order_relaxed)) {
+      run.interrupted = true;
+      break;
+    }
+    world = task->StartEpisode(rng, task_rng);
+    agent->BeginEpisode();
+    const bool record =
+        recorder.active() && rules.record_every > 0 && (ep % rules.record_every == 0 || ep == rules.episodes - 1);
+    double r = 0, ret = 0;
+    world->Sense(x);
+    world->State(state);
+    task->Observe(state, s, r);
+    std::int64_t k = 0, penalty = -1;  // penalty: steps since the failure, −1 before one
+    for (;; ++k) {
+      if (k >= rules.steps || penalty >= rules.penalty_steps) {
+        agent->EndEpisode(s, r);
+        break;
+      }
+      if (!x.allFinite()) {
+        failure = "sensor values are not finite";
+        break;
+      }
+      agent->Step(x, s, r, y);
+      if (!y.allFinite() || !agent->Finite()) {
+        failure = "controller state is not finite";
+        break;
+      }
+      if (record) recorder.Row(t_run, ep, s, x, y, r, *agent);
+      for (int c = 0; c < rules.control_steps; ++c) {
+        world->Act(y);
+        ++control_steps;
+        if (auto fault = world->Check()) {
+          failure = fault->reason;
+          break;
+        }
+      }
+      if (failure) break;
+      t_run += dt;
+      world->Sense(x);
+      world->State(state);
+      task->Observe(state, s, r);
+      if (penalty < 0 && task->Failed()) penalty = 0;
+      if (penalty >= 0) {
+        r = rules.penalty_reward;
+        ++penalty;
+      }
+      ret += r * dt;
+    }
+    if (failure) {
+      fail_step = control_steps;
+      break;
+    }
+    data::EpisodeRecord e;
+    e.episode = ep;
+    e.ret = ret;
+    e.t_up = task->GoalTime();
+    e.failed = task->Failed();
+    e.steps = k;
+    episodes.push_back(e);
+    failures += e.failed ? 1 : 0;
+    sum_t_up += e.t_up;
+    sum_return += e.ret;
+    if (e.t_up > rules.success_time && ++successes == rules.criterion) criterion_at = ep + 1;
+    if (record) recorder.Snapshot(t_run, ep, *agent);
+  }
+  SetOutcome(run, control_steps, failure, fail_step);
+  auto& rec = run.record;
+  if (run.interrupted) {
+    recorder.Abandon();
+    return run;
+  }
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (const auto& name : TrialMetricNames()) rec.metrics.emplace_back(name, nan);
+  const auto count = static_cast<double>(episodes.size());
+  double late = 0;
+  const std::size_t late_n = std::min(episodes.size(), static_cast<std::size_t>(rules.late_episodes));
+  for (std::size_t i = episodes.size() - late_n; i < episodes.size(); ++i) late += episodes[i].t_up;
+  const std::vector<double> values = {
+      criterion_at > 0 ? criterion_at : nan, late_n > 0 ? late / static_cast<double>(late_n) : nan,
+      count > 0 ? sum_t_up / count : nan,    count > 0 ? sum_return / count : nan,
+      static_cast<double>(successes),        static_cast<double>(failures)};
+  const auto& names = LearningMetricNames();
+  for (std::size_t i = 0; i < names.size(); ++i) rec.metrics.emplace_back(names[i], rec.failed ? nan : values[i]);
+  rec.wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (recorder.active()) {
+    rec.trajectory = RunDir::TrajectoryName(trial.key);
+    recorder.Finish(data::TrialRecord(rec));
+  }
+  return run;
+}
+
+}  // namespace homeo::engine
