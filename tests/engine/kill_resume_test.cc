@@ -92,3 +92,44 @@ TEST(KillResume, RandomSigkillsLoseAndDuplicateNothing) {
     }
   }
 }
+
+// Learning runs killed at random moments: a killed run starts again from its first episode on
+// resume (docs/rl.md), so each ends with its episodes stored once, bit-identical to a run that was
+// never interrupted.
+TEST(KillResume, LearningRunsRestartAndEndBitIdentical) {
+  const fs::path d = TempDir("kill_rl");
+  const std::string spec = (fs::path(HOMEO_SOURCE_DIR) / "tests/specs/kill-resume-rl.toml").string();
+  const std::string run = (d / "run").string();
+  std::mt19937 rng(20261216);
+  int kills = 0;
+  for (int attempt = 0; attempt < 30 && kills < 5; ++attempt) {
+    const pid_t pid = Spawn({"run", spec, "--out", run, "--threads", "2", "-q"}, d / "log");
+    std::this_thread::sleep_for(std::chrono::milliseconds(std::uniform_int_distribution<int>(40, 400)(rng)));
+    int status = 0;
+    if (waitpid(pid, &status, WNOHANG) == pid) break;
+    kill(pid, SIGKILL);
+    waitpid(pid, &status, 0);
+    if (WIFEXITED(status) && WEXITSTATUS(status) == 0) break;
+    ++kills;
+  }
+  std::cout << kills << " SIGKILLs\n";
+  EXPECT_GE(kills, 1);
+  ASSERT_EQ(Homeo("run " + spec + " --out " + run + " --threads 2 -q").code, 0);
+  const std::string ref = (d / "ref").string();
+  ASSERT_EQ(Homeo("run " + spec + " --out " + ref + " --threads 1 -q").code, 0);
+  const fs::path db = fs::path(run) / "results.sqlite";
+  EXPECT_EQ(Sql(db, "SELECT count(*), count(DISTINCT trial_key || '/' || episode) FROM episode_rows"),
+            (Rows{{"2400", "2400"}}));
+  const std::string q = "SELECT trial_key, episode, return, t_up, failed, steps FROM episode_rows ORDER BY 1, 2";
+  EXPECT_EQ(Sql(db, q), Sql(fs::path(ref) / "results.sqlite", q));
+  const std::string m = "SELECT trial_key, name, value FROM metrics ORDER BY 1, 2";
+  EXPECT_EQ(Sql(db, m), Sql(fs::path(ref) / "results.sqlite", m));
+  const auto a = AllTrajectories(run), b = AllTrajectories(ref);
+  ASSERT_EQ(a.size(), 8u);
+  for (const auto& [file, datasets] : a)
+    for (const auto& [name, values] : datasets) {
+      const auto& other = b.at(file).at(name);
+      ASSERT_EQ(values.size(), other.size()) << file << " " << name;
+      EXPECT_EQ(0, std::memcmp(values.data(), other.data(), values.size() * sizeof(double))) << file << " " << name;
+    }
+}

@@ -133,7 +133,7 @@ TEST(Learning, AFailedEpisodeGetsThePenaltySecondThenEnds) {
 // first ones.
 TEST(Learning, ActorCriticImprovesAndIsBitIdenticalAcrossThreads) {
   const fs::path d = TempDir("ac");
-  const auto spec = std::string(HOMEO_SOURCE_DIR) + "/studies/rl/quick/doya-pendulum.toml";
+  const auto spec = std::string(HOMEO_SOURCE_DIR) + "/studies/rl-doya-pendulum-quick.toml";
   const auto a = Homeo("run " + spec + " --threads 1 --out " + (d / "one").string());
   ASSERT_EQ(a.code, 0) << a.output;
   const auto b = Homeo("run " + spec + " --threads 2 --out " + (d / "two").string());
