@@ -1,6 +1,6 @@
 // The quick variants of the reproduction, reference and RL studies (studies/reproduce/quick,
-// studies/reference/quick, studies/rl-doya-pendulum-quick.toml): each runs to the end without a failed trial, and `homeo check` on it
-// evaluates every claim it declares, each PASS or FAIL or MISSING (exit 0 or 3), none an ERROR.
+// studies/reference/quick, studies/rl-doya-pendulum-quick.toml): each runs to the end without a failed trial, and
+// `homeo check` on it evaluates every claim it declares, each PASS or FAIL or MISSING (exit 0 or 3), none an ERROR.
 // Whether the claims hold is a question for the full studies (docs/reproduction.md).
 
 #include <gtest/gtest.h>
