@@ -177,6 +177,15 @@ TEST(Learning, TheSpecRefusesATaskOnTheWrongRobot) {
       r.output.find("expected robot.kind \"pendulum\" for task.kind = \"swing_up\", found robot.kind = \"rover\""),
       std::string::npos)
       << r.output;
+  // A trace faster than the RL step is refused before anything runs.
+  Write(d / "k.toml",
+        "[study]\nname = \"k\"\n[robot]\nkind = \"pendulum\"\n[controller]\nkind = \"actor_critic\"\n"
+        "kappa = 0.01\n[task]\nkind = \"swing_up\"\n");
+  const auto k = Homeo("plan " + (d / "k.toml").string());
+  EXPECT_EQ(k.code, 2) << k.output;
+  EXPECT_NE(k.output.find("k.toml:7:9: controller.kappa: expected at least the task's RL step 0.02 s, found 0.01"),
+            std::string::npos)
+      << k.output;
   // A task key without an episodic controller is refused like a model key without a model.
   Write(d / "t.toml", "[study]\nname = \"t\"\n[robot]\nkind = \"pendulum\"\n[task]\nepisodes = 3\n");
   const auto t = Homeo("plan " + (d / "t.toml").string());

@@ -3,6 +3,8 @@
 // space (one NGnet axis per state dimension) and its RL step.
 
 #include <memory>
+#include <optional>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -91,6 +93,18 @@ class ActorCritic final : public ControllerConfigOf<ActorCriticKeys> {
   }
   std::unique_ptr<learners::Controller> MakeController(int, int, const ModelConfig*, Rng&) const override {
     throw std::logic_error("controller.kind = \"actor_critic\" runs only in a learning run (it needs a [task])");
+  }
+  std::optional<Misfit> CheckRlStep(double dt) const override {
+    // The trace and the noise decay by 1 − Δt/κ and 1 − Δt/τ_n per step: both need Δt ≤ κ, τ_n.
+    auto text = [](double v) {
+      std::ostringstream o;
+      o << v;
+      return o.str();
+    };
+    const std::string expected = "expected at least the task's RL step " + text(dt) + " s, found ";
+    if (params.kappa < dt) return Misfit{"controller.kappa", expected + text(params.kappa)};
+    if (params.noise_tau < dt) return Misfit{"controller.noise_tau", expected + text(params.noise_tau)};
+    return std::nullopt;
   }
   std::unique_ptr<learners::EpisodicAgent> MakeAgent(int /*n*/, int m, const std::vector<StateAxis>& state, double dt,
                                                      const ModelConfig* /*model*/, Rng& rng) const override {

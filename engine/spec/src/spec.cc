@@ -868,6 +868,11 @@ std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials) {
                          kinds["robot"] + "\"");
               }
               config.task = task->bind(params);
+              if (const auto misfit = config.controller->CheckRlStep(config.task->Rules().Dt())) {
+                const auto it = merged.find(misfit->path);
+                Fail(it != merged.end() ? it->second->value_loc : SourceLoc{spec.file, 1, 1}, misfit->path,
+                     misfit->message);
+              }
             }
             for (std::int64_t r = 0; r < spec.study.repetitions; ++r) {
               Trial t;

@@ -100,6 +100,12 @@ class ControllerConfig {
   /// task's state space and RL step. The others throw std::logic_error.
   virtual std::unique_ptr<learners::EpisodicAgent> MakeAgent(int n, int m, const std::vector<StateAxis>& state,
                                                              double dt, const ModelConfig* model, Rng& rng) const;
+  /// An episodic controller's parameters that do not fit the task's RL step dt: the parameter's
+  /// path and why (the spec refuses it); none by default.
+  struct Misfit {
+    std::string path, message;
+  };
+  virtual std::optional<Misfit> CheckRlStep(double /*dt*/) const { return std::nullopt; }
 };
 
 /// The episode protocol of a learning run, as its task sets it (docs/rl.md "Tasks and episodes").
