@@ -4,6 +4,7 @@ add_library(homeo_learners
   src/noise.cc
   src/curiosity.cc
   src/actor_critic.cc
+  src/gait_matrix.cc
 )
 add_library(homeo::learners ALIAS homeo_learners)
 target_include_directories(homeo_learners PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -6,6 +6,7 @@ add_library(homeo_robots
   src/sphere.cc
   src/terrain.cc
   src/hexapod.cc
+  src/wentelteefje.cc
 )
 add_library(homeo::robots ALIAS homeo_robots)
 target_include_directories(homeo_robots PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

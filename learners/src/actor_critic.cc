@@ -160,6 +160,7 @@ ActorCritic::ActorCritic(const ActorCriticParams& p, Ngnet net, int actions, Rng
   b_ = Eigen::VectorXd::Zero(k);
   b_prev_ = Eigen::VectorXd::Zero(k);
   scratch_ = Eigen::VectorXd::Zero(k);
+  err_ = Eigen::VectorXd::Zero(actions);
   n_ = Eigen::VectorXd::Zero(actions);
 }
 
@@ -178,27 +179,28 @@ double ActorCritic::Sigma(const ActorCriticParams& p, double v) {
   return p.sigma0 * std::clamp((p.v1 - v) / (p.v1 - p.v0), 0.0, 1.0);
 }
 
-void ActorCritic::Update(double r) {
+void ActorCritic::Update(double r, bool actor) {
   // b_prev_ = b(x_{k−1}), n_ = n_{k−1}; V_{k−1} under the current weights (textbook TD(λ)).
   const double v_prev = w_.dot(b_prev_);
   delta_ = TdError(p_, r, v_prev, v_);
   e_ = (1.0 - p_.dt / p_.kappa) * e_ + p_.dt * b_prev_;
   w_ += (p_.critic_rate * p_.dt * delta_) * e_;
+  if (!actor) return;
   const double step = p_.actor_rate * p_.dt * delta_;
   for (Eigen::Index i = 0; i < wa_.cols(); ++i) wa_.col(i) += (step * b_prev_[i]) * n_;  // n_{k−1} ⊗ b(x_{k−1})
 }
 
-void ActorCritic::Step(const Eigen::VectorXd& x, double r, Eigen::VectorXd& u) {
+void ActorCritic::Begin(const Eigen::VectorXd& x, double r, bool actor) {
   net_.Activations(x, b_);
   v_ = w_.dot(b_);
   if (has_prev_)
-    Update(r);
+    Update(r, actor);
   else
     delta_ = 0;
   sigma_ = Sigma(p_, v_);
-  const double a = p_.dt / p_.noise_tau;
-  const double gain = p_.noise_mode == NoiseMode::kWhite ? std::sqrt(p_.dt) / p_.noise_tau : a;
-  for (Eigen::Index j = 0; j < n_.size(); ++j) n_[j] = (1.0 - a) * n_[j] + gain * rng_.Normal();
+}
+
+void ActorCritic::Act(Eigen::VectorXd& u) {
   if (u.size() != n_.size()) u.resize(n_.size());
   u.noalias() = wa_ * b_;
   for (Eigen::Index j = 0; j < u.size(); ++j) u[j] = Squash(u[j] + sigma_ * n_[j]);
@@ -206,11 +208,57 @@ void ActorCritic::Step(const Eigen::VectorXd& x, double r, Eigen::VectorXd& u) {
   has_prev_ = true;
 }
 
+void ActorCritic::Step(const Eigen::VectorXd& x, double r, Eigen::VectorXd& u) {
+  Begin(x, r, true);
+  const double a = p_.dt / p_.noise_tau;
+  const double gain = p_.noise_mode == NoiseMode::kWhite ? std::sqrt(p_.dt) / p_.noise_tau : a;
+  for (Eigen::Index j = 0; j < n_.size(); ++j) n_[j] = (1.0 - a) * n_[j] + gain * rng_.Normal();
+  Act(u);
+}
+
+void ActorCritic::StepWithProbe(const Eigen::VectorXd& x, double r, const Eigen::VectorXd& probe, Eigen::VectorXd& u) {
+  if (probe.size() != n_.size()) throw std::invalid_argument("ActorCritic::StepWithProbe: probe has the wrong size");
+  Begin(x, r, true);
+  n_ = probe;
+  Act(u);
+}
+
+void ActorCritic::FitStep(const Eigen::VectorXd& x, double r, const Eigen::VectorXd& target, double rate) {
+  if (target.size() != n_.size()) throw std::invalid_argument("ActorCritic::FitStep: target has the wrong size");
+  Begin(x, r, false);
+  n_.setZero();
+  // e^A = target − A(x_k); w^A += rate·e^A·b(x_k)ᵀ (eq 5.18, discrete LMS on the normalised bases).
+  err_.noalias() = wa_ * b_;
+  err_ = target - err_;
+  wa_.noalias() += rate * err_ * b_.transpose();
+  std::swap(b_, b_prev_);
+  has_prev_ = true;
+}
+
+Eigen::VectorXd ActorCritic::CentreValues() const {
+  Eigen::VectorXd v(net_.Size());
+  for (int k = 0; k < net_.Size(); ++k) v[k] = Value(net_.Centre(k));
+  return v;
+}
+
+int ActorCritic::PropagateBySign(const Eigen::VectorXd& centre_values, const std::vector<bool>& visited,
+                                 double threshold, Eigen::MatrixXd& actor) {
+  if (static_cast<std::size_t>(centre_values.size()) != visited.size() || actor.cols() != centre_values.size())
+    throw std::invalid_argument("ActorCritic::PropagateBySign: sizes disagree");
+  int negated = 0;
+  for (Eigen::Index k = 0; k < centre_values.size(); ++k) {
+    if (!visited[static_cast<std::size_t>(k)] || centre_values[k] >= threshold) continue;
+    actor.col(k) = -actor.col(k);
+    ++negated;
+  }
+  return negated;
+}
+
 void ActorCritic::EndEpisode(const Eigen::VectorXd& x, double r) {
   net_.Activations(x, b_);
   v_ = w_.dot(b_);
   if (has_prev_)
-    Update(r);
+    Update(r, true);
   else
     delta_ = 0;
   has_prev_ = false;

@@ -165,5 +165,5 @@ TEST(Registry, AKindIsGoneWhenItsRegistrationEndsAndNamesAreUnique) {
   // The built-in kinds, in their documented order.
   std::vector<std::string> names;
   for (const auto& k : RobotKinds()) names.push_back(k->name);
-  EXPECT_EQ(names, (std::vector<std::string>{"toy1d", "pendulum", "rover", "sphere", "hexapod"}));
+  EXPECT_EQ(names, (std::vector<std::string>{"toy1d", "pendulum", "rover", "sphere", "hexapod", "wentelteefje"}));
 }

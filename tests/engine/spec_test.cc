@@ -160,7 +160,7 @@ TEST(SpecErrors, MessagesNameLocationKeyExpectedAndFound) {
             "robot.kind = \"toy1d\"");
   EXPECT_EQ(ErrorOf("[study]\nname = \"x\"\n[robot]\nkind = \"pendulumm\"\n"),
             "s.toml:4:8: robot.kind: expected one of \"toy1d\", \"pendulum\", \"rover\", \"sphere\", \"hexapod\", "
-            "found string "
+            "\"wentelteefje\", found string "
             "\"pendulumm\" (did you mean \"pendulum\"?)");
   EXPECT_EQ(ErrorOf("[study]\nname = \"x\"\nrepetitons = 2\n"),
             "s.toml:3:1: study.repetitons: unknown key (did you mean \"repetitions\"?)");

@@ -884,3 +884,154 @@ TEST(ActorCritic, RejectsInvalidParameters) {
   ActorCritic ac(ActorCriticParams{}, SingleBasis(), 1, rng);
   EXPECT_THROW(ac.SetWeights(VectorXd::Zero(2), MatrixXd::Zero(1, 1)), std::invalid_argument);
 }
+
+// ---------------------------------------------------------------------------------------------
+// The Ch. 5 extensions (docs/rl.md "Homeokinesis inside the actor-critic"): an external probe in
+// place of the noise (HK-RL), the supervised pre-training step and the propagation rule.
+
+// U15: the propagation rule keeps a visited basis' actor column where the value at its centre is
+// at least the threshold and negates it below; unvisited bases keep theirs.
+TEST(ActorCritic, U15PropagationBySignOfTheCentreValue) {
+  const VectorXd v = (VectorXd(4) << 0.5, -0.2, 0.0, -1.0).finished();
+  const std::vector<bool> all(4, true);
+  auto run = [&](double threshold, const std::vector<bool>& visited, int& negated) {
+    MatrixXd a = (MatrixXd(1, 4) << 1, 2, 3, 4).finished();
+    negated = ActorCritic::PropagateBySign(v, visited, threshold, a);
+    return std::vector<double>(a.data(), a.data() + 4);
+  };
+  int n = 0;
+  EXPECT_EQ(run(0.0, all, n), (std::vector<double>{1, -2, 3, -4}));
+  EXPECT_EQ(n, 2);
+  EXPECT_EQ(run(0.25, all, n), (std::vector<double>{1, -2, -3, -4}));
+  EXPECT_EQ(n, 3);
+  EXPECT_EQ(run(-0.5, all, n), (std::vector<double>{1, 2, 3, -4}));
+  EXPECT_EQ(n, 1);
+  EXPECT_EQ(run(0.0, {true, false, true, true}, n), (std::vector<double>{1, 2, 3, -4}));
+  EXPECT_EQ(n, 1);
+  // Every output row of a column flips together.
+  MatrixXd two = (MatrixXd(2, 4) << 1, 2, 3, 4, 5, 6, 7, 8).finished();
+  ActorCritic::PropagateBySign(v, all, 0.0, two);
+  EXPECT_EQ(two, (MatrixXd(2, 4) << 1, -2, 3, -4, 5, -6, 7, -8).finished());
+  MatrixXd wrong(1, 3);
+  EXPECT_THROW(ActorCritic::PropagateBySign(v, all, 0.0, wrong), std::invalid_argument);
+  EXPECT_THROW(ActorCritic::PropagateBySign(v, {true}, 0.0, two), std::invalid_argument);
+}
+
+// CentreValues is V at each basis centre.
+TEST(ActorCritic, CentreValuesAreTheValueAtEachCentre) {
+  ActorCriticParams p;
+  p.init_weights = 0.3;
+  Rng rng(4);
+  ActorCritic ac(p, PendulumNet(), 1, rng);
+  const VectorXd cv = ac.CentreValues();
+  ASSERT_EQ(cv.size(), 225);
+  for (int k : {0, 17, 112, 224}) EXPECT_EQ(cv[k], ac.Value(ac.Net().Centre(k)));
+}
+
+// StepWithProbe given the very noise Step drew reproduces Step bit for bit (the same pairing of
+// δ_k with n_{k−1} and b(x_{k−1})), and draws no random number itself.
+TEST(ActorCritic, U19StepWithTheNoiseAsProbeIsStep) {
+  ActorCriticParams p;
+  p.v0 = -1.0;
+  Rng ra(11), rb(99), states(5);
+  ActorCritic a(p, PendulumNet(), 2, ra), b(p, PendulumNet(), 2, rb);
+  VectorXd x(2), ua, ub;
+  for (int ep = 0; ep < 3; ++ep) {
+    a.BeginEpisode();
+    b.BeginEpisode();
+    for (int k = 0; k < 200; ++k) {
+      x << states.Uniform(-kPi, kPi), states.Uniform(-6, 6);
+      const double r = std::cos(x[0]);
+      a.Step(x, r, ua);
+      Rng copy = rb;  // b must not touch its generator
+      b.StepWithProbe(x, r, a.Noise(), ub);
+      ASSERT_EQ(rb.Next(), copy.Next()) << "StepWithProbe drew from the rng";
+      ASSERT_EQ(ua, ub) << "episode " << ep << " step " << k;
+    }
+    x << 0.1, 0.0;
+    a.EndEpisode(x, 1.0);
+    b.EndEpisode(x, 1.0);
+  }
+  EXPECT_EQ(a.CriticWeights(), b.CriticWeights());
+  EXPECT_EQ(a.ActorWeights(), b.ActorWeights());
+  VectorXd short_probe(1);
+  EXPECT_THROW(b.StepWithProbe(x, 0.0, short_probe, ub), std::invalid_argument);
+}
+
+// U19: with σ₀ = 0 the command is s(A(x)); with A = 0 (zero weights, first step) it is
+// s(σ·probe); the actor update is η_A·Δt·δ_k·probe_{k−1}·b(x_{k−1}).
+TEST(ActorCritic, U19ProbeWiring) {
+  ActorCriticParams p;
+  p.v0 = -1.0, p.v1 = 1.0;  // V = 0 ⇒ σ = σ₀/2
+  Rng rng(3);
+  {
+    ActorCritic ac(p, PendulumNet(), 1, rng);
+    VectorXd x = (VectorXd(2) << 1.0, 2.0).finished(), probe(1), u;
+    probe << 0.8;
+    ac.StepWithProbe(x, 0.0, probe, u);
+    EXPECT_EQ(u[0], Squash(0.25 * 0.8));
+    // The next step: the actor moves by η_A·Δt·δ·probe_0·b(x_0).
+    const MatrixXd before = ac.ActorWeights();
+    VectorXd b0;
+    ac.Net().Activations(x, b0);
+    VectorXd x1 = (VectorXd(2) << 1.1, 1.5).finished(), probe1(1);
+    probe1 << -0.3;
+    ac.StepWithProbe(x1, 0.7, probe1, u);
+    const double delta = ac.LastTdError();
+    EXPECT_NE(delta, 0.0);
+    const MatrixXd expected = before + (p.actor_rate * p.dt * delta * 0.8) * b0.transpose();
+    EXPECT_LT((ac.ActorWeights() - expected).cwiseAbs().maxCoeff(), 1e-15);
+  }
+  {
+    p.sigma0 = 0.0;
+    p.init_weights = 0.5;
+    ActorCritic ac(p, PendulumNet(), 1, rng);
+    Rng states(8);
+    VectorXd x(2), probe(1), u, a;
+    for (int k = 0; k < 50; ++k) {
+      x << states.Uniform(-kPi, kPi), states.Uniform(-6, 6);
+      probe << states.Uniform(-1, 1);
+      ac.StepWithProbe(x, std::cos(x[0]), probe, u);
+      ac.Policy(x, a);
+      ASSERT_EQ(u[0], Squash(a[0])) << k;
+    }
+  }
+}
+
+// FitStep: the critic learns exactly as under Step (its update does not depend on the action),
+// the actor makes no TD update but converges to the target at a state visited again and again
+// (LMS on the normalised bases), and no random number is drawn.
+TEST(ActorCritic, FitStepLearnsTheCriticAsStepAndFitsTheActorToTheTarget) {
+  ActorCriticParams p;
+  Rng ra(1), rb(1);
+  ActorCritic a(p, PendulumNet(), 1, ra), b(p, PendulumNet(), 1, rb);
+  Rng states(2);
+  VectorXd x(2), u, target(1);
+  for (int k = 0; k < 500; ++k) {
+    x << states.Uniform(-kPi, kPi), states.Uniform(-6, 6);
+    target << std::sin(x[0]);
+    a.Step(x, std::cos(x[0]), u);
+    b.FitStep(x, std::cos(x[0]), target, 0.1);
+  }
+  EXPECT_EQ(a.CriticWeights(), b.CriticWeights());
+  EXPECT_EQ(b.LastValue(), a.LastValue());
+  EXPECT_EQ(rb.Next(), Rng(1).Next()) << "FitStep drew from the rng";
+  // The pure fit at one state: from A = 0 the error shrinks by exactly 1 − rate·‖b(x)‖² per step.
+  ActorCritic c(p, PendulumNet(), 2, ra);
+  x << 0.4, -1.0;
+  VectorXd t2 = (VectorXd(2) << 1.5, -0.7).finished(), pol, bx;
+  c.Net().Activations(x, bx);
+  const double factor = std::pow(1.0 - 0.1 * bx.squaredNorm(), 400);
+  for (int k = 0; k < 400; ++k) c.FitStep(x, 0.0, t2, 0.1);
+  c.Policy(x, pol);
+  EXPECT_NEAR(pol[0], 1.5 * (1 - factor), 1e-9);
+  EXPECT_NEAR(pol[1], -0.7 * (1 - factor), 1e-9);
+  for (int k = 0; k < 4000; ++k) c.FitStep(x, 0.0, t2, 0.1);
+  c.Policy(x, pol);
+  EXPECT_NEAR(pol[0], 1.5, 1e-9);
+  // After a FitStep the noise is 0, so the next Step's actor update is nil.
+  const MatrixXd before = c.ActorWeights();
+  c.Step(x, 1.0, u);
+  EXPECT_EQ(c.ActorWeights(), before);
+  EXPECT_THROW(c.FitStep(x, 0.0, target, 0.1), std::invalid_argument);
+}

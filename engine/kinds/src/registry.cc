@@ -8,10 +8,10 @@
 namespace homeo::engine {
 
 // ---- The built-in kinds: one line each, in the order the docs and the defaults list them. ----
-#define HOMEO_ROBOT_KINDS(X) X(Toy1d) X(Pendulum) X(Rover) X(Sphere) X(Hexapod)
-#define HOMEO_CONTROLLER_KINDS(X) X(Homeokinetic) X(Noise) X(Curiosity) X(ActorCritic) X(EnergyPump)
+#define HOMEO_ROBOT_KINDS(X) X(Toy1d) X(Pendulum) X(Rover) X(Sphere) X(Hexapod) X(Wentelteefje)
+#define HOMEO_CONTROLLER_KINDS(X) X(Homeokinetic) X(Noise) X(Curiosity) X(ActorCritic) X(HkActorCritic) X(EnergyPump)
 #define HOMEO_MODEL_KINDS(X) X(Linear) X(Rls) X(Lwr) X(Esn) X(Rtrl)
-#define HOMEO_TASK_KINDS(X) X(SwingUp)
+#define HOMEO_TASK_KINDS(X) X(SwingUp) X(VirtualLeg)
 
 namespace kinds {
 #define HOMEO_ROBOT(Name) RobotKind Name##RobotKind();

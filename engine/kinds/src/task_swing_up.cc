@@ -78,7 +78,8 @@ class SwingUp final : public Task {
     return std::make_unique<robots::PendulumWorld>(r, world_rng);
   }
 
-  void Observe(const Eigen::VectorXd& state, Eigen::VectorXd& s, double& r) override {
+  void Observe(const Eigen::VectorXd& state, const Eigen::VectorXd& /*sensors*/, Eigen::VectorXd& s,
+               double& r) override {
     double th = state[theta_];  // (−π, π]
     if (th >= kPi) th -= 2 * kPi;
     if (first_) {

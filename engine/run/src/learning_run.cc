@@ -163,14 +163,17 @@ TrialRun RunLearningRun(const Trial& trial, const TrialOptions& opt, TrajectoryS
   const int n = world->SensorCount(), m = world->MotorCount();
   const StateLayout layout(world->StateGroups());
   auto task = cfg.task->MakeTask(*cfg.robot, layout);
-  auto agent = cfg.controller->MakeAgent(n, m, axes, dt, cfg.model.get(), learner_rng);
+  // The agent's body: the robot's, or the reduced one the task maps onto it (a virtual leg).
+  const int an = task->AgentSensors(n), am = task->AgentMotors(m);
+  auto agent = cfg.controller->MakeAgent(an, am, axes, dt, cfg.model.get(), learner_rng);
   LearningRecorder recorder(trial, st, *world, *agent, axes, rules.map_points, opt.chunk_rows,
                             opt.record ? sink : nullptr);
-  recorder.SetMotors(m);
+  recorder.SetMotors(am);
   world.reset();
 
-  Eigen::VectorXd x(n), y(m), s(static_cast<Eigen::Index>(axes.size())), state(layout.size());
+  Eigen::VectorXd x(n), y(m), s(static_cast<Eigen::Index>(axes.size())), state(layout.size()), ax(an), ay(am);
   y.setZero();
+  ay.setZero();
   std::optional<std::string> failure;
   std::int64_t control_steps = 0, fail_step = -1;
   double t_run = 0;  // simulated time over the whole run (s)
@@ -190,7 +193,7 @@ TrialRun RunLearningRun(const Trial& trial, const TrialOptions& opt, TrajectoryS
     double r = 0, ret = 0;
     world->Sense(x);
     world->State(state);
-    task->Observe(state, s, r);
+    task->Observe(state, x, s, r);
     std::int64_t k = 0, penalty = -1;  // penalty: steps since the failure, −1 before one
     for (;; ++k) {
       if (k >= rules.steps || penalty >= rules.penalty_steps) {
@@ -201,7 +204,9 @@ TrialRun RunLearningRun(const Trial& trial, const TrialOptions& opt, TrajectoryS
         failure = "sensor values are not finite";
         break;
       }
-      agent->Step(x, s, r, y);
+      task->MapSensors(x, ax);
+      agent->Step(ax, s, r, ay);
+      task->MapMotors(ay, y);
       if (!y.allFinite() || !agent->Finite()) {
         failure = "controller state is not finite";
         break;
@@ -219,7 +224,7 @@ TrialRun RunLearningRun(const Trial& trial, const TrialOptions& opt, TrajectoryS
       t_run += dt;
       world->Sense(x);
       world->State(state);
-      task->Observe(state, s, r);
+      task->Observe(state, x, s, r);
       if (penalty < 0 && task->Failed()) penalty = 0;
       if (penalty >= 0) {
         r = rules.penalty_reward;

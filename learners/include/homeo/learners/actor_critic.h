@@ -122,6 +122,31 @@ class ActorCritic {
   /// (call BeginEpisode first, which also resets e and n).
   void EndEpisode(const Eigen::VectorXd& x, double r);
 
+  /// Step with an external exploration signal (thesis Sec 5.5, HK-RL): as Step, but n_k := probe
+  /// (size `actions`, else std::invalid_argument) instead of the noise step, so u_k =
+  /// s(A(x_k) + σ_k·probe_k) and the next update pairs δ_{k+1} with probe_k. Draws no random
+  /// number.
+  void StepWithProbe(const Eigen::VectorXd& x, double r, const Eigen::VectorXd& probe, Eigen::VectorXd& u);
+  /// Supervised step of the actor (thesis Sec 5.3, eqs 5.16–5.18, the pre-training phase): the
+  /// critic makes its TD update exactly as in Step (learning the value of whatever behaviour
+  /// drives the robot), the actor makes no TD update; then the actor is fitted to `target` at x_k:
+  ///   e^A = target − A(x_k);  w^A_jk ← w^A_jk + rate·e^A_j·b_k(x_k).
+  /// σ_k is computed as in Step; the exploration noise is held at 0, so the first Step after a
+  /// FitStep makes no actor update. Draws no random number.
+  void FitStep(const Eigen::VectorXd& x, double r, const Eigen::VectorXd& target, double rate);
+  /// b(x_k) of the last Step, StepWithProbe or FitStep (size K).
+  const Eigen::VectorXd& LastBasis() const { return b_prev_; }
+
+  /// V(c_k) at every basis centre c_k (size K).
+  Eigen::VectorXd CentreValues() const;
+  /// The propagation rule of thesis Sec 5.3 (Fig 5.1, docs/rl.md "Pre-training"): for every
+  /// visited basis k, the actor's column k is kept where centre_values[k] ≥ threshold and negated
+  /// where it is below; unvisited bases keep their weights. Returns how many columns were negated.
+  /// Sizes must agree (K = centre_values.size() = visited.size() = actor.cols()), else
+  /// std::invalid_argument.
+  static int PropagateBySign(const Eigen::VectorXd& centre_values, const std::vector<bool>& visited, double threshold,
+                             Eigen::MatrixXd& actor);
+
   /// V(x). Value and Policy use scratch inside the object (not safe to call from two threads).
   double Value(const Eigen::VectorXd& x) const;
   void Policy(const Eigen::VectorXd& x, Eigen::VectorXd& a) const;  ///< A(x) (before squashing)
@@ -145,7 +170,9 @@ class ActorCritic {
   static double TdError(const ActorCriticParams& p, double r, double v_prev, double v);
 
  private:
-  void Update(double r);  // the TD update of Step and EndEpisode; b_ = b(x_k), v_ = V_k are set
+  void Update(double r, bool actor);                           // the TD update; b_ = b(x_k), v_ = V_k are set
+  void Begin(const Eigen::VectorXd& x, double r, bool actor);  // b_k, V_k, the update, σ_k
+  void Act(Eigen::VectorXd& u);                                // u_k from A(x_k) and n_k; b_k → b_prev_
 
   ActorCriticParams p_;
   Ngnet net_;
@@ -153,6 +180,7 @@ class ActorCritic {
   Eigen::VectorXd w_, e_, b_, b_prev_, n_;  // n_ is n_{k−1} until this step's noise step
   Eigen::MatrixXd wa_;
   mutable Eigen::VectorXd scratch_;  // b for Value and Policy
+  Eigen::VectorXd err_;              // e^A of FitStep (size actions)
   double v_ = 0, delta_ = 0, sigma_ = 0;
   bool has_prev_ = false;
 };

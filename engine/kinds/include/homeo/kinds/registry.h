@@ -131,8 +131,17 @@ class Task {
   /// `world_rng`. Resets the episode's bookkeeping.
   virtual std::unique_ptr<robots::World> StartEpisode(Rng& world_rng, Rng& task_rng) = 0;
   /// At the start and after every RL step: the RL state s and the reward r from the world's
-  /// state vector (its StateGroups() layout); accumulates t_up and checks the failure rule.
-  virtual void Observe(const Eigen::VectorXd& world_state, Eigen::VectorXd& s, double& r) = 0;
+  /// state vector (its StateGroups() layout) and its sensors; accumulates t_up and checks the
+  /// failure rule.
+  virtual void Observe(const Eigen::VectorXd& world_state, const Eigen::VectorXd& sensors, Eigen::VectorXd& s,
+                       double& r) = 0;
+  /// The agent's sensors and motors when the task gives it a reduced body (a virtual limb
+  /// broadcast to several real ones): their counts for a robot of n sensors and m motors, and the
+  /// maps between the robot's vectors and the agent's. By default the agent has the robot's.
+  virtual int AgentSensors(int n) const { return n; }
+  virtual int AgentMotors(int m) const { return m; }
+  virtual void MapSensors(const Eigen::VectorXd& robot, Eigen::VectorXd& agent) const { agent = robot; }
+  virtual void MapMotors(const Eigen::VectorXd& agent, Eigen::VectorXd& robot) const { robot = agent; }
   /// The failure rule fired in this episode.
   virtual bool Failed() const = 0;
   /// t_up of this episode so far (s): time in the task's goal region.

@@ -1,0 +1,99 @@
+#pragma once
+// The spec keys of Doya's actor-critic (docs/rl.md), shared by controller.kind = "actor_critic"
+// and "hk_actor_critic": the same names, ranges and defaults in both, so a study can compare them
+// key for key.
+
+#include <optional>
+#include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "homeo/kinds/registry.h"
+#include "homeo/learners/actor_critic.h"
+
+namespace homeo::engine::kinds {
+
+struct ActorCriticKeys {
+  double tau = 1.0;
+  double kappa = 0.1;
+  double critic_rate = 1.0;
+  double actor_rate = 5.0;
+  double sigma0 = 0.5;
+  double v0 = 0.0, v1 = 1.0;
+  double noise_tau = 1.0;
+  std::string noise = "white";
+  int centres = 15;
+  double width = 1.0;
+  double init_weights = 0.0;
+
+  template <class V>
+  void Visit(V& v) {
+    v.Real("tau", tau, 0.01, 1000, "s", "discount time constant τ of the value (thesis eq 5.4; 1)");
+    v.Real("kappa", kappa, 0.001, 1000, "s",
+           "time constant κ of the critic's eligibility trace (eq 5.12; 0.1; κ = Δt is TD(0))");
+    v.Real("critic_rate", critic_rate, 0, 1e6, "", "critic learning rate η_V (Doya: 1, unconfirmed; docs/rl.md)");
+    v.Real("actor_rate", actor_rate, 0, 1e6, "", "actor learning rate η_A (Doya: 5, unconfirmed; docs/rl.md)");
+    v.Real("sigma0", sigma0, 0, 100, "", "exploration scale σ₀ (eq 5.24; 0.5)");
+    v.Real("v0", v0, -1000, 1000, "", "σ schedule σ = σ₀·clip((V₁ − V)/(V₁ − V₀), 0, 1): V₀ (Doya 0, the thesis −1)");
+    v.Real("v1", v1, -1000, 1000, "", "σ schedule: V₁ (1), must exceed v0");
+    v.Real("noise_tau", noise_tau, 0.001, 1000, "s", "time constant τ_n of the exploration noise (eq 5.23; 1)");
+    v.Choice("noise", noise, {"white", "per_step"},
+             "exploration noise N(t) of eq 5.23: \"white\", continuous white noise of unit intensity (its sd does "
+             "not depend on Δt); \"per_step\", N(0,1) drawn afresh each step (docs/rl.md)");
+    v.Int("centres", centres, 2, 200, "", "NGnet centres per state axis (15: a 15 × 15 grid over (θ, ω))");
+    v.Real("width", width, 0.05, 20, "", "Gaussian width per axis in grid spacings (1)");
+    v.Real("init_weights", init_weights, 0, 100, "",
+           "critic and actor weights start uniform in ±init_weights (0: zeros, as for Doya's task)");
+  }
+
+  /// Throws std::invalid_argument for v1 ≤ v0 (the ranges cannot say it).
+  void Check() const;
+  learners::ActorCriticParams Params(double dt) const;
+  /// One NGnet axis per task state axis, `centres` each.
+  learners::Ngnet Net(const std::vector<StateAxis>& state) const;
+  /// κ and τ_n below the RL step (the trace and the noise decay by 1 − Δt/κ, 1 − Δt/τ_n).
+  std::optional<ControllerConfig::Misfit> CheckRlStep(double dt) const;
+};
+
+inline void ActorCriticKeys::Check() const {
+  if (v1 <= v0)
+    throw std::invalid_argument("controller.v1 must exceed controller.v0, found v0 = " + std::to_string(v0) +
+                                ", v1 = " + std::to_string(v1));
+}
+
+inline learners::ActorCriticParams ActorCriticKeys::Params(double dt) const {
+  learners::ActorCriticParams p;
+  p.dt = dt;
+  p.tau = tau;
+  p.kappa = kappa;
+  p.critic_rate = critic_rate;
+  p.actor_rate = actor_rate;
+  p.sigma0 = sigma0;
+  p.v0 = v0;
+  p.v1 = v1;
+  p.noise_tau = noise_tau;
+  p.noise_mode = noise == "white" ? learners::NoiseMode::kWhite : learners::NoiseMode::kPerStep;
+  p.init_weights = init_weights;
+  return p;
+}
+
+inline learners::Ngnet ActorCriticKeys::Net(const std::vector<StateAxis>& state) const {
+  std::vector<learners::NgnetAxis> axes;
+  for (const auto& a : state) axes.push_back({centres, a.lo, a.hi, a.periodic});
+  return learners::Ngnet(std::move(axes), width);
+}
+
+inline std::optional<ControllerConfig::Misfit> ActorCriticKeys::CheckRlStep(double dt) const {
+  auto text = [](double v) {
+    std::ostringstream o;
+    o << v;
+    return o.str();
+  };
+  const std::string expected = "expected at least the task's RL step " + text(dt) + " s, found ";
+  if (kappa < dt) return ControllerConfig::Misfit{"controller.kappa", expected + text(kappa)};
+  if (noise_tau < dt) return ControllerConfig::Misfit{"controller.noise_tau", expected + text(noise_tau)};
+  return std::nullopt;
+}
+
+}  // namespace homeo::engine::kinds
