@@ -13,6 +13,7 @@ add_library(homeo_kinds
   src/controller_curiosity.cc
   src/controller_actor_critic.cc
   src/controller_hk_actor_critic.cc
+  src/controller_gait_matrix.cc
   src/controller_energy_pump.cc
   src/model_linear.cc
   src/model_rls.cc
@@ -20,7 +21,7 @@ add_library(homeo_kinds
   src/model_esn.cc
   src/model_rtrl.cc
   src/task_swing_up.cc
-  src/task_virtual_leg.cc
+  src/task_walking.cc
 )
 add_library(homeo::kinds ALIAS homeo_kinds)
 target_include_directories(homeo_kinds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -54,7 +54,7 @@ class ActorCritic final : public ControllerConfigOf<ActorCriticKeys> {
   std::unique_ptr<learners::Controller> MakeController(int, int, const ModelConfig*, Rng&) const override {
     throw std::logic_error("controller.kind = \"actor_critic\" runs only in a learning run (it needs a [task])");
   }
-  std::optional<Misfit> CheckRlStep(double dt) const override { return params.CheckRlStep(dt); }
+  std::optional<Misfit> CheckRules(const EpisodeRules& rules) const override { return params.CheckRlStep(rules.Dt()); }
   std::unique_ptr<learners::EpisodicAgent> MakeAgent(int /*n*/, int m, const std::vector<StateAxis>& state, double dt,
                                                      const ModelConfig* /*model*/, Rng& rng) const override {
     return std::make_unique<Agent>(params.Params(dt), params.Net(state), m, rng);

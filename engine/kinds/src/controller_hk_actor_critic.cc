@@ -157,7 +157,9 @@ class HkActorCritic final : public ControllerConfigOf<HkActorCriticKeys> {
   std::unique_ptr<learners::Controller> MakeController(int, int, const ModelConfig*, Rng&) const override {
     throw std::logic_error("controller.kind = \"hk_actor_critic\" runs only in a learning run (it needs a [task])");
   }
-  std::optional<Misfit> CheckRlStep(double dt) const override { return params.ac.CheckRlStep(dt); }
+  std::optional<Misfit> CheckRules(const EpisodeRules& rules) const override {
+    return params.ac.CheckRlStep(rules.Dt());
+  }
   std::unique_ptr<learners::EpisodicAgent> MakeAgent(int n, int m, const std::vector<StateAxis>& state, double dt,
                                                      const ModelConfig* model, Rng& rng) const override {
     learners::HomeokineticParams p = params.hk;

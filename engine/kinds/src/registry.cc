@@ -5,13 +5,16 @@
 #include <mutex>
 #include <stdexcept>
 
+#include "homeo/robots/physics.h"
+
 namespace homeo::engine {
 
 // ---- The built-in kinds: one line each, in the order the docs and the defaults list them. ----
 #define HOMEO_ROBOT_KINDS(X) X(Toy1d) X(Pendulum) X(Rover) X(Sphere) X(Hexapod) X(Wentelteefje)
-#define HOMEO_CONTROLLER_KINDS(X) X(Homeokinetic) X(Noise) X(Curiosity) X(ActorCritic) X(HkActorCritic) X(EnergyPump)
+#define HOMEO_CONTROLLER_KINDS(X) \
+  X(Homeokinetic) X(Noise) X(Curiosity) X(ActorCritic) X(HkActorCritic) X(GaitMatrix) X(EnergyPump)
 #define HOMEO_MODEL_KINDS(X) X(Linear) X(Rls) X(Lwr) X(Esn) X(Rtrl)
-#define HOMEO_TASK_KINDS(X) X(SwingUp) X(VirtualLeg)
+#define HOMEO_TASK_KINDS(X) X(SwingUp) X(VirtualLeg) X(Walk)
 
 namespace kinds {
 #define HOMEO_ROBOT(Name) RobotKind Name##RobotKind();
@@ -186,5 +189,31 @@ KindRegistration RegisterRobotKind(RobotKind kind) { return Robots().Add(std::mo
 KindRegistration RegisterControllerKind(ControllerKind kind) { return Controllers().Add(std::move(kind)); }
 KindRegistration RegisterModelKind(ModelKind kind) { return Models().Add(std::move(kind)); }
 KindRegistration RegisterTaskKind(TaskKind kind) { return Tasks().Add(std::move(kind)); }
+
+std::optional<ControllerConfig::Misfit> CheckLearningBody(const RobotConfig& robot, const ControllerConfig& controller,
+                                                          const ModelConfig* model, const TaskConfig& task) {
+  robots::PrepareThreadForPhysics();
+  Rng scratch(0);
+  const auto world = robot.MakeWorld(scratch);
+  const StateLayout layout(world->StateGroups());
+  std::unique_ptr<Task> t;
+  try {
+    t = task.MakeTask(robot, layout);
+  } catch (const KeyError& e) {
+    return ControllerConfig::Misfit{e.path(), e.what()};
+  } catch (const std::invalid_argument& e) {
+    return ControllerConfig::Misfit{"task.kind", e.what()};
+  }
+  try {
+    Rng agent_rng(0);
+    controller.MakeAgent(t->AgentSensors(world->SensorCount()), t->AgentMotors(world->MotorCount()), task.State(),
+                         task.Rules().Dt(), model, agent_rng);
+  } catch (const KeyError& e) {
+    return ControllerConfig::Misfit{e.path(), e.what()};
+  } catch (const std::invalid_argument& e) {
+    return ControllerConfig::Misfit{"controller.kind", e.what()};
+  }
+  return std::nullopt;
+}
 
 }  // namespace homeo::engine

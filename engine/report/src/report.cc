@@ -357,6 +357,104 @@ class Drawer {
     return f;
   }
 
+  /// Sec 5.4's gait matrices (controller.kind = "gait_matrix", docs/gait-matrix.md): the designed,
+  /// learned and reward-learned matrices of the first learning run that has them, as heat maps
+  /// (rows motors, columns sensors, as the thesis's Fig 5.3), and its reward over time in 10-s
+  /// means (Fig 5.4) with the episodes (the phases) marked.
+  std::optional<Figure> GaitMatrices(int number) {
+    const Table& t = Trials("");
+    const int tc = Col(t, "__trajectory"), kc = Col(t, "key");
+    if (tc < 0 || Col(t, "controller.designed_episodes") < 0) return std::nullopt;
+    for (std::size_t r = 0; r < t.rows.size(); ++r) {
+      if (t.kinds[r][static_cast<std::size_t>(tc)] == data::CellKind::kNull) continue;
+      const std::string file = (fs::path(run_dir_) / TextAt(t, r, tc)).string();
+      std::vector<std::uint64_t> dims;
+      std::vector<double> tt, reward, episode;
+      std::map<std::string, std::vector<double>> mats;
+      try {
+        for (const char* name : {"gait/designed", "gait/learned", "gait/reward_learned"}) {
+          mats[name] = data::ReadDataset(file, name, &dims);
+          if (dims.size() != 3 || dims[0] == 0) throw std::runtime_error("no snapshot");
+        }
+        tt = data::ReadDataset(file, "t", nullptr);
+        reward = data::ReadDataset(file, "rl/reward", nullptr);
+        episode = data::ReadDataset(file, "episode", nullptr);
+      } catch (const std::exception&) {
+        continue;  // not recorded (task.record_every = 0)
+      }
+      const std::size_t k = dims[0] - 1, rows = dims[1], cols = dims[2];
+      Figure f;
+      f.title = "Gait matrices and reward over time (thesis Figs 5.3, 5.4)";
+      base_ = (number < 10 ? "0" : "") + std::to_string(number) + "-gait";
+      std::string scripts;
+      const std::string trial = "trial " + TextAt(t, r, kc);
+      for (const auto& [name, title] : {std::pair<std::string, std::string>{"gait/designed", "designed W_D (g·W_D)"},
+                                        {"gait/learned", "W_B: eq 5.19 from the designed loop"},
+                                        {"gait/reward_learned", "W̄_C: eqs 5.20/5.21 during homeokinesis"}}) {
+        const std::string stem = base_ + "-" + name.substr(5);
+        const auto& m = mats[name];
+        std::ostringstream dat;
+        for (std::size_t i = 0; i < rows; ++i) {
+          for (std::size_t c = 0; c < cols; ++c) dat << (c ? " " : "") << Num(m[(k * rows + i) * cols + c]);
+          dat << "\n";
+        }
+        Write(stem + ".dat", dat.str());
+        PlotSpec ps;
+        ps.x = "sensor j";
+        ps.y = {"motor i"};
+        std::string script = Header(ps, stem + ".svg", title + ", " + trial, 520, 460);
+        script += "unset grid\nset datafile separator whitespace\nset xrange [-0.5:" + Num(cols - 0.5) +
+                  "]\nset yrange [" + Num(rows - 0.5) +
+                  ":-0.5]\nset palette defined (0 '#2166ac', 0.5 '#f7f7f7', 1 '#b2182b')\n";
+        double amax = 1e-12;
+        for (std::size_t i = 0; i < rows * cols; ++i) amax = std::max(amax, std::abs(m[k * rows * cols + i]));
+        script += "set cbrange [" + Num(-amax) + ":" + Num(amax) + "]\n";
+        script += "plot " + GnuplotQuote(stem + ".dat") + " matrix with image pixels notitle\n";
+        Write(stem + ".gp", script);
+        f.panels.push_back(stem + ".svg");
+        f.panel_titles.push_back(title);
+        scripts += (scripts.empty() ? "" : " ") + stem + ".gp";
+      }
+      // The reward in 10-s means, one block per episode.
+      {
+        const std::string stem = base_ + "-reward";
+        std::ostringstream dat;
+        dat << "# minute\tmean reward over 10 s\tepisode\n";
+        double sum = 0, start = tt.empty() ? 0 : tt[0];
+        std::size_t count = 0;
+        for (std::size_t i = 0; i < tt.size() && i < reward.size() && i < episode.size(); ++i) {
+          sum += reward[i];
+          ++count;
+          const bool last = i + 1 == tt.size() || episode[i + 1] != episode[i];
+          if (tt[i] - start >= 10.0 - 1e-9 || last) {
+            dat << Num((start + tt[i]) / 120.0) << "\t" << Num(sum / static_cast<double>(count)) << "\t"
+                << Num(episode[i]) << "\n";
+            if (last) dat << "\n";
+            sum = 0, count = 0, start = i + 1 < tt.size() ? tt[i + 1] : 0;
+          }
+        }
+        Write(stem + ".dat", dat.str());
+        PlotSpec ps;
+        ps.x = "simulated time (min)";
+        ps.y = {"reward (10-s mean)"};
+        std::string script = Header(ps, stem + ".svg", "reward over time, " + trial);
+        script += "set yrange [-1:1]\nplot " + GnuplotQuote(stem + ".dat") +
+                  " using 1:2:3 with lines lw 1.5 lc variable notitle\n";
+        Write(stem + ".gp", script);
+        f.panels.push_back(stem + ".svg");
+        f.panel_titles.push_back("reward over time (colour: episode)");
+        scripts += " " + stem + ".gp";
+      }
+      f.script = scripts;
+      f.caption =
+          "rows are motors, columns sensors (W_ij: sensor j to motor i), legs FL, FR, ML, MR, RL, RR, each up/down "
+          "then front/back; the last snapshot of each matrix. Reward: the signed forward speed over v_ref; the "
+          "episodes are the phases designed, learned, explore, reward_learned (controller.*_episodes).";
+      return f;
+    }
+    return std::nullopt;
+  }
+
  private:
   static std::string DefaultTitle(const PlotSpec& p) {
     if (p.kind == "heatmap") return p.z + " over " + p.x + " and " + p.y[0];
@@ -960,10 +1058,12 @@ ReportSummary WriteReport(const ReportOptions& opt, ReportObserver& observer) {
       figures.push_back(std::move(f));
     }
 
-    // Learning runs: their curves and value/policy maps (docs/rl.md).
-    for (int which = 0; which < 2; ++which) {
+    // Learning runs: their curves, value/policy maps and gait matrices (docs/rl.md).
+    for (int which = 0; which < 3; ++which) {
       const int number = static_cast<int>(figures.size() + 1);
-      auto f = which == 0 ? drawer.LearningCurves(number, varying) : drawer.ValueMaps(number, varying);
+      auto f = which == 0   ? drawer.LearningCurves(number, varying)
+               : which == 1 ? drawer.ValueMaps(number, varying)
+                            : drawer.GaitMatrices(number);
       if (!f) continue;
       render(*f);
       if (!f->error.empty()) {

@@ -868,8 +868,13 @@ std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials) {
                          kinds["robot"] + "\"");
               }
               config.task = task->bind(params);
-              if (const auto misfit = config.controller->CheckRlStep(config.task->Rules().Dt())) {
-                const auto it = merged.find(misfit->path);
+              auto misfit = config.controller->CheckRules(config.task->Rules());
+              if (!misfit)
+                misfit = CheckLearningBody(*config.robot, *config.controller, config.model.get(), *config.task);
+              if (misfit) {
+                // At the key itself, or (a default value) at its section's kind.
+                auto it = merged.find(misfit->path);
+                if (it == merged.end()) it = merged.find(misfit->path.substr(0, misfit->path.find('.')) + ".kind");
                 Fail(it != merged.end() ? it->second->value_loc : SourceLoc{spec.file, 1, 1}, misfit->path,
                      misfit->message);
               }

@@ -90,9 +90,8 @@ struct FieldBinder {
 
 /// The fields of parameter struct P under `prefix` for section kind `kind`, read from `visit`.
 template <class P, class F>
-std::vector<FieldDef> CollectFields(const std::string& prefix, const std::string& kind, F visit) {
+std::vector<FieldDef> CollectFields(const std::string& prefix, const std::string& kind, F visit, P p = P{}) {
   std::vector<FieldDef> out;
-  P p{};
   FieldCollector c{prefix, kind, &out};
   visit(c, p);
   return out;

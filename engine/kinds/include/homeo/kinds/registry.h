@@ -10,6 +10,7 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -88,26 +89,6 @@ class ModelConfig {
   virtual std::unique_ptr<learners::ForwardModel> MakeModel(int n, int m, Rng& rng) const = 0;
 };
 
-/// A controller kind's parameters, bound once.
-class ControllerConfig {
- public:
-  virtual ~ControllerConfig() = default;
-  /// A controller of n sensors and m motors. `model` is the trial's model config (null for
-  /// controllers without one); random numbers from `rng`.
-  virtual std::unique_ptr<learners::Controller> MakeController(int n, int m, const ModelConfig* model,
-                                                               Rng& rng) const = 0;
-  /// The agent of a learning run (controller kinds with `episodic`): n sensors, m motors, the
-  /// task's state space and RL step. The others throw std::logic_error.
-  virtual std::unique_ptr<learners::EpisodicAgent> MakeAgent(int n, int m, const std::vector<StateAxis>& state,
-                                                             double dt, const ModelConfig* model, Rng& rng) const;
-  /// An episodic controller's parameters that do not fit the task's RL step dt: the parameter's
-  /// path and why (the spec refuses it); none by default.
-  struct Misfit {
-    std::string path, message;
-  };
-  virtual std::optional<Misfit> CheckRlStep(double /*dt*/) const { return std::nullopt; }
-};
-
 /// The episode protocol of a learning run, as its task sets it (docs/rl.md "Tasks and episodes").
 struct EpisodeRules {
   int episodes = 1;                ///< episodes per learning run
@@ -121,6 +102,26 @@ struct EpisodeRules {
   int record_every = 10;     ///< trajectory rows of episode 0, every k-th and the last
   int map_points = 61;       ///< value and policy maps: points per state axis (2-D states)
   double Dt() const;         ///< RL step Δt = control_steps · 0.01 s
+};
+
+/// A controller kind's parameters, bound once.
+class ControllerConfig {
+ public:
+  virtual ~ControllerConfig() = default;
+  /// A controller of n sensors and m motors. `model` is the trial's model config (null for
+  /// controllers without one); random numbers from `rng`.
+  virtual std::unique_ptr<learners::Controller> MakeController(int n, int m, const ModelConfig* model,
+                                                               Rng& rng) const = 0;
+  /// The agent of a learning run (controller kinds with `episodic`): n sensors, m motors, the
+  /// task's state space and RL step. The others throw std::logic_error.
+  virtual std::unique_ptr<learners::EpisodicAgent> MakeAgent(int n, int m, const std::vector<StateAxis>& state,
+                                                             double dt, const ModelConfig* model, Rng& rng) const;
+  /// An episodic controller's parameters that do not fit the task's episode rules (its RL step,
+  /// its number of episodes): the parameter's path and why (the spec refuses it); none by default.
+  struct Misfit {
+    std::string path, message;
+  };
+  virtual std::optional<Misfit> CheckRules(const EpisodeRules& /*rules*/) const { return std::nullopt; }
 };
 
 /// One learning run's task state: the world of each episode and the reward.
@@ -156,6 +157,26 @@ class TaskConfig {
   virtual std::vector<StateAxis> State() const = 0;
   virtual EpisodeRules Rules() const = 0;
 };
+
+/// A bad value that a kind can only find once it sees the robot (a task that needs legs the robot
+/// does not have, an agent of the wrong size): the key to blame and why. Tasks and agents throw
+/// it from MakeTask and MakeAgent; CheckLearningBody turns it into a spec error at that key.
+class KeyError : public std::invalid_argument {
+ public:
+  KeyError(std::string path, const std::string& message) : std::invalid_argument(message), path_(std::move(path)) {}
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
+
+/// Builds, once and without running it, the task and the agent a learning run of these configs
+/// would build (from a scratch world, drawing nothing from any trial's streams), so that a robot
+/// the task or the agent cannot work with is refused at spec time. Returns the key and the
+/// message of the first KeyError (or other std::invalid_argument, blamed on task.kind or
+/// controller.kind); none when both can be made.
+std::optional<ControllerConfig::Misfit> CheckLearningBody(const RobotConfig& robot, const ControllerConfig& controller,
+                                                          const ModelConfig* model, const TaskConfig& task);
 
 /// A default trajectory plot of a robot kind for `homeo report` (thesis Figs 3.2, 3.6, 4.3).
 struct TrajectoryPlotDef {
@@ -270,7 +291,7 @@ K MakeKind(const std::string& section, const std::string& name, V visit, typenam
   using P = typename C::Params;
   K k;
   k.name = name;
-  k.fields = [=] { return CollectFields<P>(section + ".", name, visit); };
+  k.fields = [=] { return CollectFields<P>(section + ".", name, visit, init); };
   k.bind = [=](const ParamSet& s) { return std::make_shared<const C>(BindFields<P>(s, section + ".", visit, init)); };
   return k;
 }

@@ -1,10 +1,17 @@
+// The walking tasks: the same keys, episodes and speed reward, two bodies for the agent.
+//
 // task.kind = "virtual_leg": walking with one virtual leg (thesis Sec 5.3, the wentelteefje's
 // task; docs/rl.md "Walking with a virtual leg"). The agent has a body of two degrees of freedom:
 // one two-axis leg, whose vertical and horizontal commands go unchanged to the legs of tripod A
 // (front left, middle right, rear left) and negated to those of tripod B (front right, middle
 // left, rear right), so the six legs move in a tripod pattern; every other motor (the
 // wentelteefje's spine) is held at 0. The agent senses the front-left leg's two hip angles,
-// which are also the RL state. Reward: the robot's speed over v_ref, clipped.
+// which are also the RL state.
+//
+// task.kind = "walk": the whole robot is the agent's body (thesis Sec 5.4's gait matrices); the
+// RL state is the reward itself.
+//
+// Reward (both): the robot's speed over v_ref, low-passed and clipped.
 
 #include <algorithm>
 #include <cmath>
@@ -19,7 +26,7 @@
 namespace homeo::engine::kinds {
 namespace {
 
-struct VirtualLegParams {
+struct WalkingParams {
   int episodes = 900;
   double episode_time = 20.0;
   double rl_step = 0.02;
@@ -38,9 +45,9 @@ struct VirtualLegParams {
   template <class V>
   void Visit(V& v) {
     v.Int("episodes", episodes, 1, 10000000, "",
-          "episodes per learning run (the learner carries over, the world resets; 900 × 20 s = 300 min, thesis "
-          "Fig 5.2)");
-    v.Real("episode_time", episode_time, 0.02, 1e5, "s", "length of an episode (20 s)");
+          "episodes per learning run (the learner carries over, the world resets; virtual_leg: 900 × 20 s = 300 "
+          "min, thesis Fig 5.2; walk: the 6 phases of controller.kind = \"gait_matrix\")");
+    v.Real("episode_time", episode_time, 0.02, 1e5, "s", "length of an episode (virtual_leg 20 s, walk 600 s)");
     v.Real("rl_step", rl_step, 0.01, 1, "s",
            "RL step Δt, a multiple of the 0.01 s control period (the command is held for rl_step/0.01 periods)");
     v.Choice("reward", reward, {"com_speed", "abs_forward", "forward"},
@@ -48,7 +55,7 @@ struct VirtualLegParams {
              "world/com; the hexapod's trunk), r in [0, 1] (thesis Sec 5.3: proportional to |centre-of-mass "
              "velocity|); \"abs_forward\", |speed along the trunk's forward axis|, r in [0, 1] (Sec 5.5.2.2); "
              "\"forward\", that speed signed, r in [−1, 1] (Sec 5.4); the last two need a robot with "
-             "world/velocity v_forward (the hexapod)");
+             "world/velocity v_forward (the hexapod); virtual_leg's default com_speed, walk's forward");
     v.Real("v_ref", v_ref, 1e-4, 100, "m/s",
            "speed of reward 1 (0.3: above the 0.1-0.25 m/s that random tripod commands give the hexapod)");
     v.Real("speed_tau", speed_tau, 0, 100, "s",
@@ -57,15 +64,17 @@ struct VirtualLegParams {
     v.Real("goal_reward", goal_reward, -1, 1, "",
            "t_up counts the time with the reward at least this (0.5: half of v_ref)");
     v.Real("start_range", start_range, 0, 1, "",
-           "episode start: the virtual leg's two targets are drawn uniform in ±start_range and held for "
-           "settle_time before the episode's clock starts");
+           "episode start: the agent's motor targets (virtual_leg: the virtual leg's two) are drawn uniform in "
+           "±start_range and held for settle_time before the episode's clock starts (virtual_leg 0.5, walk 0: the "
+           "resting pose)");
     v.Real("settle_time", settle_time, 0, 100, "s", "the held start pose's time before the first RL step (0.5 s)");
     v.Real("success_time", success_time, 0, 1e5, "s", "an episode succeeds when its t_up exceeds this (10 s)");
     v.Int("criterion", criterion, 1, 1000000, "",
           "episodes_to_criterion: the episodes run until this many have succeeded (10)");
     v.Int("late_episodes", late_episodes, 1, 1000000, "", "late_t_up: mean t_up over this many last episodes (50)");
     v.Int("record_every", record_every, 0, 1000000, "episodes",
-          "trajectory rows of episode 0, every k-th and the last one, with value and policy maps at each (0: none)");
+          "trajectory rows of episode 0, every k-th and the last one, with value and policy maps at each (0: none; "
+          "virtual_leg 50, walk 1)");
     v.Int("map_points", map_points, 2, 1001, "", "value and policy maps: points per state axis");
   }
 };
@@ -109,27 +118,17 @@ LegMap FindLegs(const robots::World& world) {
   return map;
 }
 
-class VirtualLeg final : public Task {
+// The speed reward of both tasks: the velocity low-passed over speed_tau from the episode's first
+// observation on, its size (or signed forward part) over v_ref, clipped; and t_up, the time with
+// the reward at least goal_reward.
+class SpeedReward {
  public:
-  VirtualLeg(const VirtualLegParams& p, const RobotConfig& robot, LegMap legs, int motors, Eigen::Index speed_a,
-             Eigen::Index speed_b)
-      : p_(p), robot_(robot), legs_(std::move(legs)), motors_(motors), a_(speed_a), b_(speed_b) {}
-
-  std::unique_ptr<robots::World> StartEpisode(Rng& world_rng, Rng& task_rng) override {
-    auto world = robot_.MakeWorld(world_rng);
-    Eigen::VectorXd start(2), y(motors_);
-    start << task_rng.Uniform(-p_.start_range, p_.start_range), task_rng.Uniform(-p_.start_range, p_.start_range);
-    MapMotors(start, y);
-    for (long long k = 0, n = std::llround(p_.settle_time / robots::kControlPeriod); k < n; ++k) world->Act(y);
+  SpeedReward(const WalkingParams& p, Eigen::Index a, Eigen::Index b) : p_(p), a_(a), b_(b) {}
+  void Reset() {
     first_ = true;
     t_up_ = 0;
-    return world;
   }
-
-  void Observe(const Eigen::VectorXd& state, const Eigen::VectorXd& sensors, Eigen::VectorXd& s, double& r) override {
-    s[0] = sensors[legs_.sense_vertical];
-    s[1] = sensors[legs_.sense_horizontal];
-    // The velocity, low-passed over speed_tau (from the episode's first observation on).
+  double Observe(const Eigen::VectorXd& state) {
     const double k = p_.speed_tau > 0 ? std::min(1.0, p_.rl_step / p_.speed_tau) : 1.0;
     if (first_) {
       va_ = state[a_], vb_ = state[b_];
@@ -144,13 +143,53 @@ class VirtualLeg final : public Task {
       v = std::abs(va_);
     else
       v = va_;
-    r = std::clamp(v / p_.v_ref, p_.reward == "forward" ? -1.0 : 0.0, 1.0);
+    const double r = std::clamp(v / p_.v_ref, p_.reward == "forward" ? -1.0 : 0.0, 1.0);
     if (!first_ && r >= p_.goal_reward) t_up_ += p_.rl_step;
     first_ = false;
+    return r;
+  }
+  double GoalTime() const { return t_up_; }
+
+ private:
+  const WalkingParams& p_;
+  Eigen::Index a_, b_;  // the speed's columns: (vx, vy) for com_speed, v_forward twice otherwise
+  bool first_ = true;
+  double t_up_ = 0, va_ = 0, vb_ = 0;
+};
+
+/// A world of the robot whose agent motors start at targets uniform in ±start_range (mapped onto
+/// the robot's motors by `map`), held for settle_time.
+template <class Map>
+std::unique_ptr<robots::World> StartWorld(const WalkingParams& p, const RobotConfig& robot, int agent_motors,
+                                          int motors, Rng& world_rng, Rng& task_rng, Map map) {
+  auto world = robot.MakeWorld(world_rng);
+  Eigen::VectorXd start(agent_motors), y(motors);
+  for (Eigen::Index j = 0; j < start.size(); ++j) start[j] = task_rng.Uniform(-p.start_range, p.start_range);
+  map(start, y);
+  for (long long k = 0, n = std::llround(p.settle_time / robots::kControlPeriod); k < n; ++k) world->Act(y);
+  return world;
+}
+
+class VirtualLeg final : public Task {
+ public:
+  VirtualLeg(const WalkingParams& p, const RobotConfig& robot, LegMap legs, int motors, Eigen::Index speed_a,
+             Eigen::Index speed_b)
+      : p_(p), robot_(robot), legs_(std::move(legs)), motors_(motors), reward_(p_, speed_a, speed_b) {}
+
+  std::unique_ptr<robots::World> StartEpisode(Rng& world_rng, Rng& task_rng) override {
+    reward_.Reset();
+    return StartWorld(p_, robot_, 2, motors_, world_rng, task_rng,
+                      [this](const Eigen::VectorXd& a, Eigen::VectorXd& y) { MapMotors(a, y); });
+  }
+
+  void Observe(const Eigen::VectorXd& state, const Eigen::VectorXd& sensors, Eigen::VectorXd& s, double& r) override {
+    s[0] = sensors[legs_.sense_vertical];
+    s[1] = sensors[legs_.sense_horizontal];
+    r = reward_.Observe(state);
   }
 
   bool Failed() const override { return false; }
-  double GoalTime() const override { return t_up_; }
+  double GoalTime() const override { return reward_.GoalTime(); }
   int AgentSensors(int) const override { return 2; }
   int AgentMotors(int) const override { return 2; }
   void MapSensors(const Eigen::VectorXd& robot, Eigen::VectorXd& agent) const override {
@@ -166,43 +205,78 @@ class VirtualLeg final : public Task {
   }
 
  private:
-  VirtualLegParams p_;
+  WalkingParams p_;
   const RobotConfig& robot_;
   LegMap legs_;
   int motors_;
-  Eigen::Index a_, b_;  // the speed's columns: (vx, vy) for com_speed, v_forward twice otherwise
-  bool first_ = true;
-  double t_up_ = 0, va_ = 0, vb_ = 0;
+  SpeedReward reward_;
 };
 
-class VirtualLegConfig final : public TaskConfigOf<VirtualLegParams> {
+class Walk final : public Task {
  public:
-  explicit VirtualLegConfig(VirtualLegParams p) : ConfigOf(std::move(p)) {
+  Walk(const WalkingParams& p, const RobotConfig& robot, int motors, Eigen::Index speed_a, Eigen::Index speed_b)
+      : p_(p), robot_(robot), motors_(motors), reward_(p_, speed_a, speed_b) {}
+
+  std::unique_ptr<robots::World> StartEpisode(Rng& world_rng, Rng& task_rng) override {
+    reward_.Reset();
+    return StartWorld(p_, robot_, motors_, motors_, world_rng, task_rng,
+                      [](const Eigen::VectorXd& a, Eigen::VectorXd& y) { y = a; });
+  }
+  void Observe(const Eigen::VectorXd& state, const Eigen::VectorXd&, Eigen::VectorXd& s, double& r) override {
+    r = reward_.Observe(state);
+    s[0] = r;
+  }
+  bool Failed() const override { return false; }
+  double GoalTime() const override { return reward_.GoalTime(); }
+
+ private:
+  WalkingParams p_;
+  const RobotConfig& robot_;
+  int motors_;
+  SpeedReward reward_;
+};
+
+/// The config of either walking task: the rl_step check, the speed's columns and the rules.
+template <bool kVirtualLeg>
+class WalkingConfig final : public TaskConfigOf<WalkingParams> {
+ public:
+  explicit WalkingConfig(WalkingParams p) : TaskConfigOf<WalkingParams>(std::move(p)) {
+    const WalkingParams& params = this->params;
     const double k = params.rl_step / robots::kControlPeriod;
     if (std::abs(k - std::round(k)) > 1e-9)
       throw std::invalid_argument("task.rl_step must be a multiple of the 0.01 s control period, found " +
                                   std::to_string(params.rl_step));
   }
   std::unique_ptr<Task> MakeTask(const RobotConfig& robot, const StateLayout& layout) const override {
+    const WalkingParams& params = this->params;
     Rng scratch(0);  // a world only for its names (draws nothing from the trial's streams)
     const auto world = robot.MakeWorld(scratch);
-    LegMap legs = FindLegs(*world);
-    const bool has_com = std::any_of(layout.groups().begin(), layout.groups().end(),
-                                     [](const robots::StateGroup& g) { return g.dataset == "world/com"; });
+    auto has = [&](const char* dataset) {
+      return std::any_of(layout.groups().begin(), layout.groups().end(),
+                         [&](const robots::StateGroup& g) { return g.dataset == dataset; });
+    };
     Eigen::Index a, b;
     if (params.reward == "com_speed") {
-      const std::string d = has_com ? "world/com" : "world/velocity";
+      const std::string d = has("world/com") ? "world/com" : "world/velocity";
       a = layout.Column(d, "vx");
       b = layout.Column(d, "vy");
     } else {
+      if (!has("world/velocity"))
+        throw KeyError("task.reward",
+                       "expected \"com_speed\" for a robot that does not record its forward speed "
+                       "(world/velocity v_forward: the hexapod has it), found \"" +
+                           params.reward + "\"");
       a = b = layout.Column("world/velocity", "v_forward");
     }
-    return std::make_unique<VirtualLeg>(params, robot, std::move(legs), world->MotorCount(), a, b);
+    if (!kVirtualLeg) return std::make_unique<Walk>(params, robot, world->MotorCount(), a, b);
+    return std::make_unique<VirtualLeg>(params, robot, FindLegs(*world), world->MotorCount(), a, b);
   }
   std::vector<StateAxis> State() const override {
+    if (!kVirtualLeg) return {{"reward", -1.0, 1.0, false}};
     return {{"vertical", -1.0, 1.0, false}, {"horizontal", -1.0, 1.0, false}};
   }
   EpisodeRules Rules() const override {
+    const WalkingParams& params = this->params;
     EpisodeRules r;
     r.episodes = params.episodes;
     r.control_steps = static_cast<int>(std::lround(params.rl_step / robots::kControlPeriod));
@@ -221,7 +295,20 @@ class VirtualLegConfig final : public TaskConfigOf<VirtualLegParams> {
 }  // namespace
 
 TaskKind VirtualLegTaskKind() {
-  auto k = MakeKind<TaskKind, VirtualLegConfig>("task", "virtual_leg", [](auto& v, auto& p) { p.Visit(v); });
+  auto k = MakeKind<TaskKind, WalkingConfig<true>>("task", "virtual_leg", [](auto& v, auto& p) { p.Visit(v); });
+  k.robots = {"hexapod", "wentelteefje"};
+  return k;
+}
+
+TaskKind WalkTaskKind() {
+  WalkingParams init;
+  init.episodes = 6;
+  init.episode_time = 600.0;
+  init.reward = "forward";
+  init.start_range = 0.0;
+  init.record_every = 1;
+  auto k = MakeKind<TaskKind, WalkingConfig<false>>(
+      "task", "walk", [](auto& v, auto& p) { p.Visit(v); }, init);
   k.robots = {"hexapod", "wentelteefje"};
   return k;
 }
