@@ -50,9 +50,46 @@ Ngnet::Ngnet(std::vector<NgnetAxis> axes, double width_factor)
   }
 }
 
+Ngnet Ngnet::Factored(std::vector<Ngnet> parts) {
+  if (parts.empty()) throw std::invalid_argument("Ngnet::Factored: at least one part is needed");
+  std::vector<NgnetAxis> axes;
+  for (const auto& p : parts) {
+    if (p.Parts() > 1) throw std::invalid_argument("Ngnet::Factored: a part cannot itself be factored");
+    axes.insert(axes.end(), p.axes_.begin(), p.axes_.end());
+  }
+  Ngnet net(parts[0].axes_, parts[0].width_factor_);  // a valid plain network, then made the sum
+  net.axes_ = std::move(axes);
+  net.size_ = 0;
+  int dim = 0;
+  for (const auto& p : parts) {
+    if (net.size_ > std::numeric_limits<int>::max() - p.size_) throw std::invalid_argument("Ngnet: too many bases");
+    net.dim_start_.push_back(dim);
+    net.basis_start_.push_back(net.size_);
+    dim += p.Dimensions();
+    net.size_ += p.size_;
+  }
+  net.parts_ = std::move(parts);
+  return net;
+}
+
+int Ngnet::PartOf(int k) const {
+  if (k < 0 || k >= size_) throw std::out_of_range("Ngnet::PartOf: basis index out of range");
+  if (parts_.empty()) return 0;
+  return static_cast<int>(std::upper_bound(basis_start_.begin(), basis_start_.end(), k) - basis_start_.begin()) - 1;
+}
+
 void Ngnet::Activations(const Eigen::VectorXd& x, Eigen::VectorXd& b) const {
   if (x.size() != Dimensions()) throw std::invalid_argument("Ngnet::Activations: wrong state vector size");
   if (b.size() != size_) b.resize(size_);
+  if (!parts_.empty()) {
+    for (std::size_t j = 0; j < parts_.size(); ++j) {
+      const Ngnet& part = parts_[j];
+      part_x_ = x.segment(dim_start_[j], part.Dimensions());
+      part.Activations(part_x_, part_b_);
+      b.segment(basis_start_[j], part.Size()) = part_b_;
+    }
+    return;
+  }
   for (int d = 0; d < Dimensions(); ++d) {
     const NgnetAxis& a = axes_[d];
     Eigen::VectorXd& f = factor_[d];
@@ -116,6 +153,8 @@ void Ngnet::Activations(const Eigen::VectorXd& x, Eigen::VectorXd& b) const {
 
 Eigen::VectorXd Ngnet::Centre(int k) const {
   if (k < 0 || k >= size_) throw std::out_of_range("Ngnet::Centre: basis index out of range");
+  if (!parts_.empty())
+    throw std::logic_error("Ngnet::Centre: a factored network's basis has a centre only in its own part's dimensions");
   Eigen::VectorXd c(Dimensions());
   for (int d = Dimensions() - 1; d >= 0; --d) {
     const NgnetAxis& a = axes_[d];
@@ -156,6 +195,14 @@ ActorCritic::ActorCritic(const ActorCriticParams& p, Ngnet net, int actions, Rng
     for (int j = 0; j < actions; ++j)
       for (int i = 0; i < k; ++i) wa_(j, i) = rng_.Uniform(-p_.init_weights, p_.init_weights);
   }
+  if (net_.Parts() > 1) {
+    // A factored network: actor j sees only part j's bases (docs/rl.md "HK-RL on the hexapod").
+    require(net_.Parts() == actions, "a factored network needs one part per action");
+    mask_ = Eigen::MatrixXd::Zero(actions, k);
+    part_.resize(static_cast<std::size_t>(k));
+    for (int i = 0; i < k; ++i) mask_(part_[static_cast<std::size_t>(i)] = net_.PartOf(i), i) = 1.0;
+    wa_.array() *= mask_.array();
+  }
   e_ = Eigen::VectorXd::Zero(k);
   b_ = Eigen::VectorXd::Zero(k);
   b_prev_ = Eigen::VectorXd::Zero(k);
@@ -187,7 +234,14 @@ void ActorCritic::Update(double r, bool actor) {
   w_ += (p_.critic_rate * p_.dt * delta_) * e_;
   if (!actor) return;
   const double step = p_.actor_rate * p_.dt * delta_;
-  for (Eigen::Index i = 0; i < wa_.cols(); ++i) wa_.col(i) += (step * b_prev_[i]) * n_;  // n_{k−1} ⊗ b(x_{k−1})
+  if (mask_.size() == 0) {
+    for (Eigen::Index i = 0; i < wa_.cols(); ++i) wa_.col(i) += (step * b_prev_[i]) * n_;  // n_{k−1} ⊗ b(x_{k−1})
+  } else {
+    for (Eigen::Index i = 0; i < wa_.cols(); ++i) {
+      const int j = part_[static_cast<std::size_t>(i)];  // actor j, its own part's bases only
+      wa_(j, i) += step * b_prev_[i] * n_[j];
+    }
+  }
 }
 
 void ActorCritic::Begin(const Eigen::VectorXd& x, double r, bool actor) {
@@ -231,6 +285,7 @@ void ActorCritic::FitStep(const Eigen::VectorXd& x, double r, const Eigen::Vecto
   err_.noalias() = wa_ * b_;
   err_ = target - err_;
   wa_.noalias() += rate * err_ * b_.transpose();
+  if (mask_.size() != 0) wa_.array() *= mask_.array();
   std::swap(b_, b_prev_);
   has_prev_ = true;
 }
@@ -280,6 +335,7 @@ void ActorCritic::SetWeights(const Eigen::VectorXd& critic, const Eigen::MatrixX
     throw std::invalid_argument("ActorCritic::SetWeights: wrong weight sizes");
   w_ = critic;
   wa_ = actor;
+  if (mask_.size() != 0) wa_.array() *= mask_.array();  // a factored actor keeps to its own part
 }
 
 }  // namespace homeo::learners

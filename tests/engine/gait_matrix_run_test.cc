@@ -195,14 +195,9 @@ TEST(GaitMatrixRun, RunsAreBitIdenticalAcrossThreads) {
                      "start_range = 0.5\n";
   spec.replace(spec.find("seed = 5"), 8, "seed = 5\nrepetitions = 2");
   Write(d / "s.toml", spec);
-  const auto a = Homeo("run " + (d / "s.toml").string() + " --threads 1 --out " + (d / "one").string());
-  ASSERT_EQ(a.code, 0) << a.output;
-  const auto b = Homeo("run " + (d / "s.toml").string() + " --threads 2 --out " + (d / "two").string());
-  ASSERT_EQ(b.code, 0) << b.output;
-  const std::string q = "SELECT trial_key, episode, return, t_up, steps FROM episode_rows ORDER BY 1, 2";
-  const Rows ea = Sql(d / "one" / "results.sqlite", q);
+  const auto [ea, eb] = EpisodesOnOneAndTwoThreads(d / "s.toml", d);
   ASSERT_EQ(ea.size(), 6u);
-  EXPECT_EQ(ea, Sql(d / "two" / "results.sqlite", q));
+  EXPECT_EQ(ea, eb);
   const auto files = Sql(d / "one" / "results.sqlite", "SELECT trajectory FROM trials ORDER BY key");
   const auto files2 = Sql(d / "two" / "results.sqlite", "SELECT trajectory FROM trials ORDER BY key");
   ASSERT_EQ(files.size(), 2u);

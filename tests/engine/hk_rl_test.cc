@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <numbers>
@@ -14,6 +15,7 @@
 #include "homeo/kinds/registry.h"
 #include "homeo/learners/actor_critic.h"
 #include "homeo/learners/homeokinetic.h"
+#include "homeo/robots/physics.h"
 #include "util.h"
 
 using namespace homeo_test;
@@ -196,4 +198,81 @@ TEST(HkActorCritic, LearningRunsAreBitIdenticalAcrossThreads) {
     for (const char* name : {"rl/critic_w", "rl/actor_w", "hk/controller/C", "hk/model/A"})
       EXPECT_TRUE(sets.count(name)) << name;
   }
+}
+
+// The hexapod of Fig 5.13 (docs/rl.md "HK-RL on the hexapod"): task.kind = "walk" with
+// state = "joints" gives one (angle, rate) part per hip axis, the agent senses the 12 angles, and
+// the actor-critic's network is factored (12 parts of 15 × 15 bases, each actor on its own part).
+TEST(HkActorCritic, HexapodWalkStateHasOnePartPerJoint) {
+  homeo::robots::PrepareThreadForPhysics();
+  const ParamSet params = {{"robot.sense_rates", true}, {"task.state", std::string("joints")}};
+  const auto robot = homeo::engine::FindRobotKind("hexapod")->bind(params);
+  Rng rng(0);
+  const auto world = robot->MakeWorld(rng);
+  ASSERT_EQ(world->SensorCount(), 24);
+  const homeo::engine::StateLayout layout(world->StateGroups());
+  const auto task_config = homeo::engine::FindTaskKind("walk")->bind(params);
+  const auto task = task_config->MakeTask(*robot, layout);
+  const auto axes = task_config->State();
+  ASSERT_EQ(axes.size(), 24u);
+  for (int j = 0; j < 12; ++j) {
+    EXPECT_EQ(axes[2 * j].group, j);
+    EXPECT_EQ(axes[2 * j + 1].group, j);
+  }
+  EXPECT_EQ(task->AgentSensors(24), 12);
+  EXPECT_EQ(task->AgentMotors(12), 12);
+  VectorXd x = VectorXd::LinSpaced(24, -0.9, 0.9), ax, s(24), state = VectorXd::Zero(layout.size());
+  task->MapSensors(x, ax);
+  EXPECT_EQ(ax, x.head(12));
+  double r = 0;
+  task->Observe(state, x, s, r);
+  for (int j = 0; j < 12; ++j) {
+    EXPECT_EQ(s[2 * j], x[j]);
+    EXPECT_EQ(s[2 * j + 1], x[12 + j]);
+  }
+  // The agents' networks: 12 parts of 225 bases; the actor's weights outside its part stay 0.
+  const auto model = homeo::engine::FindModelKind("linear")->bind(params);
+  for (const char* kind : {"actor_critic", "hk_actor_critic"}) {
+    const auto cc = homeo::engine::FindControllerKind(kind)->bind({{"controller.init_weights", 0.01}});
+    Rng arng(1);
+    const auto agent = cc->MakeAgent(12, 12, axes, 0.02, model.get(), arng);
+    const auto p = agent->Parameters();
+    const auto actor = std::find_if(p.begin(), p.end(), [](const auto& nm) { return nm.name == "rl/actor_w"; });
+    ASSERT_NE(actor, p.end()) << kind;
+    ASSERT_EQ(actor->value->rows(), 12) << kind;
+    ASSERT_EQ(actor->value->cols(), 12 * 225) << kind;
+    for (int j = 0; j < 12; ++j)
+      for (int i = 0; i < 12 * 225; ++i)
+        if (i / 225 != j) {
+          ASSERT_EQ((*actor->value)(j, i), 0.0) << kind << " " << j << " " << i;
+        }
+  }
+}
+
+// A per-joint state needs the rate sensors; the pre-training mode's propagation rule needs a
+// product network: both refused at spec time. A short HK-RL run on the hexapod is bit-identical
+// on one and two threads.
+TEST(HkActorCritic, HexapodWalkRunsAndIsRefusedWhereItCannotWork) {
+  const fs::path d = TempDir("hkrl-hex");
+  const std::string head = "[study]\nname = \"hex\"\nseed = 4\nrepetitions = 2\n[robot]\nkind = \"hexapod\"\n";
+  const std::string tail =
+      "[model]\nkind = \"linear\"\neps_a = 0.05\n[controller]\nkind = \"hk_actor_critic\"\neps_c = 0.1\n"
+      "[task]\nkind = \"walk\"\nstate = \"joints\"\nreward = \"abs_forward\"\nepisodes = 3\nepisode_time = 2.0\n"
+      "start_range = 0.5\n";
+  Write(d / "a.toml", head + tail);
+  auto r = Homeo("run " + (d / "a.toml").string() + " --out " + (d / "a").string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("task.state: expected a robot of 12 joint angles, their 12 rates"), std::string::npos)
+      << r.output;
+  Write(d / "b.toml", head + "sense_rates = true\n" + tail + "[sweep.grid]\n\"controller.mode\" = [\"pretrain\"]\n");
+  r = Homeo("run " + (d / "b.toml").string() + " --out " + (d / "b").string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("controller.mode: expected \"dual\" for a task state of several parts"), std::string::npos)
+      << r.output;
+  Write(d / "s.toml", head + "sense_rates = true\n" + tail);
+  const auto [ea, eb] = EpisodesOnOneAndTwoThreads(d / "s.toml", d);
+  ASSERT_EQ(ea.size(), 6u);
+  EXPECT_EQ(ea, eb);
+  const std::string m = "SELECT trial_key, name, value FROM metrics ORDER BY 1, 2";
+  EXPECT_EQ(Sql(d / "one" / "results.sqlite", m), Sql(d / "two" / "results.sqlite", m));
 }

@@ -16,6 +16,7 @@
 #include <map>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace homeo_test {
@@ -151,6 +152,22 @@ inline std::string ReadAll(const fs::path& p) {
   std::stringstream ss;
   ss << in.rdbuf();
   return ss.str();
+}
+
+/// A learning run's spec run into dir/one on one thread and dir/two on two; both must succeed.
+/// Returns the episode rows (trial, episode, return, t_up, steps) of each, for the caller to
+/// compare; empty when a run failed (then a test failure is recorded).
+inline std::pair<Rows, Rows> EpisodesOnOneAndTwoThreads(const fs::path& spec, const fs::path& dir) {
+  const std::string q = "SELECT trial_key, episode, return, t_up, steps FROM episode_rows ORDER BY 1, 2";
+  std::pair<Rows, Rows> out;
+  for (const auto& [threads, sub] : {std::pair<int, const char*>{1, "one"}, {2, "two"}}) {
+    const auto r =
+        Homeo("run " + spec.string() + " --threads " + std::to_string(threads) + " --out " + (dir / sub).string());
+    EXPECT_EQ(r.code, 0) << r.output;
+    if (r.code != 0) return {};
+    (threads == 1 ? out.first : out.second) = Sql(dir / sub / "results.sqlite", q);
+  }
+  return out;
 }
 
 }  // namespace homeo_test

@@ -102,14 +102,9 @@ TEST(VirtualLeg, PretrainingOnTheHexapodRunsAndIsBitIdenticalAcrossThreads) {
         "[controller]\nkind = \"hk_actor_critic\"\nmode = \"pretrain\"\npretrain_time = 4.0\n"
         "prop_threshold = \"mean_visited\"\neps_c = 0.1\n[model]\nkind = \"linear\"\neps_a = 0.05\n"
         "[task]\nkind = \"virtual_leg\"\nepisodes = 4\nepisode_time = 2.0\nrecord_every = 2\n");
-  const auto a = Homeo("run " + (d / "s.toml").string() + " --threads 1 --out " + (d / "one").string());
-  ASSERT_EQ(a.code, 0) << a.output;
-  const auto b = Homeo("run " + (d / "s.toml").string() + " --threads 2 --out " + (d / "two").string());
-  ASSERT_EQ(b.code, 0) << b.output;
-  const std::string q = "SELECT trial_key, episode, return, t_up, steps FROM episode_rows ORDER BY 1, 2";
-  const Rows ea = Sql(d / "one" / "results.sqlite", q);
+  const auto [ea, eb] = EpisodesOnOneAndTwoThreads(d / "s.toml", d);
   ASSERT_EQ(ea.size(), 8u);
-  EXPECT_EQ(ea, Sql(d / "two" / "results.sqlite", q));
+  EXPECT_EQ(ea, eb);
   for (const auto& row : ea) EXPECT_EQ(row[4], "100");
   // The switch happened after 4 s = 200 RL steps, in the third episode; y is the robot's 12 motors.
   const auto files = Sql(d / "one" / "results.sqlite", "SELECT trajectory FROM trials");

@@ -1035,3 +1035,85 @@ TEST(ActorCritic, FitStepLearnsTheCriticAsStepAndFitsTheActorToTheTarget) {
   EXPECT_EQ(c.ActorWeights(), before);
   EXPECT_THROW(c.FitStep(x, 0.0, target, 0.1), std::invalid_argument);
 }
+
+// A factored network (docs/rl.md "HK-RL on the hexapod"): each part's bases are its own plain
+// network's activations on its own dimensions, side by side, so they sum to the number of parts.
+TEST(Ngnet, FactoredIsItsPartsSideBySide) {
+  const Ngnet a({{4, -1, 1, false}, {3, -2, 2, false}}), b({{5, -kPi, kPi, true}});
+  const Ngnet f = Ngnet::Factored({a, b});
+  EXPECT_EQ(f.Parts(), 2);
+  EXPECT_EQ(f.Size(), 12 + 5);
+  EXPECT_EQ(f.Dimensions(), 3);
+  EXPECT_EQ(a.Parts(), 1);
+  EXPECT_EQ(f.PartOf(0), 0);
+  EXPECT_EQ(f.PartOf(11), 0);
+  EXPECT_EQ(f.PartOf(12), 1);
+  EXPECT_EQ(f.PartOf(16), 1);
+  EXPECT_EQ(a.PartOf(11), 0);
+  EXPECT_THROW(f.PartOf(17), std::out_of_range);
+  Rng rng(5);
+  for (int k = 0; k < 50; ++k) {
+    const double x0 = rng.Uniform(-1.5, 1.5), x1 = rng.Uniform(-3, 3), x2 = rng.Uniform(-7, 7);
+    VectorXd x(3);
+    x << x0, x1, x2;
+    const VectorXd bf = Act(f, x), ba = Act(a, V2(x0, x1)), bb = Act(b, V1(x2));
+    EXPECT_EQ(bf.head(12), ba);
+    EXPECT_EQ(bf.tail(5), bb);
+    EXPECT_NEAR(bf.sum(), 2.0, 1e-12);
+  }
+  EXPECT_THROW(f.Centre(0), std::logic_error);
+  EXPECT_THROW(Ngnet::Factored({}), std::invalid_argument);
+  EXPECT_THROW(Ngnet::Factored({f, a}), std::invalid_argument);
+}
+
+// With a factored network of one part per action, actor j sees only part j: its weights outside
+// part j stay 0 through random initial weights, the update, the fit and SetWeights, and inside
+// part j its update is the plain rule's row j, η_A·Δt·δ·n_j·b_j(x_{k−1}).
+TEST(ActorCritic, FactoredActorKeepsToItsOwnPart) {
+  const Ngnet part({{4, -1, 1, false}});
+  const Ngnet net = Ngnet::Factored({part, part, part});
+  Rng rng(41);
+  ActorCriticParams p = BanditParams(0.3);
+  p.actor_rate = 1.0;
+  p.init_weights = 0.1;
+  ActorCritic ac(p, net, 3, rng);
+  auto outside_is_zero = [&](const MatrixXd& w) {
+    for (int j = 0; j < 3; ++j)
+      for (int i = 0; i < net.Size(); ++i)
+        if (net.PartOf(i) != j && w(j, i) != 0.0) return false;
+    return true;
+  };
+  ASSERT_TRUE(outside_is_zero(ac.ActorWeights()));
+  EXPECT_GT(ac.ActorWeights().cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_THROW(ActorCritic(p, net, 2, rng), std::invalid_argument);
+  Rng states(42);
+  VectorXd u, x_prev, n_prev;
+  double r = 0;
+  ac.BeginEpisode();
+  for (int k = 0; k < 300; ++k) {
+    VectorXd x(3);
+    for (int d = 0; d < 3; ++d) x[d] = states.Uniform(-1, 1);
+    const MatrixXd wa = ac.ActorWeights();
+    ac.Step(x, r, u);
+    ASSERT_TRUE(outside_is_zero(ac.ActorWeights())) << k;
+    if (k > 0) {
+      const MatrixXd full = p.actor_rate * p.dt * ac.LastTdError() * n_prev * Act(net, x_prev).transpose();
+      const MatrixXd dwa = ac.ActorWeights() - wa;
+      for (int j = 0; j < 3; ++j)
+        for (int i = 0; i < net.Size(); ++i) ASSERT_NEAR(dwa(j, i), net.PartOf(i) == j ? full(j, i) : 0.0, 1e-14) << k;
+    }
+    x_prev = x;
+    n_prev = ac.Noise();
+    r = -u.squaredNorm();
+  }
+  ac.FitStep(x_prev, r, VectorXd::Constant(3, 0.5), 0.1);
+  EXPECT_TRUE(outside_is_zero(ac.ActorWeights()));
+  ac.SetWeights(ac.CriticWeights(), MatrixXd::Ones(3, net.Size()));
+  EXPECT_TRUE(outside_is_zero(ac.ActorWeights()));
+  EXPECT_EQ(ac.ActorWeights().sum(), net.Size());
+  // Each action is its own part's policy: A_j(x) = w_j · b_j(x_j).
+  VectorXd x(3), a;
+  x << 0.2, -0.4, 0.9;
+  ac.Policy(x, a);
+  for (int j = 0; j < 3; ++j) EXPECT_NEAR(a[j], 1.0, 1e-12);  // the bases of each part sum to 1
+}

@@ -32,7 +32,9 @@ struct ActorCriticKeys {
     v.Real("tau", tau, 0.01, 1000, "s", "discount time constant τ of the value (thesis eq 5.4; 1)");
     v.Real("kappa", kappa, 0.001, 1000, "s",
            "time constant κ of the critic's eligibility trace (eq 5.12; 0.1; κ = Δt is TD(0))");
-    v.Real("critic_rate", critic_rate, 0, 1e6, "", "critic learning rate η_V (Doya: 1, unconfirmed; docs/rl.md)");
+    v.Real("critic_rate", critic_rate, 0, 1e6, "",
+           "critic learning rate η_V (Doya: 1, unconfirmed; docs/rl.md); with a task state of several parts (the "
+           "walk task's per-joint state) each step uses η_V divided by the number of parts");
     v.Real("actor_rate", actor_rate, 0, 1e6, "", "actor learning rate η_A (Doya: 5, unconfirmed; docs/rl.md)");
     v.Real("sigma0", sigma0, 0, 100, "", "exploration scale σ₀ (eq 5.24; 0.5)");
     v.Real("v0", v0, -1000, 1000, "", "σ schedule σ = σ₀·clip((V₁ − V)/(V₁ − V₀), 0, 1): V₀ (Doya 0, the thesis −1)");
@@ -49,8 +51,11 @@ struct ActorCriticKeys {
 
   /// Throws std::invalid_argument for v1 ≤ v0 (the ranges cannot say it).
   void Check() const;
-  learners::ActorCriticParams Params(double dt) const;
-  /// One NGnet axis per task state axis, `centres` each.
+  /// The learner's parameters at RL step dt; with a factored network of `parts` parts the critic
+  /// rate is divided by `parts` (the activations sum to the number of parts).
+  learners::ActorCriticParams Params(double dt, int parts = 1) const;
+  /// One NGnet axis per task state axis, `centres` each; a factored network of one part per
+  /// group when the axes are in more than one group (StateAxis::group, consecutive axes).
   learners::Ngnet Net(const std::vector<StateAxis>& state) const;
   /// κ and τ_n below the RL step (the trace and the noise decay by 1 − Δt/κ, 1 − Δt/τ_n).
   std::optional<ControllerConfig::Misfit> CheckRlStep(double dt) const;
@@ -62,12 +67,12 @@ inline void ActorCriticKeys::Check() const {
                                 ", v1 = " + std::to_string(v1));
 }
 
-inline learners::ActorCriticParams ActorCriticKeys::Params(double dt) const {
+inline learners::ActorCriticParams ActorCriticKeys::Params(double dt, int parts) const {
   learners::ActorCriticParams p;
   p.dt = dt;
   p.tau = tau;
   p.kappa = kappa;
-  p.critic_rate = critic_rate;
+  p.critic_rate = critic_rate / parts;
   p.actor_rate = actor_rate;
   p.sigma0 = sigma0;
   p.v0 = v0;
@@ -79,9 +84,18 @@ inline learners::ActorCriticParams ActorCriticKeys::Params(double dt) const {
 }
 
 inline learners::Ngnet ActorCriticKeys::Net(const std::vector<StateAxis>& state) const {
+  std::vector<learners::Ngnet> parts;
   std::vector<learners::NgnetAxis> axes;
-  for (const auto& a : state) axes.push_back({centres, a.lo, a.hi, a.periodic});
-  return learners::Ngnet(std::move(axes), width);
+  for (std::size_t i = 0; i < state.size(); ++i) {
+    const auto& a = state[i];
+    axes.push_back({centres, a.lo, a.hi, a.periodic});
+    if (i + 1 == state.size() || state[i + 1].group != a.group) {
+      parts.emplace_back(std::move(axes), width);
+      axes.clear();
+    }
+  }
+  if (parts.size() == 1) return std::move(parts[0]);
+  return learners::Ngnet::Factored(std::move(parts));
 }
 
 inline std::optional<ControllerConfig::Misfit> ActorCriticKeys::CheckRlStep(double dt) const {

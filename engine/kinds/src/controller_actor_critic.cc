@@ -57,7 +57,9 @@ class ActorCritic final : public ControllerConfigOf<ActorCriticKeys> {
   std::optional<Misfit> CheckRules(const EpisodeRules& rules) const override { return params.CheckRlStep(rules.Dt()); }
   std::unique_ptr<learners::EpisodicAgent> MakeAgent(int /*n*/, int m, const std::vector<StateAxis>& state, double dt,
                                                      const ModelConfig* /*model*/, Rng& rng) const override {
-    return std::make_unique<Agent>(params.Params(dt), params.Net(state), m, rng);
+    auto net = params.Net(state);
+    const auto p = params.Params(dt, net.Parts());
+    return std::make_unique<Agent>(p, std::move(net), m, rng);
   }
 };
 

@@ -167,7 +167,13 @@ class HkActorCritic final : public ControllerConfigOf<HkActorCriticKeys> {
     p.m = m;
     p.learn_start_steps = std::lround(p.learn_start / dt);  // the homeokinetic part steps once per RL step
     auto hk = std::make_unique<learners::HomeokineticController>(p, model->MakeModel(n, m, rng));
-    return std::make_unique<HkAgent>(params, params.ac.Params(dt), params.ac.Net(state), std::move(hk), m, rng);
+    auto net = params.ac.Net(state);
+    if (params.mode == "pretrain" && net.Parts() > 1)
+      throw KeyError("controller.mode",
+                     "expected \"dual\" for a task state of several parts (the propagation rule "
+                     "of \"pretrain\" needs the value at each basis' centre), found \"pretrain\"");
+    const auto ac = params.ac.Params(dt, net.Parts());
+    return std::make_unique<HkAgent>(params, ac, std::move(net), std::move(hk), m, rng);
   }
 };
 

@@ -31,6 +31,8 @@ struct WalkingParams {
   double episode_time = 20.0;
   double rl_step = 0.02;
   std::string reward = "com_speed";
+  std::string state = "reward";
+  bool walk = false;  // not a key: which kind these are (the state key is walk's only)
   double v_ref = 0.3;
   double speed_tau = 1.0;
   double goal_reward = 0.5;
@@ -56,6 +58,12 @@ struct WalkingParams {
              "velocity|); \"abs_forward\", |speed along the trunk's forward axis|, r in [0, 1] (Sec 5.5.2.2); "
              "\"forward\", that speed signed, r in [−1, 1] (Sec 5.4); the last two need a robot with "
              "world/velocity v_forward (the hexapod); virtual_leg's default com_speed, walk's forward");
+    if (walk)
+      v.Choice(
+          "state", state, {"reward", "joints"},
+          "the RL state: \"reward\", the reward itself (one number); \"joints\", each hip axis' angle "
+          "and rate sensor, (θ_j, ω_j) for j = 1..12, one 2-D part per joint (thesis Sec 5.5.2.2; the hexapod with "
+          "robot.sense_rates = true), and the agent's sensors are then the 12 angles");
     v.Real("v_ref", v_ref, 1e-4, 100, "m/s",
            "speed of reward 1 (0.3: above the 0.1-0.25 m/s that random tripod commands give the hexapod)");
     v.Real("speed_tau", speed_tau, 0, 100, "s",
@@ -212,27 +220,44 @@ class VirtualLeg final : public Task {
   SpeedReward reward_;
 };
 
+constexpr int kHexapodJoints = 12;
+
 class Walk final : public Task {
  public:
   Walk(const WalkingParams& p, const RobotConfig& robot, int motors, Eigen::Index speed_a, Eigen::Index speed_b)
-      : p_(p), robot_(robot), motors_(motors), reward_(p_, speed_a, speed_b) {}
+      : p_(p), robot_(robot), motors_(motors), joints_(p.state == "joints"), reward_(p_, speed_a, speed_b) {}
 
   std::unique_ptr<robots::World> StartEpisode(Rng& world_rng, Rng& task_rng) override {
     reward_.Reset();
     return StartWorld(p_, robot_, motors_, motors_, world_rng, task_rng,
                       [](const Eigen::VectorXd& a, Eigen::VectorXd& y) { y = a; });
   }
-  void Observe(const Eigen::VectorXd& state, const Eigen::VectorXd&, Eigen::VectorXd& s, double& r) override {
+  void Observe(const Eigen::VectorXd& state, const Eigen::VectorXd& sensors, Eigen::VectorXd& s, double& r) override {
     r = reward_.Observe(state);
-    s[0] = r;
+    if (!joints_) {
+      s[0] = r;
+      return;
+    }
+    for (int j = 0; j < kHexapodJoints; ++j) {  // (θ_j, ω_j) side by side: joint j's part
+      s[2 * j] = sensors[j];
+      s[2 * j + 1] = sensors[kHexapodJoints + j];
+    }
   }
   bool Failed() const override { return false; }
   double GoalTime() const override { return reward_.GoalTime(); }
+  int AgentSensors(int n) const override { return joints_ ? kHexapodJoints : n; }
+  void MapSensors(const Eigen::VectorXd& robot, Eigen::VectorXd& agent) const override {
+    if (joints_)
+      agent = robot.head(kHexapodJoints);
+    else
+      agent = robot;
+  }
 
  private:
   WalkingParams p_;
   const RobotConfig& robot_;
   int motors_;
+  bool joints_;
   SpeedReward reward_;
 };
 
@@ -268,10 +293,31 @@ class WalkingConfig final : public TaskConfigOf<WalkingParams> {
                            params.reward + "\"");
       a = b = layout.Column("world/velocity", "v_forward");
     }
+    if (!kVirtualLeg && params.state == "joints") {
+      const auto names = world->SensorNames();
+      const bool ok = names.size() == 2 * kHexapodJoints && world->MotorCount() == kHexapodJoints &&
+                      std::all_of(names.begin() + kHexapodJoints, names.end(), [](const std::string& n) {
+                        return n.size() > 5 && n.compare(n.size() - 5, 5, "_rate") == 0;
+                      });
+      if (!ok)
+        throw KeyError("task.state",
+                       "expected a robot of 12 joint angles, their 12 rates and 12 motors for \"joints\" (the hexapod "
+                       "with robot.sense_rates = true), found " +
+                           std::to_string(names.size()) + " sensors and " + std::to_string(world->MotorCount()) +
+                           " motors");
+    }
     if (!kVirtualLeg) return std::make_unique<Walk>(params, robot, world->MotorCount(), a, b);
     return std::make_unique<VirtualLeg>(params, robot, FindLegs(*world), world->MotorCount(), a, b);
   }
   std::vector<StateAxis> State() const override {
+    if (!kVirtualLeg && this->params.state == "joints") {
+      std::vector<StateAxis> axes;
+      for (int j = 0; j < kHexapodJoints; ++j) {
+        axes.push_back({"angle" + std::to_string(j), -1.0, 1.0, false, j});
+        axes.push_back({"rate" + std::to_string(j), -1.0, 1.0, false, j});
+      }
+      return axes;
+    }
     if (!kVirtualLeg) return {{"reward", -1.0, 1.0, false}};
     return {{"vertical", -1.0, 1.0, false}, {"horizontal", -1.0, 1.0, false}};
   }
@@ -307,6 +353,7 @@ TaskKind WalkTaskKind() {
   init.reward = "forward";
   init.start_range = 0.0;
   init.record_every = 1;
+  init.walk = true;
   auto k = MakeKind<TaskKind, WalkingConfig<false>>(
       "task", "walk", [](auto& v, auto& p) { p.Visit(v); }, init);
   k.robots = {"hexapod", "wentelteefje"};

@@ -50,6 +50,17 @@ class Ngnet {
   Eigen::VectorXd Centre(int k) const;
   const std::vector<NgnetAxis>& Axes() const { return axes_; }
 
+  /// A factored network (thesis Sec 5.5.2.2, docs/rl.md "HK-RL on the hexapod"): the bases of
+  /// `parts` side by side, part j over its own consecutive dimensions of the state (part 0 over
+  /// the first parts[0].Dimensions(), and so on), each normalised on its own, so the
+  /// activations sum to the number of parts. Throws std::invalid_argument for no parts or a
+  /// factored part.
+  static Ngnet Factored(std::vector<Ngnet> parts);
+  /// 1 for a plain network, the number of parts of a factored one.
+  int Parts() const { return parts_.empty() ? 1 : static_cast<int>(parts_.size()); }
+  /// The part basis k belongs to (0 for a plain network).
+  int PartOf(int k) const;
+
  private:
   std::vector<NgnetAxis> axes_;
   double width_factor_;
@@ -57,6 +68,10 @@ class Ngnet {
   std::vector<double> width_;                    // s_d = width_factor · spacing_d
   std::vector<int> images_;                      // periodic axes: images ±1 … ±images_[d] added
   mutable std::vector<Eigen::VectorXd> factor_;  // per-axis factors (scratch)
+  // A factored network: its parts, and where each part's dimensions and bases start.
+  std::vector<Ngnet> parts_;
+  std::vector<int> dim_start_, basis_start_;
+  mutable Eigen::VectorXd part_x_, part_b_;  // scratch
 };
 
 /// Doya's squashing s(z) = (2/π)·arctan(πz/2) (thesis eq 5.22, "g" there): odd, s'(0) = 1,
@@ -179,6 +194,8 @@ class ActorCritic {
   Rng& rng_;
   Eigen::VectorXd w_, e_, b_, b_prev_, n_;  // n_ is n_{k−1} until this step's noise step
   Eigen::MatrixXd wa_;
+  Eigen::MatrixXd mask_;             // a factored network: 1 where actor j meets a basis of part j (else empty)
+  std::vector<int> part_;            // a factored network: the part of each basis
   mutable Eigen::VectorXd scratch_;  // b for Value and Policy
   Eigen::VectorXd err_;              // e^A of FitStep (size actions)
   double v_ = 0, delta_ = 0, sigma_ = 0;

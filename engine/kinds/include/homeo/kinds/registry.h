@@ -67,6 +67,9 @@ struct StateAxis {
   std::string name;
   double lo = -1, hi = 1;
   bool periodic = false;
+  /// Axes of one group form one part of a factored network (a per-joint basis, docs/rl.md "HK-RL
+  /// on the hexapod"); when every axis is in group 0 the network is one product over all of them.
+  int group = 0;
 };
 
 /// A robot kind's parameters, bound once from a trial's parameter set.
