@@ -90,6 +90,12 @@ TEST(GaitMatrixRun, PhasesRunInOrderWithTheirMatricesAndGains) {
   const auto &designed = sets.at("gait/designed"), &learned = sets.at("gait/learned"),
              &rewarded = sets.at("gait/reward_learned"), &gains = sets.at("gait/gains");
   ASSERT_EQ(sets.at("snapshot_episode").size(), 6u);  // the end of each episode (record_every = 1)
+  // The world's state with every row: the pose (7 columns) and the velocity (4), whose forward
+  // part the reward is made of.
+  ASSERT_TRUE(sets.count("pose") && sets.count("world/velocity"));
+  EXPECT_EQ(sets.at("pose").size(), 7 * sets.at("episode").size());
+  EXPECT_EQ(sets.at("world/velocity").size(), 4 * sets.at("episode").size());
+  EXPECT_GT(sets.at("pose")[2], 0.2);  // the trunk's height at the first row
   ASSERT_EQ(designed.size(), 6u * 144);
   ASSERT_EQ(gains.size(), 6u * 3);
   const Eigen::MatrixXd wd = homeo::learners::DesignedTripodMatrix(1.0, 2.0);

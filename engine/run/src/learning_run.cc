@@ -42,6 +42,12 @@ class LearningRecorder {
                {"rl/value", 0, 1, "", {}, cr},
                {"rl/td_error", 0, 1, "", {}, cr},
                {"rl/sigma", 0, 1, "", {}, cr}};
+    // The world's state (pose, velocities, …) with every row, as a trial records it: a one-column
+    // group is a 1-D dataset, wider groups are 2-D.
+    state_series_ = series_.size();
+    for (const auto& g : world.StateGroups())
+      series_.push_back({g.dataset, 0, static_cast<int>(g.columns.size()), g.unit,
+                         g.columns.size() > 1 ? g.columns : std::vector<std::string>{}, cr});
     rows_series_ = series_.size();
     series_.push_back({"snapshot_t", 0, 1, "s", {}});
     series_.push_back({"snapshot_episode", 0, 1, "", {}});
@@ -65,7 +71,7 @@ class LearningRecorder {
   bool active() const { return sink_ != nullptr; }
 
   void Row(double t, std::int64_t episode, const Eigen::VectorXd& s, const Eigen::VectorXd& x, const Eigen::VectorXd& y,
-           double r, const learners::EpisodicAgent& agent) {
+           double r, const Eigen::VectorXd& state, const learners::EpisodicAgent& agent) {
     if (!sink_) return;
     auto& d = chunk_.data;
     d[0].push_back(t);
@@ -77,6 +83,12 @@ class LearningRecorder {
     d[6].push_back(agent.LastValue());
     d[7].push_back(agent.LastTdError());
     d[8].push_back(agent.LastSigma());
+    Eigen::Index col = 0;
+    for (std::size_t i = state_series_; i < rows_series_; ++i) {
+      const auto w = static_cast<Eigen::Index>(series_[i].columns);
+      d[i].insert(d[i].end(), state.data() + col, state.data() + col + w);
+      col += w;
+    }
     if (++rows_ >= chunk_rows_) Flush();
   }
 
@@ -134,7 +146,7 @@ class LearningRecorder {
   bool maps_ = false;
   std::vector<data::SeriesSpec> series_;
   std::vector<learners::NamedMatrix> params_;
-  std::size_t rows_series_ = 0, rows_ = 0;
+  std::size_t state_series_ = 0, rows_series_ = 0, rows_ = 0;
   data::TrajectoryChunk chunk_;
   Eigen::VectorXd policy_;
 };
@@ -211,7 +223,7 @@ TrialRun RunLearningRun(const Trial& trial, const TrialOptions& opt, TrajectoryS
         failure = "controller state is not finite";
         break;
       }
-      if (record) recorder.Row(t_run, ep, s, x, y, r, *agent);
+      if (record) recorder.Row(t_run, ep, s, x, y, r, state, *agent);
       for (int c = 0; c < rules.control_steps; ++c) {
         world->Act(y);
         ++control_steps;
