@@ -151,7 +151,7 @@ TEST(GaitMatrixRun, PhasesRunInOrderWithTheirMatricesAndGains) {
   const fs::path plots = d / "run" / "report" / "plots";
   const std::string md = ReadAll(d / "run" / "report" / "report.md");
   EXPECT_NE(md.find("Gait matrices and reward over time"), std::string::npos) << md;
-  for (const char* part : {"designed", "learned", "reward_learned", "reward"})
+  for (const char* part : {"designed", "learned", "reward_learned", "reward", "leg-path", "leg-time"})
     EXPECT_TRUE(fs::exists(plots / ("02-gait-" + std::string(part) + ".svg"))) << part;
   std::istringstream dat(ReadAll(plots / "02-gait-learned.dat"));
   Eigen::MatrixXd read(12, 12);

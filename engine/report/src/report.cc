@@ -360,7 +360,8 @@ class Drawer {
   /// Sec 5.4's gait matrices (controller.kind = "gait_matrix", docs/gait-matrix.md): the designed,
   /// learned and reward-learned matrices of the first learning run that has them, as heat maps
   /// (rows motors, columns sensors, as the thesis's Fig 5.3), and its reward over time in 10-s
-  /// means (Fig 5.4) with the episodes (the phases) marked.
+  /// means (Fig 5.4) with the episodes (the phases) marked, and the front-left leg's two hip angles
+  /// over the last 5 s of each episode, against time and against each other (Figs 5.5, 5.6).
   std::optional<Figure> GaitMatrices(int number) {
     const Table& t = Trials("");
     const int tc = Col(t, "__trajectory"), kc = Col(t, "key");
@@ -369,7 +370,7 @@ class Drawer {
       if (t.kinds[r][static_cast<std::size_t>(tc)] == data::CellKind::kNull) continue;
       const std::string file = (fs::path(run_dir_) / TextAt(t, r, tc)).string();
       std::vector<std::uint64_t> dims;
-      std::vector<double> tt, reward, episode;
+      std::vector<double> tt, reward, episode, x;
       std::map<std::string, std::vector<double>> mats;
       try {
         for (const char* name : {"gait/designed", "gait/learned", "gait/reward_learned"}) {
@@ -377,6 +378,7 @@ class Drawer {
           if (dims.size() != 3 || dims[0] == 0) throw std::runtime_error("no snapshot");
         }
         tt = data::ReadDataset(file, "t", nullptr);
+        x = data::ReadDataset(file, "x", nullptr);
         reward = data::ReadDataset(file, "rl/reward", nullptr);
         episode = data::ReadDataset(file, "episode", nullptr);
       } catch (const std::exception&) {
@@ -443,6 +445,44 @@ class Drawer {
         Write(stem + ".gp", script);
         f.panels.push_back(stem + ".svg");
         f.panel_titles.push_back("reward over time (colour: episode)");
+        scripts += " " + stem + ".gp";
+      }
+      // The front-left leg over the last 5 s of each episode (Figs 5.5, 5.6): its two hip angles
+      // against time, and against each other (the leg's path in configuration space).
+      if (x.size() >= 2 * tt.size() && !tt.empty()) {
+        const std::size_t n = x.size() / tt.size();
+        const std::string stem = base_ + "-leg";
+        std::ostringstream dat;
+        dat << "# t in the window (s)\tup/down\tfront/back\tepisode\n";
+        std::size_t first = 0;
+        for (std::size_t i = 0; i < tt.size() && i < episode.size(); ++i) {
+          const bool last = i + 1 == tt.size() || episode[i + 1] != episode[i];
+          if (!last) continue;
+          std::size_t from = first;
+          while (from < i && tt[i] - tt[from] > 5.0 + 1e-9) ++from;
+          for (std::size_t k = from; k <= i; ++k)
+            dat << Num(tt[k] - tt[from]) << "\t" << Num(x[k * n]) << "\t" << Num(x[k * n + 1]) << "\t"
+                << Num(episode[k]) << "\n";
+          dat << "\n\n";
+          first = i + 1;
+        }
+        Write(stem + ".dat", dat.str());
+        PlotSpec ps;
+        ps.x = "front/back (angle over its limit)";
+        ps.y = {"up/down (angle over its limit)"};
+        std::string script = Header(ps, stem + "-path.svg", "front-left leg, last 5 s of each episode, " + trial);
+        script += "plot " + GnuplotQuote(stem + ".dat") + " using 3:2:4 with lines lw 1.2 lc variable notitle\n";
+        ps.x = "time in the window (s)";
+        ps.y = {"angle over its limit"};
+        script += Header(ps, stem + "-time.svg", "front-left leg against time, " + trial);
+        script += "plot " + GnuplotQuote(stem + ".dat") +
+                  " using 1:2:4 with lines lw 1.2 lc variable title 'up/down', " + GnuplotQuote(stem + ".dat") +
+                  " using 1:3:4 with lines dt 2 lw 1.2 lc variable title 'front/back'\n";
+        Write(stem + ".gp", script);
+        f.panels.push_back(stem + "-path.svg");
+        f.panel_titles.push_back("front-left leg in configuration space (colour: episode)");
+        f.panels.push_back(stem + "-time.svg");
+        f.panel_titles.push_back("front-left leg against time (solid up/down, dashed front/back)");
         scripts += " " + stem + ".gp";
       }
       f.script = scripts;
