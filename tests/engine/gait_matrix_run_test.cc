@@ -117,11 +117,14 @@ TEST(GaitMatrixRun, PhasesRunInOrderWithTheirMatricesAndGains) {
   EXPECT_NE(Snapshot(rewarded, 3), Snapshot(rewarded, 2));
   EXPECT_EQ(Snapshot(rewarded, 5), wc);
   // W_B learned from the designed loop keeps its rotation: its leading eigenvalues are a complex
-  // pair turning the same way as the design's (angle near +2 rad, not −2).
+  // pair, and it is closer to W_D than to its transpose (which has the same eigenvalues but turns
+  // the legs the other way): the index order of eq 5.19 on the robot's own data.
   const Eigen::VectorXcd ev = wb.eigenvalues();
   Eigen::Index lead = 0;
   ev.cwiseAbs().maxCoeff(&lead);
   EXPECT_GT(std::abs(ev[lead].imag()), 0.1 * std::abs(ev[lead]));
+  const double along = (wb.array() * wd.array()).sum(), against = (wb.array() * wd.transpose().array()).sum();
+  EXPECT_GT(along, against + 0.1 * wb.norm() * wd.norm()) << along << " " << against;
   // Each closed loop's command is clip(g·W·x) of the same row's sensors.
   const auto &x = sets.at("x"), &y = sets.at("y"), &ep = sets.at("episode");
   const Eigen::MatrixXd* mats[6] = {&wd, &wb, nullptr, nullptr, nullptr, &wc};

@@ -188,8 +188,8 @@ class GaitMatrix final : public ControllerConfigOf<GaitMatrixKeys> {
                                                      const ModelConfig* model, Rng& rng) const override {
     if (n != 2 * learners::kHexapodLegs || m != 2 * learners::kHexapodLegs)
       throw KeyError("controller.kind",
-                     "expected a robot of 12 joint-angle sensors and 12 servos for \"gait_matrix\" (the hexapod "
-                     "with robot.sense_rates = false), found " +
+                     "expected an agent of 12 joint-angle sensors and 12 servos for \"gait_matrix\" (the hexapod "
+                     "with robot.sense_rates = false, or with task.state = \"joints\"), found " +
                          std::to_string(n) + " sensors and " + std::to_string(m) + " motors");
     learners::HomeokineticParams p = params.hk;
     p.n = n;

@@ -194,7 +194,14 @@ std::optional<ControllerConfig::Misfit> CheckLearningBody(const RobotConfig& rob
                                                           const ModelConfig* model, const TaskConfig& task) {
   robots::PrepareThreadForPhysics();
   Rng scratch(0);
-  const auto world = robot.MakeWorld(scratch);
+  std::unique_ptr<robots::World> world;
+  try {
+    world = robot.MakeWorld(scratch);
+  } catch (const std::invalid_argument&) {
+    // A world this scratch seed cannot build (a start on a terrain box) may build with the
+    // trial's own seed: that is the trial's to find out, as for every other trial.
+    return std::nullopt;
+  }
   const StateLayout layout(world->StateGroups());
   std::unique_ptr<Task> t;
   try {

@@ -9,7 +9,8 @@
 // which are also the RL state.
 //
 // task.kind = "walk": the whole robot is the agent's body (thesis Sec 5.4's gait matrices); the
-// RL state is the reward itself.
+// RL state is the reward itself, or with state = "joints" each hip axis' (angle, rate) sensor
+// pair, one part per joint, and the agent senses the 12 angles (Sec 5.5.2.2's hexapod).
 //
 // Reward (both): the robot's speed over v_ref, low-passed and clipped.
 
@@ -131,7 +132,13 @@ LegMap FindLegs(const robots::World& world) {
 // the reward at least goal_reward.
 class SpeedReward {
  public:
-  SpeedReward(const WalkingParams& p, Eigen::Index a, Eigen::Index b) : p_(p), a_(a), b_(b) {}
+  SpeedReward(const WalkingParams& p, Eigen::Index a, Eigen::Index b)
+      : p_(p),
+        a_(a),
+        b_(b),
+        kind_(p.reward == "com_speed"     ? kSpeed
+              : p.reward == "abs_forward" ? kAbs
+                                          : kSigned) {}
   void Reset() {
     first_ = true;
     t_up_ = 0;
@@ -144,14 +151,8 @@ class SpeedReward {
       va_ += k * (state[a_] - va_);
       vb_ += k * (state[b_] - vb_);
     }
-    double v;
-    if (p_.reward == "com_speed")
-      v = std::hypot(va_, vb_);
-    else if (p_.reward == "abs_forward")
-      v = std::abs(va_);
-    else
-      v = va_;
-    const double r = std::clamp(v / p_.v_ref, p_.reward == "forward" ? -1.0 : 0.0, 1.0);
+    const double v = kind_ == kSpeed ? std::hypot(va_, vb_) : kind_ == kAbs ? std::abs(va_) : va_;
+    const double r = std::clamp(v / p_.v_ref, kind_ == kSigned ? -1.0 : 0.0, 1.0);
     if (!first_ && r >= p_.goal_reward) t_up_ += p_.rl_step;
     first_ = false;
     return r;
@@ -159,8 +160,10 @@ class SpeedReward {
   double GoalTime() const { return t_up_; }
 
  private:
-  const WalkingParams& p_;
+  enum Kind { kSpeed, kAbs, kSigned };
+  WalkingParams p_;     // its own copy: a task may be moved or copied
   Eigen::Index a_, b_;  // the speed's columns: (vx, vy) for com_speed, v_forward twice otherwise
+  Kind kind_;
   bool first_ = true;
   double t_up_ = 0, va_ = 0, vb_ = 0;
 };

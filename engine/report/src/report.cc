@@ -390,7 +390,8 @@ class Drawer {
       base_ = (number < 10 ? "0" : "") + std::to_string(number) + "-gait";
       std::string scripts;
       const std::string trial = "trial " + TextAt(t, r, kc);
-      for (const auto& [name, title] : {std::pair<std::string, std::string>{"gait/designed", "designed W_D (g·W_D)"},
+      for (const auto& [name, title] : {std::pair<std::string, std::string>{
+                                            "gait/designed", "designed W_D (spectral radius 1; applied as g_D·W_D)"},
                                         {"gait/learned", "W_B: eq 5.19 from the designed loop"},
                                         {"gait/reward_learned", "W̄_C: eqs 5.20/5.21 during homeokinesis"}}) {
         const std::string stem = base_ + "-" + name.substr(5);
@@ -428,7 +429,7 @@ class Drawer {
           sum += reward[i];
           ++count;
           const bool last = i + 1 == tt.size() || episode[i + 1] != episode[i];
-          if (tt[i] - start >= 10.0 - 1e-9 || last) {
+          if (last || tt[i + 1] - start >= 10.0 - 1e-9) {  // the window holds [start, start + 10 s)
             dat << Num((start + tt[i]) / 120.0) << "\t" << Num(sum / static_cast<double>(count)) << "\t"
                 << Num(episode[i]) << "\n";
             if (last) dat << "\n";

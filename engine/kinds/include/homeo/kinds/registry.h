@@ -177,7 +177,8 @@ class KeyError : public std::invalid_argument {
 /// would build (from a scratch world, drawing nothing from any trial's streams), so that a robot
 /// the task or the agent cannot work with is refused at spec time. Returns the key and the
 /// message of the first KeyError (or other std::invalid_argument, blamed on task.kind or
-/// controller.kind); none when both can be made.
+/// controller.kind); none when both can be made, and none when the scratch world itself cannot be
+/// built (the trial, with its own seed, reports that).
 std::optional<ControllerConfig::Misfit> CheckLearningBody(const RobotConfig& robot, const ControllerConfig& controller,
                                                           const ModelConfig* model, const TaskConfig& task);
 
