@@ -176,7 +176,7 @@ TEST(GaitMatrixRun, ScheduleAndRobotThatDoNotFitAreRefusedAtSpecTime) {
   Write(d / "b.toml", rates);
   r = Homeo("run " + (d / "b.toml").string() + " --out " + (d / "b").string());
   EXPECT_EQ(r.code, 2) << r.output;
-  EXPECT_NE(r.output.find("controller.kind: expected a robot of 12 joint-angle sensors"), std::string::npos)
+  EXPECT_NE(r.output.find("controller.kind: expected an agent of 12 joint-angle sensors"), std::string::npos)
       << r.output;
   EXPECT_NE(r.output.find("found 24 sensors"), std::string::npos) << r.output;
   // The signed forward reward needs a robot that records its forward speed.
