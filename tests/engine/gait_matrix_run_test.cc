@@ -156,6 +156,25 @@ TEST(GaitMatrixRun, PhasesRunInOrderWithTheirMatricesAndGains) {
   EXPECT_NE(md.find("Gait matrices and reward over time"), std::string::npos) << md;
   for (const char* part : {"designed", "learned", "reward_learned", "reward", "leg-path", "leg-time"})
     EXPECT_TRUE(fs::exists(plots / ("02-gait-" + std::string(part) + ".svg"))) << part;
+  // The learning curves' reward over simulated time: episode k ends at (k + 1)·4 s, and its mean
+  // reward is its return over its 4 s.
+  EXPECT_TRUE(fs::exists(plots / "01-learning-minutes.svg"));
+  const Rows returns = Sql(d / "run" / "results.sqlite", "SELECT return FROM episodes ORDER BY episode");
+  ASSERT_EQ(returns.size(), 6u);
+  std::istringstream curve(ReadAll(plots / "01-learning.dat"));
+  std::string line;
+  int seen = 0;
+  while (std::getline(curve, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream cols(line);
+    double c[9];
+    for (double& v : c) ASSERT_TRUE(cols >> v) << line;
+    const auto k = static_cast<std::size_t>(c[0]);
+    EXPECT_NEAR(c[6], (c[0] + 1) * 4.0 / 60.0, 1e-12) << line;
+    EXPECT_NEAR(c[7], std::stod(returns[k][0]) / 4.0, 1e-9) << line;
+    ++seen;
+  }
+  EXPECT_EQ(seen, 6);
   std::istringstream dat(ReadAll(plots / "02-gait-learned.dat"));
   Eigen::MatrixXd read(12, 12);
   for (int i = 0; i < 12; ++i)

@@ -210,16 +210,17 @@ class Drawer {
   /// the run has no episodes.
   std::optional<Figure> LearningCurves(int number, const std::vector<std::string>& varying) {
     const Table& t = Trials("");
-    const auto rows = db_.Query("SELECT key, episode, t_up, return FROM episodes ORDER BY key, episode");
+    const auto rows = db_.Query("SELECT key, episode, t_up, return, episode_steps FROM episodes ORDER BY key, episode");
     if (rows.rows.empty()) return std::nullopt;
     Figure f;
-    f.title = "Learning curves: t_up and return per episode";
+    f.title = "Learning curves: t_up and return per episode, reward over simulated time";
     base_ = (number < 10 ? "0" : "") + std::to_string(number) + "-learning";
     f.data = base_ + ".dat";
     f.script = base_ + ".gp";
     // key → its point's label; point label → episode → (t_up values, return values)
     std::map<std::string, std::string> label_of;
-    const int kc = Col(t, "key");
+    std::map<std::string, double> dt_of;  // key → its RL step (s)
+    const int kc = Col(t, "key"), dc = Col(t, "task.rl_step");
     std::vector<std::string> order;
     for (std::size_t r = 0; r < t.rows.size(); ++r) {
       std::string label;
@@ -227,31 +228,55 @@ class Drawer {
         label += (label.empty() ? "" : ", ") + v + " = " + (Col(t, v) >= 0 ? TextAt(t, r, Col(t, v)) : "");
       if (label.empty()) label = "all runs";
       label_of[TextAt(t, r, kc)] = label;
+      if (dc >= 0)
+        if (const auto dt = NumberAt(t, r, dc)) dt_of[TextAt(t, r, kc)] = *dt;
       if (std::find(order.begin(), order.end(), label) == order.end()) order.push_back(label);
     }
-    std::map<std::string, std::map<long, std::pair<std::vector<double>, std::vector<double>>>> curves;
+    // Per episode: t_up, return, and (with the RL step known) the mean reward return/(steps·Δt) and
+    // the run's simulated minutes at the episode's end.
+    struct Values {
+      std::vector<double> t_up, ret, reward, minutes;
+    };
+    std::map<std::string, std::map<long, Values>> curves;
     std::map<std::string, std::set<std::string>> runs;
+    std::string key_of_time;
+    double minutes = 0;
     for (const auto& row : rows.rows) {
       const auto it = label_of.find(row[0].value_or(""));
       if (it == label_of.end() || !row[1] || !row[2] || !row[3]) continue;
       auto& e = curves[it->second][std::stol(*row[1])];
-      e.first.push_back(std::stod(*row[2]));
-      e.second.push_back(std::stod(*row[3]));
+      e.t_up.push_back(std::stod(*row[2]));
+      e.ret.push_back(std::stod(*row[3]));
+      const auto dt = dt_of.find(it->first);
+      if (dt != dt_of.end() && row[4] && std::stod(*row[4]) > 0) {
+        if (key_of_time != it->first) key_of_time = it->first, minutes = 0;  // rows come ordered by key, episode
+        const double steps = std::stod(*row[4]);
+        minutes += steps * dt->second / 60.0;
+        e.reward.push_back(std::stod(*row[3]) / (steps * dt->second));
+        e.minutes.push_back(minutes);
+      }
       runs[it->second].insert(it->first);
     }
     if (curves.empty()) return std::nullopt;
     std::ostringstream dat;
-    dat << "# episode\tt_up\tt_up_ci95\treturn\treturn_ci95\truns\n";
-    std::string plot_t, plot_r;
+    dat << "# episode\tt_up\tt_up_ci95\treturn\treturn_ci95\truns\tminutes\treward\treward_ci95\n";
+    std::string plot_t, plot_r, plot_m;
     std::size_t block = 0;
     for (const auto& label : order) {
       const auto c = curves.find(label);
       if (c == curves.end()) continue;
       dat << "# " << label << "\n";
       for (const auto& [ep, v] : c->second) {
-        const auto a = analysis::Summarise(v.first), b = analysis::Summarise(v.second);
+        const auto a = analysis::Summarise(v.t_up), b = analysis::Summarise(v.ret);
         dat << ep << "\t" << Num(a.mean) << "\t" << Num(a.n > 1 ? a.ci95 : 0) << "\t" << Num(b.mean) << "\t"
-            << Num(b.n > 1 ? b.ci95 : 0) << "\t" << a.n << "\n";
+            << Num(b.n > 1 ? b.ci95 : 0) << "\t" << a.n;
+        if (!v.reward.empty()) {
+          const auto m = analysis::Summarise(v.minutes), w = analysis::Summarise(v.reward);
+          dat << "\t" << Num(m.mean) << "\t" << Num(w.mean) << "\t" << Num(w.n > 1 ? w.ci95 : 0);
+        } else {
+          dat << "\tNaN\tNaN\tNaN";
+        }
+        dat << "\n";
       }
       dat << "\n\n";
       const std::string title = label + " (" + std::to_string(runs[label].size()) + " runs)";
@@ -264,26 +289,36 @@ class Drawer {
                 " using 1:($4-$5):($4+$5) with filledcurves fs transparent solid 0.2 noborder lc " +
                 std::to_string(block + 1) + " notitle, " + idx + " using 1:4 with lines lw 1.5 lc " +
                 std::to_string(block + 1) + " title " + GnuplotQuote(title);
+      plot_m += (plot_m.empty() ? "plot " : ", \\\n     ") + idx +
+                " using 7:($8-$9):($8+$9) with filledcurves fs transparent solid 0.2 noborder lc " +
+                std::to_string(block + 1) + " notitle, " + idx + " using 7:8 with lines lw 1.5 lc " +
+                std::to_string(block + 1) + " title " + GnuplotQuote(title);
       ++block;
     }
     Write(f.data, dat.str());
     std::string scripts;
     for (const auto& [suffix, what, plot] :
          {std::tuple<std::string, std::string, std::string>{"-t_up", "t_up (s)", plot_t},
-          {"-return", "return", plot_r}}) {
+          {"-return", "return", plot_r},
+          {"-minutes", "mean reward", dt_of.empty() ? "" : plot_m}}) {
+      if (plot.empty()) continue;
       const std::string svg = base_ + suffix + ".svg", gp = base_ + suffix + ".gp";
+      const bool over_time = suffix == "-minutes";
       PlotSpec ps;
-      ps.x = "episode";
+      ps.x = over_time ? "simulated minutes" : "episode";
       ps.y = {what};
-      Write(gp, Header(ps, svg, what + " per episode") + plot + "\n");
+      const std::string title = over_time ? "mean reward per episode over simulated time" : what + " per episode";
+      Write(gp, Header(ps, svg, title) + plot + "\n");
       f.panels.push_back(svg);
-      f.panel_titles.push_back(what + " per episode");
+      f.panel_titles.push_back(title);
       scripts += (scripts.empty() ? "" : " ") + gp;
     }
     f.script = scripts;
     f.caption =
         "mean over the learning runs of each parameter point, shaded: 95 % confidence interval of the mean; "
-        "t_up is the time within π/4 of upright (swing_up), the return Σ r·Δt.";
+        "t_up is the time in the task's goal region (swing_up: within π/4 of upright), the return Σ r·Δt; the "
+        "mean reward of an episode is its return over its duration, plotted at the run's simulated time at the "
+        "episode's end (thesis Fig 5.2).";
     return f;
   }
 
