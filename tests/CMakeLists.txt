@@ -21,7 +21,7 @@ homeo_test_dir(learners homeo::learners homeo::core)
 homeo_test_dir(robots homeo::robots homeo::core)
 homeo_test_dir(analysis homeo::analysis homeo::core)
 homeo_test_dir(data homeo::data)
-homeo_test_dir(engine homeo::report homeo::run PkgConfig::HDF5 SQLite::SQLite3)
+homeo_test_dir(engine homeo::report homeo::cluster homeo::run PkgConfig::HDF5 SQLite::SQLite3)
 add_dependencies(homeo_engine_tests homeo)
 
 find_package(benchmark QUIET)
@@ -31,4 +31,12 @@ if(benchmark_FOUND)
     add_executable(homeo_microbench ${bench_srcs})
     target_link_libraries(homeo_microbench PRIVATE homeo::learners homeo::robots benchmark::benchmark benchmark::benchmark_main)
   endif()
+endif()
+
+# homeo on a real single-node Slurm cluster (tests/slurm/slurm-cluster.sh, docs/cluster.md);
+# skipped (exit 77), not passed, where the daemons cannot run. Not in the sanitizer builds: it
+# tests the cluster path end to end, and the merge it drives is tested in-process there.
+if(NOT HOMEO_SANITIZE)
+  add_test(NAME SlurmCluster COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/slurm-cluster.sh $<TARGET_FILE:homeo>)
+  set_tests_properties(SlurmCluster PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 RUN_SERIAL TRUE)
 endif()

@@ -335,38 +335,160 @@ void ResultsDb::RegisterPlan(const std::string& study, std::int64_t study_seed, 
       mn.Bind(1, m);
       mn.Run();
     }
-    // Rebuild the wide view: one column per parameter path and metric name.
-    std::vector<std::string> paths, names;
-    {
-      Stmt s(db, "SELECT DISTINCT path FROM parameters ORDER BY path");
-      while (s.Step()) paths.push_back(s.Text(0));
-      Stmt m(db, "SELECT name FROM metric_names ORDER BY name");
-      while (m.Step()) names.push_back(m.Text(0));
-    }
-    std::string view =
-        "CREATE VIEW results AS SELECT t.key AS key, t.status AS status, t.repetition AS "
-        "repetition, t.seed AS seed, t.wall_time AS wall_time, t.steps AS steps, t.error AS error, t.error_step AS "
-        "error_step, t.end_reason AS end_reason";
-    for (const auto& p : paths)
-      view += ",\n  (SELECT value FROM parameters WHERE trial_key = t.key AND path = " + QuoteLiteral(p) + ") AS " +
-              QuoteIdent(p);
-    for (const auto& n : names)
-      view += ",\n  (SELECT value FROM metrics WHERE trial_key = t.key AND name = " + QuoteLiteral(n) + ") AS " +
-              QuoteIdent(n);
-    view += "\nFROM trials t WHERE t.active = 1 ORDER BY t.point, t.repetition;";
-    impl_->Exec("DROP VIEW IF EXISTS episodes; DROP VIEW IF EXISTS results;");
-    impl_->Exec(view);
-    // A learning run's episodes, each row with its trial's columns (docs/schema.md "episodes").
-    impl_->Exec(
-        "CREATE VIEW episodes AS SELECT r.*, e.episode AS episode, e.return AS return, e.t_up AS t_up, "
-        "e.failed AS failed, e.steps AS episode_steps FROM episode_rows e JOIN results r ON r.key = e.trial_key "
-        "ORDER BY e.trial_key, e.episode;");
+    RebuildViews();
     Stmt(db, "INSERT INTO events(time, kind, message) VALUES (?, 'plan', ?)")
         .Bind(1, now)
         .Bind(2, "registered " + std::to_string(trials.size()) + " trials, spec " + spec_hash)
         .Run();
   }
   tx.Commit();
+}
+
+void ResultsDb::RebuildViews() {
+  sqlite3* db = impl_->db;
+  // The wide view: one column per parameter path and metric name.
+  std::vector<std::string> paths, names;
+  {
+    Stmt s(db, "SELECT DISTINCT path FROM parameters ORDER BY path");
+    while (s.Step()) paths.push_back(s.Text(0));
+    Stmt m(db, "SELECT name FROM metric_names ORDER BY name");
+    while (m.Step()) names.push_back(m.Text(0));
+  }
+  std::string view =
+      "CREATE VIEW results AS SELECT t.key AS key, t.status AS status, t.repetition AS "
+      "repetition, t.seed AS seed, t.wall_time AS wall_time, t.steps AS steps, t.error AS error, t.error_step AS "
+      "error_step, t.end_reason AS end_reason";
+  for (const auto& p : paths)
+    view += ",\n  (SELECT value FROM parameters WHERE trial_key = t.key AND path = " + QuoteLiteral(p) + ") AS " +
+            QuoteIdent(p);
+  for (const auto& n : names)
+    view += ",\n  (SELECT value FROM metrics WHERE trial_key = t.key AND name = " + QuoteLiteral(n) + ") AS " +
+            QuoteIdent(n);
+  view += "\nFROM trials t WHERE t.active = 1 ORDER BY t.point, t.repetition;";
+  impl_->Exec("DROP VIEW IF EXISTS episodes; DROP VIEW IF EXISTS results;");
+  impl_->Exec(view);
+  // A learning run's episodes, each row with its trial's columns (docs/schema.md "episodes").
+  impl_->Exec(
+      "CREATE VIEW episodes AS SELECT r.*, e.episode AS episode, e.return AS return, e.t_up AS t_up, "
+      "e.failed AS failed, e.steps AS episode_steps FROM episode_rows e JOIN results r ON r.key = e.trial_key "
+      "ORDER BY e.trial_key, e.episode;");
+}
+
+std::optional<std::string> ResultsDb::Meta(const std::string& name) {
+  Stmt s(impl_->db, "SELECT value FROM meta WHERE name = ?");
+  s.Bind(1, name);
+  if (s.Step()) return s.Text(0);
+  return std::nullopt;
+}
+
+void ResultsDb::SetMeta(const std::string& name, const std::string& value) {
+  Stmt(impl_->db, "INSERT INTO meta(name, value) VALUES (?, ?) ON CONFLICT(name) DO UPDATE SET value = excluded.value")
+      .Bind(1, name)
+      .Bind(2, value)
+      .Run();
+}
+
+void ResultsDb::SnapshotTo(const std::string& path) {
+  if (std::filesystem::exists(path)) throw StorageError("cannot snapshot the results into " + path + ": it exists");
+  Stmt s(impl_->db, "VACUUM INTO ?");
+  s.Bind(1, path);
+  s.Run();
+}
+
+void ResultsDb::UseRollbackJournal() {
+  Stmt s(impl_->db, "PRAGMA journal_mode=DELETE");
+  if (!s.Step() || s.Text(0) != "delete")
+    throw StorageError("cannot switch the results database to rollback-journal mode (is another connection open?)");
+}
+
+namespace {
+
+/// ATTACHes a database as "other" for the life of the object (never inside a transaction).
+class Attached {
+ public:
+  Attached(sqlite3* db, const std::string& path) : db_(db) {
+    if (!std::filesystem::exists(path)) throw StorageError(path + " does not exist");
+    Stmt(db, "ATTACH DATABASE ? AS other").Bind(1, path).Run();
+  }
+  ~Attached() { sqlite3_exec(db_, "DETACH DATABASE other", nullptr, nullptr, nullptr); }
+  Attached(const Attached&) = delete;
+  Attached& operator=(const Attached&) = delete;
+
+ private:
+  sqlite3* db_;
+};
+
+}  // namespace
+
+std::vector<ResultsDb::MergeCandidate> ResultsDb::MergeCandidates(const std::string& other) {
+  Attached a(impl_->db, other);
+  std::vector<MergeCandidate> out;
+  Stmt s(impl_->db,
+         "SELECT o.key, o.status, coalesce(o.trajectory, ''), coalesce(o.steps, 0) FROM other.trials o "
+         "LEFT JOIN main.trials m ON m.key = o.key WHERE o.status != 'pending' AND (m.key IS NULL OR "
+         "m.status = 'pending' OR (m.status = 'failed' AND o.status = 'done')) ORDER BY o.key");
+  while (s.Step()) out.push_back({s.Text(0), s.Text(1), s.Text(2), s.Int(3)});
+  return out;
+}
+
+std::int64_t ResultsDb::MergeFrom(const std::string& other, const std::vector<std::string>& take) {
+  Attached a(impl_->db, other);
+  std::int64_t added = 0;
+  Transaction tx(*this);
+  {
+    impl_->Exec("CREATE TEMP TABLE IF NOT EXISTS take(key TEXT PRIMARY KEY); DELETE FROM temp.take;");
+    Stmt ins(impl_->db, "INSERT OR IGNORE INTO temp.take(key) VALUES (?)");
+    for (const auto& k : take) {
+      ins.Bind(1, k);
+      ins.Run();
+    }
+    impl_->Exec(
+        "INSERT OR IGNORE INTO main.specs(hash, submitted_at, text) SELECT hash, submitted_at, text FROM other.specs;"
+        "INSERT INTO main.studies(name, seed, spec_hash, created_at, updated_at) "
+        "  SELECT name, seed, spec_hash, created_at, updated_at FROM other.studies WHERE true "
+        "  ON CONFLICT(name) DO UPDATE SET "
+        "    seed = CASE WHEN excluded.updated_at > updated_at THEN excluded.seed ELSE seed END, "
+        "    spec_hash = CASE WHEN excluded.updated_at > updated_at THEN excluded.spec_hash ELSE spec_hash END, "
+        "    created_at = min(created_at, excluded.created_at), updated_at = max(updated_at, excluded.updated_at);"
+        "INSERT OR IGNORE INTO main.metric_names(name) SELECT name FROM other.metric_names;");
+    // Trials unknown here: as planned, with their results only if taken.
+    Stmt(impl_->db,
+         "INSERT INTO main.trials(key, point, repetition, seed, status, active, steps, wall_time, error, error_step, "
+         "end_reason, trajectory, spec_hash, finished_at) "
+         "SELECT o.key, o.point, o.repetition, o.seed, CASE WHEN t.key IS NULL THEN 'pending' ELSE o.status END, "
+         "o.active, CASE WHEN t.key IS NULL THEN NULL ELSE o.steps END, "
+         "CASE WHEN t.key IS NULL THEN NULL ELSE o.wall_time END, CASE WHEN t.key IS NULL THEN NULL ELSE o.error END, "
+         "CASE WHEN t.key IS NULL THEN NULL ELSE o.error_step END, "
+         "CASE WHEN t.key IS NULL THEN NULL ELSE o.end_reason END, "
+         "CASE WHEN t.key IS NULL THEN NULL ELSE o.trajectory END, o.spec_hash, "
+         "CASE WHEN t.key IS NULL THEN NULL ELSE o.finished_at END "
+         "FROM other.trials o LEFT JOIN temp.take t ON t.key = o.key "
+         "WHERE o.key NOT IN (SELECT key FROM main.trials) ORDER BY o.rowid")
+        .Run();
+    added = sqlite3_changes(impl_->db);
+    // Trials known here that are taken: the other's outcome replaces this one's.
+    impl_->Exec(
+        "UPDATE main.trials SET (status, steps, wall_time, error, error_step, end_reason, trajectory, finished_at) = "
+        "  (SELECT o.status, o.steps, o.wall_time, o.error, o.error_step, o.end_reason, o.trajectory, o.finished_at "
+        "   FROM other.trials o WHERE o.key = main.trials.key) "
+        "WHERE key IN (SELECT key FROM temp.take);"
+        "INSERT OR IGNORE INTO main.parameters(trial_key, path, value) "
+        "  SELECT trial_key, path, value FROM other.parameters;"
+        "DELETE FROM main.metrics WHERE trial_key IN (SELECT key FROM temp.take);"
+        "INSERT INTO main.metrics(trial_key, name, value) "
+        "  SELECT trial_key, name, value FROM other.metrics WHERE trial_key IN (SELECT key FROM temp.take);"
+        "DELETE FROM main.episode_rows WHERE trial_key IN (SELECT key FROM temp.take);"
+        "INSERT INTO main.episode_rows(trial_key, episode, return, t_up, failed, steps) "
+        "  SELECT trial_key, episode, return, t_up, failed, steps FROM other.episode_rows "
+        "  WHERE trial_key IN (SELECT key FROM temp.take);"
+        "INSERT INTO main.events(time, kind, message) SELECT o.time, o.kind, o.message FROM other.events o "
+        "  WHERE NOT EXISTS (SELECT 1 FROM main.events e WHERE e.time = o.time AND e.kind = o.kind "
+        "  AND e.message = o.message) ORDER BY o.id;"
+        "DELETE FROM temp.take;");
+    RebuildViews();
+  }
+  tx.Commit();
+  return added;
 }
 
 std::vector<ResultsDb::DoneTrial> ResultsDb::DoneTrials() {

@@ -4,6 +4,10 @@ add_library(homeo_run
   src/learning_run.cc
   src/run_dir.cc
   src/study.cc
+  src/shard.cc
+  src/filesystem.cc
+  src/stage.cc
+  src/merge.cc
 )
 add_library(homeo::run ALIAS homeo_run)
 target_include_directories(homeo_run PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

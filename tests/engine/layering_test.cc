@@ -34,7 +34,10 @@ const std::vector<Lib> kLibs = {
     {"spec", "engine/spec", {"core", "kinds"}},
     {"run", "engine/run", {"core", "kinds", "spec", "data", "robots", "learners", "analysis"}},
     {"report", "engine/report", {"core", "kinds", "spec", "run", "data", "robots", "analysis"}},
-    {"cli", "engine/cli", {"core", "kinds", "spec", "run", "report", "data", "robots", "learners", "analysis"}},
+    {"cluster", "engine/cluster", {"core", "kinds", "spec", "run", "data", "robots", "learners", "analysis"}},
+    {"cli",
+     "engine/cli",
+     {"core", "kinds", "spec", "run", "report", "cluster", "data", "robots", "learners", "analysis"}},
 };
 
 /// The "lib/path" of every #include "homeo/lib/path" line of a file.

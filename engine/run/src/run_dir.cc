@@ -11,7 +11,9 @@
 #include <map>
 
 #include "homeo/data/storage_error.h"
+#include "homeo/core/build_info.h"
 #include "homeo/data/trajectory_file.h"
+#include "homeo/run/filesystem.h"
 
 namespace fs = std::filesystem;
 
@@ -22,6 +24,8 @@ constexpr const char* kResults = "results.sqlite";
 constexpr const char* kSpec = "study.toml";
 constexpr const char* kTrajectories = "trajectories";
 constexpr const char* kLock = ".lock";
+constexpr const char* kSlurm = "slurm";    // a cluster run's scripts and manifest (docs/cluster.md)
+constexpr const char* kShards = "shards";  // a cluster run's shard directories
 
 void WriteFileAtomic(const fs::path& p, const std::string& text) {
   const fs::path tmp = p.string() + ".tmp";
@@ -69,7 +73,9 @@ class RunDir::Lock {
     const std::string path = (dir / kLock).string();
     fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
     if (fd_ < 0) throw data::StorageError("cannot open " + path + ": " + std::strerror(errno));
-    if (flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+    // A filesystem without locks (ENOLCK: an NFS mount without lockd) only holds targets of
+    // copies (OpenAsTarget; live databases are refused there): go on without the lock.
+    if (flock(fd_, LOCK_EX | LOCK_NB) != 0 && errno == EWOULDBLOCK) {
       char buf[32] = {0};
       const ssize_t n = pread(fd_, buf, sizeof buf - 1, 0);
       ::close(fd_);
@@ -109,7 +115,9 @@ RunDir::~RunDir() {
 
 fs::path RunDir::DefaultFor(const Spec& spec) { return fs::path("runs") / spec.study.name; }
 
-RunDir RunDir::OpenForWriting(const fs::path& dir, const Spec& spec) {
+namespace {
+
+void RefuseForeign(const fs::path& dir) {
   if (fs::exists(dir) && !fs::is_directory(dir)) throw RunDirError(dir.string() + " exists and is not a directory");
   // A directory with anything but homeo's own files and no results database is someone else's.
   // (A first run killed before it created its database leaves only homeo files: that resumes.)
@@ -120,11 +128,35 @@ RunDir RunDir::OpenForWriting(const fs::path& dir, const Spec& spec) {
                                                std::string(kSpec) + ".tmp",
                                                std::string(kResults) + "-journal",
                                                std::string(kResults) + "-wal",
-                                               std::string(kResults) + "-shm"};
+                                               std::string(kResults) + "-shm",
+                                               std::string(kResults) + ".tmp",
+                                               ".merge.sqlite",
+                                               ".merge.sqlite-journal",
+                                               ".merge.sqlite-wal",
+                                               ".merge.sqlite-shm",
+                                               kSlurm,
+                                               kShards};
     for (const auto& e : fs::directory_iterator(dir))
       if (!ours.count(e.path().filename().string()))
         throw RunDirError(dir.string() + " is not empty and is not a homeo run directory (no " + kResults + ")");
   }
+}
+
+}  // namespace
+
+RunDir RunDir::OpenAsTarget(const fs::path& dir) {
+  RefuseForeign(dir);
+  RunDir rd(dir);
+  fs::create_directories(rd.Trajectories());
+  rd.lock_ = std::make_unique<Lock>(dir);
+  if (!rd.lock_->held())
+    throw RunDirError(dir.string() + " is in use by another homeo process (pid " + rd.lock_->busy_pid() + ")");
+  return rd;
+}
+
+RunDir RunDir::OpenForWriting(const fs::path& dir, const Spec& spec) {
+  RefuseForeign(dir);
+  if (const auto net = NetworkFilesystemOf(dir)) throw RunDirError(NetworkFilesystemRefusal(dir, *net));
   RunDir rd(dir);
   fs::create_directories(rd.Trajectories());
   rd.lock_ = std::make_unique<Lock>(dir);
@@ -157,9 +189,34 @@ data::ResultsDb& RunDir::db() {
 
 data::ResultsDb RunDir::OpenWriterConnection() const { return data::ResultsDb::OpenWriter(Results().string()); }
 
-Reconciliation RunDir::Reconcile(const Spec& spec, const std::vector<Trial>& plan) {
+bool RunDir::SoundTrajectory(const fs::path& dir, const std::string& trajectory, std::int64_t steps,
+                             std::int64_t record_every) {
+  if (trajectory.empty()) return true;
+  const std::int64_t rows = (steps + record_every - 1) / record_every;
+  return data::IsReadableTrajectory((dir / trajectory).string(), rows);
+}
+
+Reconciliation RunDir::Reconcile(const Spec& spec, const std::vector<Trial>& plan, const std::optional<Shard>& shard) {
   data::ResultsDb& d = db();
   Reconciliation rc;
+  // A shard's directory holds that shard only; a whole run's directory no shard.
+  {
+    const auto held = d.Meta("shard");
+    const bool has_trials = !d.Query("SELECT 1 FROM trials LIMIT 1").rows.empty();
+    const std::string mine = shard ? shard->Text() : "";
+    if (held && *held != mine) {
+      if (!shard)
+        throw RunDirError(dir_.string() + " holds shard " + *held + " of a sharded run: run it with --shard " + *held +
+                          ", or merge it into a run directory with `homeo merge`");
+      throw RunDirError(dir_.string() + " holds shard " + *held + ", not shard " + mine +
+                        ": give every shard its own directory");
+    }
+    if (!held && shard && has_trials)
+      throw RunDirError(dir_.string() + " holds a whole run, not shard " + mine +
+                        ": give every shard its own directory");
+    if (shard && !held) d.SetMeta("shard", mine);
+    d.SetMeta("model_version", ModelVersion());
+  }
   // Metric columns: those of every robot kind in the plan, kinds in name order.
   std::map<std::string, const RobotKind*> kinds;
   for (const auto& t : plan) kinds.emplace(t.config.robot_kind->name, t.config.robot_kind.get());
@@ -188,8 +245,7 @@ Reconciliation RunDir::Reconcile(const Spec& spec, const std::vector<Trial>& pla
       ++rc.removed_temporaries;
     }
   for (const auto& t : d.DoneTrials()) {
-    const std::int64_t rows = (t.steps + spec.study.record_every - 1) / spec.study.record_every;
-    if (!t.trajectory.empty() && !data::IsReadableTrajectory((dir_ / t.trajectory).string(), rows))
+    if (!SoundTrajectory(dir_, t.trajectory, t.steps, spec.study.record_every))
       rc.broken.push_back(t.key);
     else
       rc.done.insert(t.key);

@@ -9,8 +9,11 @@
 #include <optional>
 #include <thread>
 
+#include <unistd.h>
+
 #include "homeo/data/storage_error.h"
 #include "homeo/robots/physics.h"
+#include "homeo/run/stage.h"
 #include "homeo/run/trial.h"
 #include "homeo/run/writer.h"
 
@@ -25,16 +28,17 @@ Plan PlanStudy(const std::string& spec_path, std::int64_t max_trials) {
   return p;
 }
 
-RunSummary RunStudy(const RunRequest& req, RunObserver& observer, StopToken stop) {
-  // 1. Everything that can be wrong with the input is found before anything is created.
-  const Plan plan = PlanStudy(req.spec_path, req.max_trials);
+namespace {
+
+/// Runs `plan` in the run directory `where` (`start` arrives filled but for the counts).
+RunSummary RunIn(const fs::path& where, const Plan& plan, const RunRequest& req, RunStart start,
+                 RunObserver& observer, StopToken stop) {
   const Spec& spec = plan.spec;
   const std::vector<Trial>& trials = plan.trials;
-  RunDir dir = RunDir::OpenForWriting(req.out_dir.empty() ? RunDir::DefaultFor(spec) : fs::path(req.out_dir), spec);
+  RunDir dir = RunDir::OpenForWriting(where, spec);
 
   // 2. Register the plan and bring the directory in line with it.
-  RunStart start;
-  start.reconciliation = dir.Reconcile(spec, trials);
+  start.reconciliation = dir.Reconcile(spec, trials, req.shard);
   const Reconciliation& rc = start.reconciliation;
   std::vector<const Trial*> todo;
   for (const auto& t : trials) {
@@ -43,7 +47,7 @@ RunSummary RunStudy(const RunRequest& req, RunObserver& observer, StopToken stop
     todo.push_back(&t);
   }
   start.study = spec.study.name;
-  start.dir = dir.path();
+  if (start.dir.empty()) start.dir = dir.path();
   start.total = static_cast<std::int64_t>(trials.size());
   start.todo = static_cast<std::int64_t>(todo.size());
   start.already = start.total - start.todo;
@@ -133,6 +137,79 @@ RunSummary RunStudy(const RunRequest& req, RunObserver& observer, StopToken stop
   s.progress = progress();
   s.interrupted = stop.requested();
   s.counts = dir.db().Counts();
+  return s;
+}
+
+/// Forwards a staged run's events and publishes the stage every `every` seconds of progress.
+class Publishing final : public RunObserver {
+ public:
+  Publishing(RunObserver& inner, const fs::path& stage, RunDir& out, double every)
+      : inner_(inner), stage_(stage), out_(out), every_(every), last_(std::chrono::steady_clock::now()) {}
+  void Started(const RunStart& s) override { inner_.Started(s); }
+  void Progress(const RunProgress& p) override {
+    inner_.Progress(p);
+    const auto now = std::chrono::steady_clock::now();
+    if (std::chrono::duration<double>(now - last_).count() < every_) return;
+    last_ = now;
+    try {
+      Publish(stage_, out_);
+      inner_.Published(true, "");
+    } catch (const std::exception& e) {
+      inner_.Published(false, e.what());  // tried again next time, and at the end
+    }
+  }
+  void Stopping(double grace) override { inner_.Stopping(grace); }
+  void Ended(const RunProgress& p) override { inner_.Ended(p); }
+
+ private:
+  RunObserver& inner_;
+  const fs::path& stage_;
+  RunDir& out_;
+  double every_;
+  std::chrono::steady_clock::time_point last_;
+};
+
+}  // namespace
+
+RunSummary RunStudy(const RunRequest& req, RunObserver& observer, StopToken stop) {
+  // 1. Everything that can be wrong with the input is found before anything is created.
+  Plan plan = PlanStudy(req.spec_path, req.max_trials);
+  if (req.shard) KeepShard(plan.trials, plan.spec.study, *req.shard);
+  const fs::path out = req.out_dir.empty() ? RunDir::DefaultFor(plan.spec) : fs::path(req.out_dir);
+  const fs::path scratch = ResolveScratch(req.scratch, out);
+  RunStart start;
+  start.shard = req.shard;
+  if (scratch.empty()) return RunIn(out, plan, req, start, observer, stop);
+
+  // In scratch: the live directory is the stage; `out` receives whole files only.
+  RunDir target = RunDir::OpenAsTarget(out);
+  std::string name = "homeo-" + plan.spec.study.name;
+  if (req.shard) name += "-shard-" + std::to_string(req.shard->index) + "-of-" + std::to_string(req.shard->count);
+  const fs::path stage = scratch / (name + "-" + std::to_string(::getpid()));
+  fs::remove_all(stage);
+  SeedStage(target, stage);
+  start.dir = target.path();
+  start.stage = stage;
+  Publishing publishing(observer, stage, target, req.publish_every);
+  RunSummary s;
+  try {
+    s = RunIn(stage, plan, req, start, publishing, stop);
+  } catch (...) {
+    try {
+      Publish(stage, target);  // what was committed before the error
+    } catch (...) {
+    }
+    throw;
+  }
+  try {
+    Publish(stage, target);
+  } catch (const std::exception& e) {
+    throw data::StorageError(std::string(e.what()) + "; the run's results stay in " + stage.string() +
+                             " (copy them to " + target.path().string() + " by hand, or resume from there)");
+  }
+  observer.Published(true, "");
+  fs::remove_all(stage);
+  s.dir = target.path();
   return s;
 }
 

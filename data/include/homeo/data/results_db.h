@@ -115,6 +115,36 @@ class ResultsDb {
   /// Appends a row to the events table.
   void Event(const std::string& kind, const std::string& message);
 
+  /// A value of the meta table (schema_version, model_version, shard, ...), if set.
+  std::optional<std::string> Meta(const std::string& name);
+  /// Sets a value of the meta table.
+  void SetMeta(const std::string& name, const std::string& value);
+
+  /// Writes a consistent copy of the database (as of one read transaction, WAL content
+  /// included) to `path`, a new file in rollback-journal mode: one self-contained file that is
+  /// safe to copy and to read where WAL's shared memory is not (docs/cluster.md). Works on a
+  /// reader too; `path` must not exist.
+  void SnapshotTo(const std::string& path);
+  /// Switches the database to rollback-journal mode (checkpoints and removes the -wal file).
+  /// Needs a writer connection and no other open connection.
+  void UseRollbackJournal();
+
+  /// A trial of another results database that this one would take in a merge.
+  struct MergeCandidate {
+    std::string key, status, trajectory;  ///< status done or failed; trajectory relative, may be empty
+    std::int64_t steps = 0;
+  };
+  /// The trials of the database at `other` (a shard) that ended (done or failed) and that this
+  /// one has not, has pending, or has failed where the other has them done; by key.
+  std::vector<MergeCandidate> MergeCandidates(const std::string& other);
+  /// Folds the database at `other` into this one, in one transaction: its spec versions, study
+  /// rows, metric names and events not already here; every trial unknown here (pending, unless
+  /// its key is in `take`); and, for the keys in `take` (from MergeCandidates), the trial's
+  /// status, steps, times, error, trajectory, metrics and episodes, replacing these here. Then
+  /// rebuilds the views. Merging the same database twice changes nothing the second time.
+  /// Returns the number of trials that were new here.
+  std::int64_t MergeFrom(const std::string& other, const std::vector<std::string>& take);
+
   StatusCounts Counts();
   std::vector<FailureRow> LastFailures(int limit);
   std::optional<std::string> StudyName();
@@ -138,6 +168,7 @@ class ResultsDb {
   struct Impl;
   explicit ResultsDb(std::unique_ptr<Impl> impl);
   void RecordRows(const TrialRecord& r);
+  void RebuildViews();
   std::unique_ptr<Impl> impl_;
 };
 

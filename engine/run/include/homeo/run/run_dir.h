@@ -6,6 +6,8 @@
 //   DIR/results.sqlite        trials, parameters, metrics, events, pareto (docs/schema.md)
 //   DIR/trajectories/KEY.h5   one HDF5 file per trial, written as KEY.h5.tmp then renamed
 //   DIR/.lock                 flock held by the writing homeo process, holding its PID
+//   DIR/slurm/, DIR/shards/   a study run on a cluster: scripts, manifest, logs; its shards
+//                             (docs/cluster.md)
 
 #include <cstdint>
 #include <filesystem>
@@ -16,6 +18,7 @@
 #include <vector>
 
 #include "homeo/data/results_db.h"
+#include "homeo/run/shard.h"
 #include "homeo/spec/spec.h"
 
 namespace homeo::engine {
@@ -47,6 +50,11 @@ class RunDir {
   /// Opens an existing run directory for reading (status, query, pareto, report). The results
   /// database is opened on first use of db().
   static RunDir OpenReadOnly(const std::filesystem::path& dir);
+  /// Opens (creating if needed) `dir` as the target of copies made elsewhere (a run in scratch
+  /// publishing into it, a merge): the same refusals and lock as OpenForWriting, but no spec
+  /// snapshot, no database connection and no network filesystem refusal (nothing live is kept
+  /// there: every file arrives whole by rename).
+  static RunDir OpenAsTarget(const std::filesystem::path& dir);
   /// The default directory of a study: runs/<name>.
   static std::filesystem::path DefaultFor(const Spec& spec);
 
@@ -73,7 +81,14 @@ class RunDir {
   /// Registers `plan` (its spec and trials) and brings the directory in line with it: deletes
   /// leftover temporaries, marks done trials with a broken trajectory pending, and says what is
   /// done, what failed before and what changed since the previous plan.
-  Reconciliation Reconcile(const Spec& spec, const std::vector<Trial>& plan);
+  /// `shard`: the plan is that shard's trials; the directory records it (meta `shard`) and a
+  /// directory of another shard, or of a whole run, is refused (RunDirError).
+  Reconciliation Reconcile(const Spec& spec, const std::vector<Trial>& plan, const std::optional<Shard>& shard = {});
+
+  /// Whether a done trial's trajectory (relative to `dir`) opens and has its rows (steps /
+  /// record_every, rounded up); true for a trial without a trajectory.
+  static bool SoundTrajectory(const std::filesystem::path& dir, const std::string& trajectory, std::int64_t steps,
+                              std::int64_t record_every);
 
  private:
   class Lock;

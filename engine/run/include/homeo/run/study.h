@@ -6,10 +6,12 @@
 #include <atomic>
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 
 #include "homeo/data/results_db.h"
 #include "homeo/run/run_dir.h"
+#include "homeo/run/shard.h"
 
 namespace homeo::engine {
 
@@ -20,6 +22,11 @@ struct RunRequest {
   std::int64_t max_trials = 100000;
   bool retry_failed = false;
   double grace_seconds = 10.0;  ///< after a stop request, running trials get this long
+  std::optional<Shard> shard;   ///< run only this shard's trials (docs/cluster.md)
+  /// Work in scratch and publish into the output directory (ResolveScratch: "", "none",
+  /// "auto" or a directory).
+  std::string scratch;
+  double publish_every = 300;  ///< seconds between publications while a staged run goes on
 };
 
 /// What a run is about to do.
@@ -31,6 +38,8 @@ struct RunStart {
   std::int64_t todo = 0;
   int threads = 0;
   Reconciliation reconciliation;
+  std::optional<Shard> shard;
+  std::filesystem::path stage;  ///< the scratch directory the run works in (empty: in `dir`)
 };
 
 /// Progress so far (trials finished by this run, simulated seconds, wall time).
@@ -58,6 +67,9 @@ class RunObserver {
   virtual void Stopping(double /*grace_seconds*/) {}
   /// Every worker has stopped and the writer has stored what it could (also before an error).
   virtual void Ended(const RunProgress&) {}
+  /// A staged run published its results into its output directory (`ok`), or could not (`why`;
+  /// it tries again at the next publication and at the end).
+  virtual void Published(bool /*ok*/, const std::string& /*why*/) {}
 };
 
 /// Asks a run to stop: no new trials, and after the grace time the running ones are abandoned

@@ -1,0 +1,507 @@
+#include "homeo/cluster/slurm.h"
+
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <toml++/toml.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <ctime>
+#include <fstream>
+#include <iomanip>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "homeo/core/build_info.h"
+#include "homeo/data/storage_error.h"
+#include "homeo/run/shard.h"
+
+extern char** environ;
+
+namespace fs = std::filesystem;
+
+namespace homeo::engine {
+namespace {
+
+constexpr const char* kSlurmDir = "slurm";
+constexpr const char* kManifest = "manifest.toml";
+constexpr const char* kSpec = "study.toml";
+constexpr const char* kArrayScript = "array.sbatch";
+constexpr const char* kMergeScript = "merge.sbatch";
+constexpr const char* kLogs = "logs";
+
+/// 'text' for sh, single quotes escaped.
+std::string ShQuote(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+/// A TOML basic string.
+std::string TomlString(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\')
+      out += std::string("\\") + c;
+    else if (c == '\n')
+      out += "\\n";
+    else if (static_cast<unsigned char>(c) < 0x20)
+      out += ' ';
+    else
+      out += c;
+  }
+  return out + "\"";
+}
+
+template <class T>
+std::string TomlArray(const std::vector<T>& v) {
+  std::string out = "[";
+  for (std::size_t i = 0; i < v.size(); ++i) out += (i ? ", " : "") + std::to_string(v[i]);
+  return out + "]";
+}
+
+std::string UtcNow() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  std::ostringstream o;
+  o << std::put_time(&tm, "%Y-%m-%dT%H:%M:%SZ");
+  return o.str();
+}
+
+/// Seconds of a Slurm time limit ("MM", "MM:SS", "HH:MM:SS", "D-HH", "D-HH:MM", "D-HH:MM:SS");
+/// none for "" or a text that is none of these.
+std::optional<double> TimeLimitSeconds(const std::string& t) {
+  if (t.empty()) return std::nullopt;
+  long days = 0;
+  std::string rest = t;
+  const auto dash = t.find('-');
+  std::vector<long> parts;
+  try {
+    if (dash != std::string::npos) {
+      days = std::stol(t.substr(0, dash));
+      rest = t.substr(dash + 1);
+    }
+    std::stringstream ss(rest);
+    std::string p;
+    while (std::getline(ss, p, ':')) {
+      if (p.empty() || p.find_first_not_of("0123456789") != std::string::npos) return std::nullopt;
+      parts.push_back(std::stol(p));
+    }
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+  if (parts.empty() || parts.size() > 3) return std::nullopt;
+  double s = 0;
+  if (dash != std::string::npos) {  // D-HH[:MM[:SS]]
+    const long h = parts[0], m = parts.size() > 1 ? parts[1] : 0, sec = parts.size() > 2 ? parts[2] : 0;
+    s = ((static_cast<double>(days) * 24 + static_cast<double>(h)) * 60 + static_cast<double>(m)) * 60 +
+        static_cast<double>(sec);
+  } else if (parts.size() == 1) {  // MM
+    s = static_cast<double>(parts[0]) * 60;
+  } else if (parts.size() == 2) {  // MM:SS
+    s = static_cast<double>(parts[0]) * 60 + static_cast<double>(parts[1]);
+  } else {  // HH:MM:SS
+    s = (static_cast<double>(parts[0]) * 60 + static_cast<double>(parts[1])) * 60 + static_cast<double>(parts[2]);
+  }
+  return s;
+}
+
+/// "0-3", "1,3,5-7": the indices as Slurm's --array list.
+std::string ArrayList(const std::vector<int>& shards) {
+  std::string out;
+  for (std::size_t i = 0; i < shards.size();) {
+    std::size_t j = i;
+    while (j + 1 < shards.size() && shards[j + 1] == shards[j] + 1) ++j;
+    if (!out.empty()) out += ",";
+    out += std::to_string(shards[i]);
+    if (j > i) out += "-" + std::to_string(shards[j]);
+    i = j + 1;
+  }
+  return out;
+}
+
+std::string ArraySpec(const SlurmRequest& r, const std::vector<int>& shards) {
+  std::string s = ArrayList(shards);
+  if (r.parallel > 0) s += "%" + std::to_string(r.parallel);
+  return s;
+}
+
+std::vector<std::string> SplitWords(const std::string& s) {
+  std::vector<std::string> out;
+  std::istringstream in(s);
+  std::string w;
+  while (in >> w) out.push_back(w);
+  return out;
+}
+
+/// The #SBATCH lines both scripts share.
+std::string CommonHeader(const SlurmRequest& r) {
+  std::string h;
+  if (!r.partition.empty()) h += "#SBATCH --partition=" + r.partition + "\n";
+  if (!r.account.empty()) h += "#SBATCH --account=" + r.account + "\n";
+  for (const auto& w : SplitWords(r.extra_sbatch)) h += "#SBATCH " + w + "\n";
+  return h;
+}
+
+/// Runs a program (no shell), returns its exit status and what it printed (stdout, then stderr).
+std::pair<int, std::string> RunProgram(const std::vector<std::string>& argv, std::string* err_out = nullptr) {
+  int out_pipe[2], err_pipe[2];
+  if (pipe(out_pipe) != 0 || pipe(err_pipe) != 0) throw SlurmError("cannot create a pipe");
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_adddup2(&fa, out_pipe[1], 1);
+  posix_spawn_file_actions_adddup2(&fa, err_pipe[1], 2);
+  posix_spawn_file_actions_addclose(&fa, out_pipe[0]);
+  posix_spawn_file_actions_addclose(&fa, err_pipe[0]);
+  std::vector<char*> args;
+  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  pid_t pid = 0;
+  const int rc = posix_spawnp(&pid, args[0], &fa, nullptr, args.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  close(out_pipe[1]);
+  close(err_pipe[1]);
+  auto drain = [](int fd) {
+    std::string s;
+    char buf[4096];
+    ssize_t n;
+    while ((n = read(fd, buf, sizeof buf)) > 0) s.append(buf, static_cast<std::size_t>(n));
+    close(fd);
+    return s;
+  };
+  if (rc != 0) {
+    close(out_pipe[0]);
+    close(err_pipe[0]);
+    throw SlurmError("cannot run " + argv[0] + ": " + std::strerror(rc) + " (is Slurm installed and on PATH?)");
+  }
+  std::string out = drain(out_pipe[0]);  // sbatch and squeue print little: no deadlock on stderr
+  std::string err = drain(err_pipe[0]);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  if (err_out) *err_out = err;
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : 128, out + err};
+}
+
+std::string CommandLine(const std::vector<std::string>& argv) {
+  std::string s;
+  for (const auto& a : argv) s += (s.empty() ? "" : " ") + (a.find_first_of(" '\"$*?") == std::string::npos ? a : ShQuote(a));
+  return s;
+}
+
+/// sbatch --parsable: "ID" or "ID;cluster".
+std::string Submit(const SlurmRequest& r, const std::vector<std::string>& argv) {
+  std::string err;
+  const auto [code, text] = RunProgram(argv, &err);
+  std::string id = text.substr(0, text.find_first_of(";\n"));
+  if (code != 0 || id.empty() || id.find_first_not_of("0123456789") != std::string::npos)
+    throw SlurmError(CommandLine(argv) + " failed (exit " + std::to_string(code) + "): " + text);
+  (void)r;
+  return id;
+}
+
+void WriteText(const fs::path& p, const std::string& text, bool executable = false) {
+  const fs::path tmp = p.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out << text;
+    out.flush();
+    if (!out) throw data::StorageError("cannot write " + tmp.string());
+  }
+  if (executable)
+    fs::permissions(tmp, fs::perms::owner_exec | fs::perms::group_exec | fs::perms::others_exec, fs::perm_options::add);
+  fs::rename(tmp, p);
+}
+
+std::string ManifestText(const SlurmManifest& m) {
+  const SlurmRequest& o = m.options;
+  std::ostringstream s;
+  s << "# A study submitted to Slurm by homeo slurm (docs/cluster.md). Read by homeo slurm --resubmit,\n"
+    << "# homeo merge and homeo status; not meant to be edited.\n"
+    << "study = " << TomlString(m.study) << "\nspec_hash = " << TomlString(m.spec_hash)
+    << "\nmodel_version = " << TomlString(m.model_version) << "\ntasks = " << m.tasks
+    << "\ntrials = " << TomlArray(m.trials) << "\n\n[options]\nparallel = " << o.parallel
+    << "\ncpus_per_task = " << o.cpus_per_task << "\ntime = " << TomlString(o.time)
+    << "\npartition = " << TomlString(o.partition) << "\naccount = " << TomlString(o.account)
+    << "\nextra_sbatch = " << TomlString(o.extra_sbatch) << "\nscratch = " << TomlString(o.scratch)
+    << "\nsignal_seconds = " << o.signal_seconds << "\ngrace_seconds = " << o.grace_seconds
+    << "\npublish_every = " << o.publish_every << "\nretry_failed = " << (o.retry_failed ? "true" : "false") << "\n";
+  for (const auto& sub : m.submissions)
+    s << "\n[[submission]]\nat = " << TomlString(sub.at) << "\narray_job = " << TomlString(sub.array_job)
+      << "\nmerge_job = " << TomlString(sub.merge_job) << "\nshards = " << TomlArray(sub.shards) << "\n";
+  return s.str();
+}
+
+/// Trial keys that have ended (done, or failed unless retried) in a run directory's database.
+std::set<std::string> EndedKeys(const fs::path& dir, bool retry_failed) {
+  std::set<std::string> out;
+  if (!fs::exists(dir)) return out;
+  try {
+    RunDir rd = RunDir::OpenReadOnly(dir);
+    const std::string sql = retry_failed ? "SELECT key FROM trials WHERE status = 'done'"
+                                         : "SELECT key FROM trials WHERE status IN ('done', 'failed')";
+    for (const auto& r : rd.db().Query(sql).rows) out.insert(*r[0]);
+  } catch (const RunDirError&) {
+    // Not (yet) a run directory: nothing ended there.
+  }
+  return out;
+}
+
+}  // namespace
+
+fs::path ShardDir(const fs::path& dir, int index) { return dir / "shards" / std::to_string(index); }
+
+int ChooseTaskCount(const std::vector<Trial>& trials, const StudySettings& study, const SlurmRequest& r) {
+  double total = 0;
+  for (const auto& t : trials) total += EstimatedCost(t, study);
+  const double per_task = TimeLimitSeconds(r.time).value_or(7200.0) * 0.5 * std::max(1, r.cpus_per_task);
+  const double want = std::ceil(total / per_task);
+  const double cap = std::min<double>(static_cast<double>(trials.size()), kMaxArrayTasks);
+  return static_cast<int>(std::max(1.0, std::min(want, cap)));
+}
+
+std::string ArrayScript(const SlurmRequest& r, const std::string& study, int tasks, const std::vector<int>& shards) {
+  const fs::path dir = fs::absolute(r.out);
+  std::ostringstream s;
+  s << "#!/bin/sh\n"
+    << "# homeo slurm: study \"" << study << "\", " << tasks << " shards; array task I runs shard I of " << tasks
+    << "\n# in node-local scratch and publishes it into " << dir.string() << "/shards/I (docs/cluster.md).\n"
+    << "#SBATCH --job-name=homeo-" << study << "\n"
+    << "#SBATCH --array=" << ArraySpec(r, shards) << "\n"
+    << "#SBATCH --ntasks=1\n#SBATCH --cpus-per-task=" << r.cpus_per_task << "\n";
+  if (!r.time.empty()) s << "#SBATCH --time=" << r.time << "\n";
+  s << "#SBATCH --output=" << (dir / kSlurmDir / kLogs).string() << "/%A_%a.out\n"
+    << "#SBATCH --open-mode=append\n"
+    << "#SBATCH --signal=B:TERM@" << r.signal_seconds << "\n"
+    << CommonHeader(r)
+    << "# SIGTERM (the time limit near, scancel, pre-emption): homeo starts no new trial, gives the\n"
+    << "# running ones --grace seconds, publishes what is done and exits; the shard resumes later.\n"
+    << "exec " << ShQuote(r.homeo) << " run " << ShQuote((dir / kSlurmDir / kSpec).string())
+    << " --shard \"$SLURM_ARRAY_TASK_ID/" << tasks << "\" --out " << ShQuote((dir / "shards").string() + "/")
+    << "\"$SLURM_ARRAY_TASK_ID\" --threads \"${SLURM_CPUS_PER_TASK:-1}\" --scratch " << ShQuote(r.scratch)
+    << " --grace " << r.grace_seconds << " --publish-every " << r.publish_every
+    << (r.retry_failed ? " --retry-failed" : "") << "\n";
+  return s.str();
+}
+
+std::string MergeScript(const SlurmRequest& r, const std::string& study) {
+  const fs::path dir = fs::absolute(r.out);
+  std::ostringstream s;
+  s << "#!/bin/sh\n"
+    << "# homeo slurm: merges the shards of study \"" << study << "\" into " << dir.string()
+    << " after the array\n# (submitted with --dependency=afterany on it: it runs however the tasks ended).\n"
+    << "#SBATCH --job-name=homeo-" << study << "-merge\n"
+    << "#SBATCH --ntasks=1\n#SBATCH --cpus-per-task=1\n"
+    << "#SBATCH --output=" << (dir / kSlurmDir / kLogs).string() << "/merge_%j.out\n"
+    << CommonHeader(r) << "exec " << ShQuote(r.homeo) << " merge " << ShQuote(dir.string()) << "\n";
+  return s.str();
+}
+
+std::optional<SlurmManifest> ReadSlurmManifest(const fs::path& dir) {
+  const fs::path p = dir / kSlurmDir / kManifest;
+  if (!fs::exists(p)) return std::nullopt;
+  toml::table t;
+  try {
+    t = toml::parse_file(p.string());
+  } catch (const toml::parse_error& e) {
+    throw BadInput(p.string() + ": " + std::string(e.description()));
+  }
+  SlurmManifest m;
+  m.study = t["study"].value_or(std::string());
+  m.spec_hash = t["spec_hash"].value_or(std::string());
+  m.model_version = t["model_version"].value_or(std::string());
+  m.tasks = static_cast<int>(t["tasks"].value_or(std::int64_t{0}));
+  if (auto a = t["trials"].as_array())
+    for (const auto& v : *a) m.trials.push_back(v.value_or(std::int64_t{0}));
+  if (m.tasks < 1 || static_cast<int>(m.trials.size()) != m.tasks)
+    throw BadInput(p.string() + ": not a homeo slurm manifest (tasks and trials do not agree)");
+  SlurmRequest& o = m.options;
+  auto opt = t["options"];
+  o.parallel = static_cast<int>(opt["parallel"].value_or(std::int64_t{0}));
+  o.cpus_per_task = static_cast<int>(opt["cpus_per_task"].value_or(std::int64_t{1}));
+  o.time = opt["time"].value_or(std::string());
+  o.partition = opt["partition"].value_or(std::string());
+  o.account = opt["account"].value_or(std::string());
+  o.extra_sbatch = opt["extra_sbatch"].value_or(std::string());
+  o.scratch = opt["scratch"].value_or(std::string("auto"));
+  o.signal_seconds = static_cast<int>(opt["signal_seconds"].value_or(std::int64_t{300}));
+  o.grace_seconds = opt["grace_seconds"].value_or(120.0);
+  o.publish_every = opt["publish_every"].value_or(300.0);
+  o.retry_failed = opt["retry_failed"].value_or(false);
+  if (auto subs = t["submission"].as_array())
+    for (const auto& e : *subs) {
+      const toml::table* st = e.as_table();
+      if (!st) continue;
+      SlurmSubmission sub;
+      sub.at = (*st)["at"].value_or(std::string());
+      sub.array_job = (*st)["array_job"].value_or(std::string());
+      sub.merge_job = (*st)["merge_job"].value_or(std::string());
+      if (auto a = (*st)["shards"].as_array())
+        for (const auto& v : *a) sub.shards.push_back(static_cast<int>(v.value_or(std::int64_t{0})));
+      m.submissions.push_back(std::move(sub));
+    }
+  return m;
+}
+
+std::vector<ShardProgress> ReadShardProgress(const fs::path& dir, const SlurmManifest& m) {
+  std::vector<ShardProgress> out;
+  for (int i = 0; i < m.tasks; ++i) {
+    ShardProgress p;
+    p.index = i;
+    p.trials = m.trials[static_cast<std::size_t>(i)];
+    const fs::path sd = ShardDir(dir, i);
+    try {
+      RunDir rd = RunDir::OpenReadOnly(sd);
+      p.counts = rd.db().Counts();
+      p.started = true;
+      const auto when = fs::last_write_time(rd.Results());
+      const auto sys = std::chrono::time_point_cast<std::chrono::system_clock::duration>(
+          when - fs::file_time_type::clock::now() + std::chrono::system_clock::now());
+      const std::time_t tt = std::chrono::system_clock::to_time_t(sys);
+      std::tm tm{};
+      gmtime_r(&tt, &tm);
+      std::ostringstream o;
+      o << std::put_time(&tm, "%Y-%m-%d %H:%M:%SZ");
+      p.updated = o.str();
+    } catch (const RunDirError&) {
+      // not started yet
+    }
+    out.push_back(p);
+  }
+  return out;
+}
+
+SlurmResult SubmitSlurm(const SlurmRequest& req) {
+  SlurmRequest r = req;
+  r.out = fs::absolute(req.out);
+  const fs::path sdir = r.out / kSlurmDir;
+  const std::optional<SlurmManifest> old = ReadSlurmManifest(r.out);
+  if (r.cpus_per_task < 1) throw BadInput("--cpus-per-task must be at least 1");
+  if (r.parallel < 0) throw BadInput("--parallel must be >= 0");
+  if (r.tasks < 0 || r.tasks > kMaxArrayTasks)
+    throw BadInput("--tasks must be between 1 and " + std::to_string(kMaxArrayTasks) +
+                   " (Slurm's MaxArraySize default 1001 allows array indices 0 to 1000)");
+  if (!r.time.empty() && !TimeLimitSeconds(r.time))
+    throw BadInput("--time \"" + r.time + "\" is not a Slurm time (MM, MM:SS, HH:MM:SS, D-HH, D-HH:MM, D-HH:MM:SS)");
+  for (const auto& w : SplitWords(r.extra_sbatch))
+    if (w[0] != '-') throw BadInput("--extra-sbatch: \"" + w + "\" is not an sbatch option (they start with -)");
+  if (r.signal_seconds < 0) throw BadInput("--signal-seconds must be >= 0");
+
+  // The spec: frozen in DIR/slurm/study.toml at the first submission.
+  std::string spec_path = req.spec_path;
+  if (r.resubmit) {
+    if (!old)
+      throw BadInput(r.out.string() + " holds no cluster run (no " + (sdir / kManifest).string() +
+                     "): submit it first, without --resubmit");
+    if (!spec_path.empty()) {
+      const Spec given = ParseSpecFile(spec_path);
+      if (given.hash != old->spec_hash)
+        throw BadInput(spec_path + " is not the spec this cluster run was submitted with (" +
+                       (sdir / kSpec).string() + ", spec " + old->spec_hash + "): resubmission runs the same " +
+                       "spec; submit a changed spec into another --out");
+    }
+    spec_path = (sdir / kSpec).string();
+  } else {
+    if (old)
+      throw BadInput(r.out.string() + " already holds a cluster run of study \"" + old->study +
+                     "\": resubmit what is missing with --resubmit, or give another --out");
+    if (spec_path.empty()) throw BadInput("homeo slurm needs a SPEC (or --resubmit)");
+  }
+  Plan plan = PlanStudy(spec_path, 1000000);
+  if (plan.trials.empty()) throw BadInput(spec_path + " expands to no trials");
+
+  SlurmResult res;
+  res.dir = r.out;
+  SlurmManifest& m = res.manifest;
+  if (old) {
+    m = *old;
+    if (req.tasks > 0 && req.tasks != old->tasks)
+      throw BadInput("the cluster run has " + std::to_string(old->tasks) + " shards; --tasks cannot change them");
+    r.tasks = old->tasks;
+    if (m.model_version != ModelVersion())
+      throw BadInput("the cluster run was submitted by a homeo of model version " + m.model_version + "; this is " +
+                     ModelVersion() + ": its trials would differ, so it cannot be continued with this homeo");
+  } else {
+    m.study = plan.spec.study.name;
+    m.spec_hash = plan.spec.hash;
+    m.model_version = ModelVersion();
+    r.tasks = r.tasks > 0 ? std::min<int>(r.tasks, static_cast<int>(plan.trials.size()))
+                          : ChooseTaskCount(plan.trials, plan.spec.study, r);
+    m.tasks = r.tasks;
+  }
+  const std::vector<int> of = AssignShards(plan.trials, plan.spec.study, r.tasks);
+  std::vector<std::vector<std::string>> keys(static_cast<std::size_t>(r.tasks));
+  for (std::size_t i = 0; i < plan.trials.size(); ++i) {
+    keys[static_cast<std::size_t>(of[i])].push_back(plan.trials[i].key);
+    res.core_hours += EstimatedCost(plan.trials[i], plan.spec.study) / 3600.0;
+  }
+  m.trials.clear();
+  for (const auto& k : keys) m.trials.push_back(static_cast<std::int64_t>(k.size()));
+  m.options = r;
+
+  // Which shards to submit: all, or those with a trial that has not ended (in the merged
+  // directory or the shard's own).
+  std::vector<int> todo;
+  if (!r.resubmit) {
+    for (int i = 0; i < r.tasks; ++i) todo.push_back(i);
+  } else {
+    const std::set<std::string> merged = EndedKeys(r.out, r.retry_failed);
+    for (int i = 0; i < r.tasks; ++i) {
+      const std::set<std::string> mine = EndedKeys(ShardDir(r.out, i), r.retry_failed);
+      for (const auto& k : keys[static_cast<std::size_t>(i)])
+        if (!merged.count(k) && !mine.count(k)) {
+          todo.push_back(i);
+          break;
+        }
+    }
+  }
+  res.submission.shards = todo;
+  res.array_script = ArrayScript(r, m.study, r.tasks, todo.empty() ? std::vector<int>{0} : todo);
+  res.merge_script = MergeScript(r, m.study);
+  const std::vector<std::string> array_cmd = {r.sbatch, "--parsable", "--array=" + ArraySpec(r, todo),
+                                              (sdir / kArrayScript).string()};
+  std::vector<std::string> merge_cmd = {r.sbatch, "--parsable", "--dependency=afterany:ARRAY_JOB",
+                                        (sdir / kMergeScript).string()};
+  res.array_command = CommandLine(array_cmd);
+  res.merge_command = CommandLine(merge_cmd);
+  if (r.dry_run || todo.empty()) return res;
+
+  // Earlier jobs of this directory must have left the queue: two tasks on one shard would race.
+  if (old) {
+    std::vector<std::string> ids;
+    for (const auto& s : old->submissions)
+      for (const auto& id : {s.array_job, s.merge_job})
+        if (!id.empty()) ids.push_back(id);
+    for (const auto& id : ids) {
+      const auto [code, text] = RunProgram({r.squeue, "--noheader", "--format=%i %T", "--jobs=" + id});
+      if (code == 0 && text.find_first_not_of(" \n") != std::string::npos)
+        throw BadInput("jobs of this cluster run are still queued or running:\n" + text +
+                       "wait for them (squeue --jobs=" + id + ") or cancel them (scancel " + id +
+                       ") before resubmitting");
+    }
+  }
+
+  // Write DIR/slurm/ and submit.
+  RunDir::OpenAsTarget(r.out);  // refuses someone else's directory; creates it
+  fs::create_directories(sdir / kLogs);
+  fs::create_directories(r.out / "shards");
+  if (!old) WriteText(sdir / kSpec, plan.spec.text);
+  WriteText(sdir / kArrayScript, res.array_script, true);
+  WriteText(sdir / kMergeScript, res.merge_script, true);
+  res.submission.at = UtcNow();
+  res.submission.array_job = Submit(r, array_cmd);
+  m.submissions.push_back(res.submission);
+  WriteText(sdir / kManifest, ManifestText(m));
+  merge_cmd[2] = "--dependency=afterany:" + res.submission.array_job;
+  res.merge_command = CommandLine(merge_cmd);
+  res.submission.merge_job = Submit(r, merge_cmd);
+  m.submissions.back() = res.submission;
+  WriteText(sdir / kManifest, ManifestText(m));
+  return res;
+}
+
+}  // namespace homeo::engine

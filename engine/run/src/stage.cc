@@ -1,0 +1,84 @@
+#include "homeo/run/stage.h"
+
+#include <cstdlib>
+
+#include "homeo/data/storage_error.h"
+#include "homeo/run/filesystem.h"
+
+namespace fs = std::filesystem;
+
+namespace homeo::engine {
+
+fs::path ResolveScratch(const std::string& scratch, const fs::path& out) {
+  if (scratch.empty() || scratch == "none") return {};
+  if (scratch != "auto") {
+    const fs::path p(scratch);
+    if (!fs::is_directory(p)) throw BadInput("--scratch " + scratch + ": no such directory");
+    if (const auto net = NetworkFilesystemOf(p))
+      throw BadInput("--scratch " + scratch + " is on a network filesystem (" + *net + "): scratch must be local");
+    return fs::absolute(p);
+  }
+  if (!NetworkFilesystemOf(out)) return {};
+  for (const char* var : {"HOMEO_SCRATCH", "SLURM_TMPDIR", "TMPDIR"}) {
+    const char* v = std::getenv(var);
+    if (v && *v && fs::is_directory(v) && !NetworkFilesystemOf(v)) return fs::absolute(v);
+  }
+  if (fs::is_directory("/tmp") && !NetworkFilesystemOf("/tmp")) return "/tmp";
+  throw BadInput(NetworkFilesystemRefusal(out, NetworkFilesystemOf(out).value_or("?")) +
+                 "; --scratch auto found no local scratch ($HOMEO_SCRATCH, $SLURM_TMPDIR, $TMPDIR, /tmp): give "
+                 "--scratch PATH");
+}
+
+namespace {
+
+/// The trajectories of a database's ended trials, relative to its run directory.
+std::vector<std::string> EndedTrajectories(const fs::path& db_path) {
+  std::vector<std::string> out;
+  data::ResultsDb db = data::ResultsDb::OpenReader(db_path.string());
+  for (const auto& r :
+       db.Query("SELECT trajectory FROM trials WHERE trajectory IS NOT NULL AND status != 'pending' ORDER BY key")
+           .rows)
+    if (r[0]) out.push_back(*r[0]);
+  return out;
+}
+
+/// Whether `to` lacks `from` (missing, or another size: a short file of an earlier attempt).
+bool Lacks(const fs::path& from, const fs::path& to) {
+  std::error_code ec;
+  if (!fs::exists(to, ec)) return true;
+  return fs::file_size(from, ec) != fs::file_size(to, ec);
+}
+
+}  // namespace
+
+void SeedStage(RunDir& out, const fs::path& stage) {
+  fs::create_directories(stage);
+  if (!fs::exists(out.Results())) return;
+  // A database someone ran live in `out` itself: fold its WAL in first (only on a local disk).
+  if (fs::exists(out.Results().string() + "-wal")) {
+    if (const auto net = NetworkFilesystemOf(out.path()))
+      throw RunDirError(out.path().string() + " holds a live results database (results.sqlite-wal) on a network "
+                        "filesystem (" + *net + "): it was not published by homeo; copy it to a local disk first");
+    data::ResultsDb::OpenWriter(out.Results().string()).UseRollbackJournal();
+  }
+  const fs::path db = stage / out.Results().filename();
+  CopyFileDurably(out.Results(), db);
+  fs::create_directories(stage / out.Trajectories().filename());
+  for (const auto& t : EndedTrajectories(db))
+    if (fs::exists(out.path() / t)) CopyFileDurably(out.path() / t, stage / t);
+}
+
+void Publish(const fs::path& stage, RunDir& out) {
+  RunDir from = RunDir::OpenReadOnly(stage);
+  const fs::path snap = stage / ".publish.sqlite";
+  std::error_code ec;
+  fs::remove(snap, ec);
+  from.db().SnapshotTo(snap.string());
+  for (const auto& t : EndedTrajectories(snap))
+    if (Lacks(stage / t, out.path() / t)) PlaceFile(stage / t, out.path() / t, false);
+  PlaceFile(from.SpecFile(), out.SpecFile(), false);
+  PlaceFile(snap, out.Results(), false);
+  fs::remove(snap, ec);
+}
+
+}  // namespace homeo::engine
