@@ -377,9 +377,9 @@ int MergeCommand(const std::string& dir, std::vector<std::string> shard_args) {
     const MergeReport r = MergeShards(dir, shards);
     std::int64_t incomplete = 0;
     for (const auto& s : r.shards) {
-      std::cout << "merged " << s.dir.string() << (s.shard ? " (shard " + s.shard->Text() + ")" : std::string())
-                << ": " << s.counts.done << " done, " << s.counts.failed << " failed, " << s.counts.pending
-                << " pending; " << s.taken << " trials taken\n";
+      std::cout << "merged " << s.dir.string() << (s.shard ? " (shard " + s.shard->Text() + ")" : std::string()) << ": "
+                << s.counts.done << " done, " << s.counts.failed << " failed, " << s.counts.pending << " pending; "
+                << s.taken << " trials taken\n";
       for (const auto& k : s.broken)
         std::cout << "  left out " << k << ": its trajectory is missing or short (the shard runs it again)\n";
       incomplete += s.counts.pending + static_cast<std::int64_t>(s.broken.size());
@@ -392,8 +392,9 @@ int MergeCommand(const std::string& dir, std::vector<std::string> shard_args) {
     std::cout << r.dir.string() << ": " << r.merged.done << " done, " << r.merged.failed << " failed, "
               << r.merged.pending << " pending\n";
     if (!missing.empty() || incomplete > 0 || r.merged.pending > 0) {
-      std::cout << "incomplete: " << (manifest ? "resubmit what is missing with: homeo slurm --out " + dir + " --resubmit"
-                                               : std::string("run the missing shards, then merge again"))
+      std::cout << "incomplete: "
+                << (manifest ? "resubmit what is missing with: homeo slurm --out " + dir + " --resubmit"
+                             : std::string("run the missing shards, then merge again"))
                 << "\n";
       return kExitTrialsFailed;
     }
@@ -423,7 +424,8 @@ int SlurmCommand(const SlurmRequest& req) {
     std::int64_t total = 0;
     for (auto t : m.trials) total += t;
     std::cout << total << " trials, estimated " << std::fixed << std::setprecision(1) << r.core_hours
-              << " core-hours (nominal rates, docs/cluster.md)\n" << std::defaultfloat;
+              << " core-hours (nominal rates, docs/cluster.md)\n"
+              << std::defaultfloat;
     if (r.submission.shards.empty()) {
       std::cout << "every shard's trials have ended: nothing to submit; merge with: homeo merge " << r.dir.string()
                 << "\n";
@@ -431,8 +433,11 @@ int SlurmCommand(const SlurmRequest& req) {
     }
     if (req.dry_run) {
       std::cout << "dry run: nothing written, nothing submitted\n\n# " << (r.dir / "slurm" / "array.sbatch").string()
-                << "\n" << r.array_script << "\n# " << (r.dir / "slurm" / "merge.sbatch").string() << "\n"
-                << r.merge_script << "\n# submitted with:\n" << r.array_command << "\n" << r.merge_command << "\n";
+                << "\n"
+                << r.array_script << "\n# " << (r.dir / "slurm" / "merge.sbatch").string() << "\n"
+                << r.merge_script << "\n# submitted with:\n"
+                << r.array_command << "\n"
+                << r.merge_command << "\n";
       return kExitOk;
     }
     std::cout << "submitted shards " << r.submission.shards.size() << " of " << m.tasks << ": array job "
@@ -704,9 +709,9 @@ int main(int argc, char** argv) {
           "parallel", po::value(&r.parallel)->default_value(0), "at most P tasks at once (--array=...%P; 0: no limit)")(
           "cpus-per-task", po::value(&r.cpus_per_task)->default_value(1), "CPUs of each task (its threads)")(
           "time", po::value(&r.time), "time limit of each task (sbatch --time; default: the partition's)")(
-          "partition", po::value(&r.partition), "sbatch --partition")("account", po::value(&r.account),
-                                                                       "sbatch --account")(
-          "extra-sbatch", po::value(&r.extra_sbatch), "more sbatch options, e.g. '--mem=4G --qos=long'")(
+          "partition", po::value(&r.partition), "sbatch --partition")(
+          "account", po::value(&r.account), "sbatch --account")("extra-sbatch", po::value(&r.extra_sbatch),
+                                                                "more sbatch options, e.g. '--mem=4G --qos=long'")(
           "scratch", po::value(&r.scratch)->default_value("auto"),
           "where tasks work: auto (node-local scratch when DIR is on a network filesystem), none, or a directory")(
           "signal-seconds", po::value(&r.signal_seconds)->default_value(300),
@@ -714,8 +719,8 @@ int main(int argc, char** argv) {
           "grace", po::value(&r.grace_seconds)->default_value(120.0),
           "after SIGTERM, seconds running trials may take to finish")(
           "publish-every", po::value(&r.publish_every)->default_value(300.0),
-          "seconds between a task's publications of its shard")(
-          "retry-failed", po::bool_switch(&r.retry_failed), "run failed trials again")(
+          "seconds between a task's publications of its shard")("retry-failed", po::bool_switch(&r.retry_failed),
+                                                                "run failed trials again")(
           "resubmit", po::bool_switch(&r.resubmit), "submit only the shards with trials not done")(
           "dry-run", po::bool_switch(&r.dry_run), "print the scripts; write and submit nothing")(
           "sbatch", po::value(&r.sbatch)->default_value("sbatch"), "the sbatch program")(

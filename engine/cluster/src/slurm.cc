@@ -189,7 +189,8 @@ std::pair<int, std::string> RunProgram(const std::vector<std::string>& argv, std
 
 std::string CommandLine(const std::vector<std::string>& argv) {
   std::string s;
-  for (const auto& a : argv) s += (s.empty() ? "" : " ") + (a.find_first_of(" '\"$*?") == std::string::npos ? a : ShQuote(a));
+  for (const auto& a : argv)
+    s += (s.empty() ? "" : " ") + (a.find_first_of(" '\"$*?") == std::string::npos ? a : ShQuote(a));
   return s;
 }
 
@@ -400,8 +401,8 @@ SlurmResult SubmitSlurm(const SlurmRequest& req) {
     if (!spec_path.empty()) {
       const Spec given = ParseSpecFile(spec_path);
       if (given.hash != old->spec_hash)
-        throw BadInput(spec_path + " is not the spec this cluster run was submitted with (" +
-                       (sdir / kSpec).string() + ", spec " + old->spec_hash + "): resubmission runs the same " +
+        throw BadInput(spec_path + " is not the spec this cluster run was submitted with (" + (sdir / kSpec).string() +
+                       ", spec " + old->spec_hash + "): resubmission runs the same " +
                        "spec; submit a changed spec into another --out");
     }
     spec_path = (sdir / kSpec).string();

@@ -18,10 +18,10 @@ namespace homeo::engine {
 std::optional<std::string> NetworkFilesystemName(long f_type) {
   // statfs(2) magic numbers (linux/magic.h and the filesystems' own sources).
   static const std::map<unsigned long, const char*> names = {
-      {0x6969UL, "nfs"},          {0x0BD00BD0UL, "lustre"}, {0x47504653UL, "gpfs"},   {0xFF534D42UL, "cifs"},
-      {0xFE534D42UL, "smb2"},     {0x517BUL, "smb"},        {0x19830326UL, "beegfs"}, {0x00C36400UL, "cephfs"},
-      {0x01021997UL, "9p"},       {0x5346414FUL, "afs"},    {0x6B414653UL, "afs"},    {0xAAD7AAEAUL, "panfs"},
-      {0x65735546UL, "fuse"},     {0x013111A8UL, "ibrix"},  {0x73757245UL, "coda"},   {0x564CUL, "ncp"},
+      {0x6969UL, "nfs"},      {0x0BD00BD0UL, "lustre"}, {0x47504653UL, "gpfs"},   {0xFF534D42UL, "cifs"},
+      {0xFE534D42UL, "smb2"}, {0x517BUL, "smb"},        {0x19830326UL, "beegfs"}, {0x00C36400UL, "cephfs"},
+      {0x01021997UL, "9p"},   {0x5346414FUL, "afs"},    {0x6B414653UL, "afs"},    {0xAAD7AAEAUL, "panfs"},
+      {0x65735546UL, "fuse"}, {0x013111A8UL, "ibrix"},  {0x73757245UL, "coda"},   {0x564CUL, "ncp"},
   };
   const auto it = names.find(static_cast<unsigned long>(f_type) & 0xFFFFFFFFUL);
   if (it == names.end()) return std::nullopt;

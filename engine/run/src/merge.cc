@@ -85,7 +85,8 @@ MergeReport MergeShards(const fs::path& dest, const std::vector<fs::path>& shard
   if (had) {
     if (fs::exists(target.Results().string() + "-wal")) {
       if (net)
-        throw RunDirError(dest.string() + " holds a live results database (results.sqlite-wal) on a network "
+        throw RunDirError(dest.string() +
+                          " holds a live results database (results.sqlite-wal) on a network "
                           "filesystem: it was not written by homeo merge; copy it to a local disk first");
       data::ResultsDb::OpenWriter(target.Results().string()).UseRollbackJournal();
     }

@@ -14,8 +14,8 @@ namespace {
 /// matter for balancing.
 double NominalRate(const std::string& robot) {
   static const std::map<std::string, double> rates = {
-      {"toy1d", 3.0e6}, {"pendulum", 5.5e5}, {"rover", 6.0e4},
-      {"sphere", 2.0e5}, {"hexapod", 1.5e4}, {"wentelteefje", 2.0e4},
+      {"toy1d", 3.0e6},  {"pendulum", 5.5e5}, {"rover", 6.0e4},
+      {"sphere", 2.0e5}, {"hexapod", 1.5e4},  {"wentelteefje", 2.0e4},
   };
   const auto it = rates.find(robot);
   return it == rates.end() ? 1.0e5 : it->second;

@@ -36,8 +36,7 @@ std::vector<std::string> EndedTrajectories(const fs::path& db_path) {
   std::vector<std::string> out;
   data::ResultsDb db = data::ResultsDb::OpenReader(db_path.string());
   for (const auto& r :
-       db.Query("SELECT trajectory FROM trials WHERE trajectory IS NOT NULL AND status != 'pending' ORDER BY key")
-           .rows)
+       db.Query("SELECT trajectory FROM trials WHERE trajectory IS NOT NULL AND status != 'pending' ORDER BY key").rows)
     if (r[0]) out.push_back(*r[0]);
   return out;
 }
@@ -57,8 +56,10 @@ void SeedStage(RunDir& out, const fs::path& stage) {
   // A database someone ran live in `out` itself: fold its WAL in first (only on a local disk).
   if (fs::exists(out.Results().string() + "-wal")) {
     if (const auto net = NetworkFilesystemOf(out.path()))
-      throw RunDirError(out.path().string() + " holds a live results database (results.sqlite-wal) on a network "
-                        "filesystem (" + *net + "): it was not published by homeo; copy it to a local disk first");
+      throw RunDirError(out.path().string() +
+                        " holds a live results database (results.sqlite-wal) on a network "
+                        "filesystem (" +
+                        *net + "): it was not published by homeo; copy it to a local disk first");
     data::ResultsDb::OpenWriter(out.Results().string()).UseRollbackJournal();
   }
   const fs::path db = stage / out.Results().filename();

@@ -31,8 +31,8 @@ Plan PlanStudy(const std::string& spec_path, std::int64_t max_trials) {
 namespace {
 
 /// Runs `plan` in the run directory `where` (`start` arrives filled but for the counts).
-RunSummary RunIn(const fs::path& where, const Plan& plan, const RunRequest& req, RunStart start,
-                 RunObserver& observer, StopToken stop) {
+RunSummary RunIn(const fs::path& where, const Plan& plan, const RunRequest& req, RunStart start, RunObserver& observer,
+                 StopToken stop) {
   const Spec& spec = plan.spec;
   const std::vector<Trial>& trials = plan.trials;
   RunDir dir = RunDir::OpenForWriting(where, spec);
@@ -197,8 +197,7 @@ RunSummary RunStudy(const RunRequest& req, RunObserver& observer, StopToken stop
   } catch (...) {
     try {
       Publish(stage, target);  // what was committed before the error
-    } catch (...) {
-    }
+    } catch (...) {}
     throw;
   }
   try {

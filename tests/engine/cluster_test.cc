@@ -1,0 +1,347 @@
+// Beyond one machine (docs/cluster.md): shards of a plan, the merge by trial key, runs in scratch
+// published into a network filesystem's directory, and the Slurm scripts. The real Slurm cluster
+// test is tests/slurm/slurm-cluster.sh (ctest SlurmCluster).
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <set>
+
+#include "homeo/cluster/slurm.h"
+#include "homeo/run/filesystem.h"
+#include "homeo/run/shard.h"
+#include "homeo/run/study.h"
+#include "util.h"
+
+using namespace homeo_test;
+namespace eng = homeo::engine;
+
+namespace {
+
+// 3 robot kinds × 2 learning rates × 2 repetitions: 12 trials of unequal cost.
+const char* kSpec = R"([study]
+name = "cluster"
+seed = 5
+repetitions = 2
+duration = 3.0
+record_every = 2
+
+[controller]
+kind = "homeokinetic"
+
+[model]
+kind = "linear"
+
+[sweep.grid]
+"controller.eps_c" = [0.05, 0.2]
+
+[[sweep.variants]]
+set = { "robot.kind" = "toy1d" }
+
+[[sweep.variants]]
+set = { "robot.kind" = "pendulum" }
+
+[[sweep.variants]]
+set = { "robot.kind" = "rover" }
+)";
+
+const char* kTrials = "SELECT key, status, steps, point, repetition, seed, trajectory, error, active FROM trials ORDER BY key";
+const char* kMetrics = "SELECT trial_key, name, value FROM metrics ORDER BY trial_key, name";
+const char* kParams = "SELECT trial_key, path, value FROM parameters ORDER BY trial_key, path";
+
+std::string Bytes(const fs::path& p) { return ReadAll(p); }
+
+/// Same trials, metrics and parameters to the bit, byte-identical trajectory files.
+void ExpectSameRun(const fs::path& a, const fs::path& b, std::size_t trials) {
+  for (const char* q : {kTrials, kMetrics, kParams}) EXPECT_EQ(Sql(a / "results.sqlite", q), Sql(b / "results.sqlite", q)) << q;
+  EXPECT_EQ(Sql(a / "results.sqlite", kTrials).size(), trials);
+  std::size_t files = 0;
+  for (const auto& e : fs::directory_iterator(a / "trajectories")) {
+    const fs::path other = b / "trajectories" / e.path().filename();
+    ASSERT_TRUE(fs::exists(other)) << other;
+    EXPECT_EQ(Bytes(e.path()), Bytes(other)) << e.path();
+    ++files;
+  }
+  EXPECT_EQ(files, trials);
+  EXPECT_EQ(static_cast<std::size_t>(std::distance(fs::directory_iterator(b / "trajectories"), {})), trials);
+}
+
+/// Every table of a results database, as rows (for "nothing changed").
+std::vector<Rows> Tables(const fs::path& dir) {
+  std::vector<Rows> out;
+  for (const char* t : {"meta", "specs", "studies", "trials", "metric_names", "events"})
+    out.push_back(Sql(dir / "results.sqlite", std::string("SELECT * FROM ") + t + " ORDER BY 1"));
+  for (const char* t : {"parameters", "metrics", "episode_rows"})
+    out.push_back(Sql(dir / "results.sqlite", std::string("SELECT * FROM ") + t + " ORDER BY 1, 2"));
+  return out;
+}
+
+struct ScopedEnv {
+  ScopedEnv(const char* name, const std::string& value) : name_(name) { setenv(name, value.c_str(), 1); }
+  ~ScopedEnv() { unsetenv(name_); }
+  const char* name_;
+};
+
+}  // namespace
+
+TEST(Shards, SplitIsCompleteDeterministicAndBalancedByCost) {
+  const fs::path d = TempDir("shard_split");
+  Write(d / "s.toml", kSpec);
+  const eng::Plan plan = eng::PlanStudy((d / "s.toml").string(), 1000);
+  ASSERT_EQ(plan.trials.size(), 12u);
+  for (int n : {1, 2, 3, 5, 12, 20}) {
+    const auto of = eng::AssignShards(plan.trials, plan.spec.study, n);
+    EXPECT_EQ(of, eng::AssignShards(plan.trials, plan.spec.study, n));
+    std::vector<double> load(static_cast<std::size_t>(n), 0.0);
+    double biggest = 0;
+    for (std::size_t i = 0; i < plan.trials.size(); ++i) {
+      ASSERT_GE(of[i], 0);
+      ASSERT_LT(of[i], n);
+      const double c = eng::EstimatedCost(plan.trials[i], plan.spec.study);
+      load[static_cast<std::size_t>(of[i])] += c;
+      biggest = std::max(biggest, c);
+    }
+    // Dealt most expensive first to the least loaded: no shard exceeds another by more than one trial.
+    const auto [lo, hi] = std::minmax_element(load.begin(), load.end());
+    EXPECT_LE(*hi - *lo, biggest * (1 + 1e-12)) << n << " shards";
+    // KeepShard gives each shard its trials, in plan order, and together all of them once.
+    std::multiset<std::string> all;
+    for (int i = 0; i < n; ++i) {
+      std::vector<homeo::engine::Trial> mine = plan.trials;
+      eng::KeepShard(mine, plan.spec.study, {i, n});
+      for (std::size_t k = 1; k < mine.size(); ++k) EXPECT_LT(mine[k - 1].point * 100 + mine[k - 1].repetition, mine[k].point * 100 + mine[k].repetition);
+      for (const auto& t : mine) all.insert(t.key);
+    }
+    EXPECT_EQ(all.size(), 12u);
+    EXPECT_EQ(std::set<std::string>(all.begin(), all.end()).size(), 12u);
+  }
+  // The rover's trials cost most: with 3 shards each gets 4 trials of 12, the rovers spread out.
+  const auto of = eng::AssignShards(plan.trials, plan.spec.study, 3);
+  std::vector<int> rovers(3, 0);
+  for (std::size_t i = 0; i < plan.trials.size(); ++i)
+    if (plan.trials[i].config.robot_kind->name == "rover") ++rovers[static_cast<std::size_t>(of[i])];
+  EXPECT_LE(*std::max_element(rovers.begin(), rovers.end()) - *std::min_element(rovers.begin(), rovers.end()), 1);
+}
+
+TEST(Shards, BadShardTextIsRefused) {
+  EXPECT_EQ(eng::ParseShard("2/4"), (eng::Shard{2, 4}));
+  EXPECT_EQ(eng::ParseShard("0/1"), (eng::Shard{0, 1}));
+  for (const char* bad : {"4/4", "5/4", "a/4", "1", "-1/4", "1/0", "1/", "/4", "1/4x", ""})
+    EXPECT_THROW(eng::ParseShard(bad), homeo::engine::BadInput) << bad;
+  const fs::path d = TempDir("shard_bad");
+  Write(d / "s.toml", kSpec);
+  const auto r = Homeo("run " + (d / "s.toml").string() + " --shard 3/3 --out " + (d / "x").string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("I must be below N"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(d / "x"));
+}
+
+TEST(Merge, ShardsMergeIntoTheSingleMachineRunBitForBitAndTwiceChangesNothing) {
+  const fs::path d = TempDir("merge");
+  Write(d / "s.toml", kSpec);
+  const std::string spec = (d / "s.toml").string();
+  ASSERT_EQ(Homeo("run " + spec + " --out " + (d / "single").string() + " -q").code, 0);
+  std::string shards;
+  long planned = 0;
+  for (int i = 0; i < 3; ++i) {
+    const fs::path sd = d / ("s" + std::to_string(i));
+    const auto r = Homeo("run " + spec + " --shard " + std::to_string(i) + "/3 --threads 1 --out " + sd.string() + " -q");
+    ASSERT_EQ(r.code, 0) << r.output;
+    planned += Count(sd / "results.sqlite", "SELECT count(*) FROM trials");
+    EXPECT_EQ(Sql(sd / "results.sqlite", "SELECT value FROM meta WHERE name = 'shard'"),
+              (Rows{{std::to_string(i) + "/3"}}));
+    shards += " " + sd.string();
+  }
+  EXPECT_EQ(planned, 12);
+  const auto m = Homeo("merge " + (d / "merged").string() + shards);
+  ASSERT_EQ(m.code, 0) << m.output;
+  EXPECT_NE(m.output.find(": 12 done, 0 failed, 0 pending"), std::string::npos) << m.output;
+  ExpectSameRun(d / "single", d / "merged", 12);
+  // The wide view the analyses read, but for the wall time.
+  const std::string view = "SELECT * FROM results";
+  Rows a = Sql(d / "single" / "results.sqlite", view), b = Sql(d / "merged" / "results.sqlite", view);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    a[i][4] = b[i][4] = "";  // wall_time
+    EXPECT_EQ(a[i], b[i]);
+  }
+  // Every spec version and the shards' events are kept.
+  EXPECT_EQ(Count(d / "merged" / "results.sqlite", "SELECT count(*) FROM events WHERE kind = 'plan'"), 3);
+  EXPECT_EQ(Count(d / "merged" / "results.sqlite", "SELECT count(*) FROM events WHERE kind = 'merge'"), 3);
+  // Merging again changes nothing.
+  const auto before = Tables(d / "merged");
+  const auto m2 = Homeo("merge " + (d / "merged").string() + shards);
+  ASSERT_EQ(m2.code, 0) << m2.output;
+  EXPECT_EQ(Tables(d / "merged"), before);
+  ExpectSameRun(d / "single", d / "merged", 12);
+  // The shards keep their files: they stay resumable (nothing to do).
+  for (int i = 0; i < 3; ++i) {
+    const auto r = Homeo("run " + spec + " --shard " + std::to_string(i) + "/3 --out " + (d / ("s" + std::to_string(i))).string());
+    EXPECT_EQ(r.code, 0) << r.output;
+    EXPECT_NE(r.output.find("0 to run"), std::string::npos) << r.output;
+  }
+}
+
+TEST(Merge, AShardFinishedLaterFillsTheGapAndAnotherSpecOrModelIsRefused) {
+  const fs::path d = TempDir("merge_gap");
+  Write(d / "s.toml", kSpec);
+  const std::string spec = (d / "s.toml").string();
+  ASSERT_EQ(Homeo("run " + spec + " --out " + (d / "single").string() + " -q").code, 0);
+  for (int i = 0; i < 2; ++i)
+    ASSERT_EQ(Homeo("run " + spec + " --shard " + std::to_string(i) + "/2 --out " + (d / ("s" + std::to_string(i))).string() + " -q").code, 0);
+  // Shard 1 as if its task had been cancelled after 2 trials: the rest pending, files gone.
+  {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open((d / "s1" / "results.sqlite").c_str(), &db), SQLITE_OK);
+    const Rows rest = Sql(d / "s1" / "results.sqlite", "SELECT key FROM trials ORDER BY key LIMIT -1 OFFSET 2");
+    ASSERT_EQ(rest.size(), 4u);
+    for (const auto& r : rest) {
+      const std::string k = r[0];
+      ASSERT_EQ(sqlite3_exec(db, ("DELETE FROM metrics WHERE trial_key = '" + k + "'; UPDATE trials SET status = 'pending', trajectory = NULL WHERE key = '" + k + "'").c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
+      fs::remove(d / "s1" / "trajectories" / (k + ".h5"));
+    }
+    sqlite3_close(db);
+  }
+  auto m = Homeo("merge " + (d / "merged").string() + " " + (d / "s0").string() + " " + (d / "s1").string());
+  EXPECT_EQ(m.code, 3) << m.output;  // merged, but incomplete
+  EXPECT_NE(m.output.find(": 8 done, 0 failed, 4 pending"), std::string::npos) << m.output;
+  EXPECT_NE(m.output.find("incomplete"), std::string::npos) << m.output;
+  // The shard resumes (its 4 pending trials), and the second merge completes the run.
+  ASSERT_EQ(Homeo("run " + spec + " --shard 1/2 --out " + (d / "s1").string() + " -q").code, 0);
+  m = Homeo("merge " + (d / "merged").string() + " " + (d / "s0").string() + " " + (d / "s1").string());
+  ASSERT_EQ(m.code, 0) << m.output;
+  ExpectSameRun(d / "single", d / "merged", 12);
+
+  // A shard of another spec: refused, with why, and nothing changes.
+  std::string other = kSpec;
+  other.replace(other.find("seed = 5"), 8, "seed = 6");
+  Write(d / "o.toml", other);
+  ASSERT_EQ(Homeo("run " + (d / "o.toml").string() + " --shard 0/2 --out " + (d / "o0").string() + " -q").code, 0);
+  const auto before = Tables(d / "merged");
+  m = Homeo("merge " + (d / "merged").string() + " " + (d / "o0").string());
+  EXPECT_EQ(m.code, 2) << m.output;
+  EXPECT_NE(m.output.find("shards of different specs are not merged"), std::string::npos) << m.output;
+  m = Homeo("merge " + (d / "new").string() + " " + (d / "s0").string() + " " + (d / "o0").string());
+  EXPECT_EQ(m.code, 2) << m.output;
+  EXPECT_FALSE(fs::exists(d / "new" / "results.sqlite"));
+  EXPECT_EQ(Tables(d / "merged"), before);
+  // A shard of another model version: refused.
+  {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open((d / "s0" / "results.sqlite").c_str(), &db), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(db, "UPDATE meta SET value = 'homeo-model-0' WHERE name = 'model_version'", nullptr, nullptr, nullptr), SQLITE_OK);
+    sqlite3_close(db);
+  }
+  m = Homeo("merge " + (d / "merged").string() + " " + (d / "s0").string());
+  EXPECT_EQ(m.code, 2) << m.output;
+  EXPECT_NE(m.output.find("model version homeo-model-0"), std::string::npos) << m.output;
+  EXPECT_EQ(Tables(d / "merged"), before);
+  // A shard directory keeps to its shard.
+  auto r = Homeo("run " + spec + " --out " + (d / "s1").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("holds shard 1/2 of a sharded run"), std::string::npos) << r.output;
+  r = Homeo("run " + spec + " --shard 0/2 --out " + (d / "s1").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("holds shard 1/2, not shard 0/2"), std::string::npos) << r.output;
+  r = Homeo("run " + spec + " --shard 0/2 --out " + (d / "single").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("holds a whole run"), std::string::npos) << r.output;
+}
+
+TEST(NetworkFilesystem, LiveDatabaseIsRefusedThereAndAScratchRunPublishesIntoIt) {
+  EXPECT_EQ(eng::NetworkFilesystemName(0x6969), "nfs");
+  EXPECT_EQ(eng::NetworkFilesystemName(0x0BD00BD0), "lustre");
+  EXPECT_EQ(eng::NetworkFilesystemName(0x47504653), "gpfs");
+  EXPECT_FALSE(eng::NetworkFilesystemName(0xEF53));      // ext4
+  EXPECT_FALSE(eng::NetworkFilesystemName(0x01021994));  // tmpfs
+  EXPECT_FALSE(eng::NetworkFilesystemName(0x58465342));  // xfs
+  const fs::path d = TempDir("netfs");
+  Write(d / "s.toml", kSpec);
+  const std::string spec = (d / "s.toml").string();
+  ASSERT_EQ(Homeo("run " + spec + " --out " + (d / "single").string() + " -q").code, 0);
+  fs::create_directories(d / "net");
+  fs::create_directories(d / "scratch");
+  ScopedEnv env("HOMEO_ASSUME_FSTYPE", "nfs:" + (d / "net").string());
+  ASSERT_TRUE(eng::NetworkFilesystemOf(d / "net" / "x"));
+  ASSERT_FALSE(eng::NetworkFilesystemOf(d / "scratch"));
+  auto r = Homeo("run " + spec + " --out " + (d / "net" / "x").string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("is on a network filesystem (nfs)"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--scratch"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(d / "net" / "x" / "results.sqlite"));
+  // In scratch: published whole into the network directory (one file, rollback journal), the
+  // stage removed, the results those of the run on a local disk.
+  r = Homeo("run " + spec + " --out " + (d / "net" / "x").string() + " --scratch " + (d / "scratch").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  ExpectSameRun(d / "single", d / "net" / "x", 12);
+  EXPECT_FALSE(fs::exists(d / "net" / "x" / "results.sqlite-wal"));
+  EXPECT_EQ(Sql(d / "net" / "x" / "results.sqlite", "PRAGMA journal_mode"), (Rows{{"delete"}}));
+  EXPECT_TRUE(fs::is_empty(d / "scratch"));
+  // It resumes from what it published: nothing more to run.
+  r = Homeo("run " + spec + " --out " + (d / "net" / "x").string() + " --scratch auto");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("12 already finished, 0 to run"), std::string::npos) << r.output;
+  // A merge into the network directory builds its database elsewhere and renames it in whole.
+  ASSERT_EQ(Homeo("run " + spec + " --shard 0/2 --out " + (d / "s0").string() + " -q").code, 0);
+  ASSERT_EQ(Homeo("run " + spec + " --shard 1/2 --out " + (d / "s1").string() + " -q").code, 0);
+  r = Homeo("merge " + (d / "net" / "m").string() + " " + (d / "s0").string() + " " + (d / "s1").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  ExpectSameRun(d / "single", d / "net" / "m", 12);
+  EXPECT_EQ(Sql(d / "net" / "m" / "results.sqlite", "PRAGMA journal_mode"), (Rows{{"delete"}}));
+}
+
+TEST(Slurm, DryRunPrintsTheScriptsAndBadOptionsAreRefused) {
+  const fs::path d = TempDir("slurm_dry");
+  Write(d / "s.toml", kSpec);
+  const std::string base = "slurm " + (d / "s.toml").string() + " --out " + (d / "c").string();
+  auto r = Homeo(base + " --tasks 3 --parallel 2 --time 1:00:00 --partition short --account lab "
+                        "--extra-sbatch '--mem=1G --qos=low' --dry-run");
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* want :
+       {"#SBATCH --array=0-2%2", "#SBATCH --time=1:00:00", "#SBATCH --partition=short", "#SBATCH --account=lab",
+        "#SBATCH --mem=1G", "#SBATCH --qos=low", "#SBATCH --signal=B:TERM@300", "#SBATCH --cpus-per-task=1",
+        "/slurm/logs/%A_%a.out", "--shard \"$SLURM_ARRAY_TASK_ID/3\"", "--threads \"${SLURM_CPUS_PER_TASK:-1}\"",
+        "--scratch 'auto'", " merge '", "--dependency=afterany:", "12 trials", "3 shards"})
+    EXPECT_NE(r.output.find(want), std::string::npos) << want << "\n" << r.output;
+  EXPECT_FALSE(fs::exists(d / "c"));
+  // The default shard count: a few seconds of work fits one task.
+  r = Homeo(base + " --dry-run");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("1 shards"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--array=0\n"), std::string::npos) << r.output;
+  // More tasks than trials: one per trial.
+  r = Homeo(base + " --tasks 50 --dry-run");
+  EXPECT_NE(r.output.find("12 shards"), std::string::npos) << r.output;
+  for (const auto& [opt, why] : std::vector<std::pair<std::string, std::string>>{
+           {"--tasks 2000", "MaxArraySize"},
+           {"--time abc", "is not a Slurm time"},
+           {"--extra-sbatch 'mem=1G'", "is not an sbatch option"},
+           {"--cpus-per-task 0", "at least 1"},
+           {"--resubmit", "holds no cluster run"}}) {
+    r = Homeo(base + " " + opt + " --dry-run");
+    EXPECT_EQ(r.code, 2) << opt << "\n" << r.output;
+    EXPECT_NE(r.output.find(why), std::string::npos) << opt << "\n" << r.output;
+  }
+  // Without Slurm on PATH: a clear error, and the manifest records no job.
+  r = Homeo(base + " --sbatch /nonexistent/sbatch");
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("cannot run /nonexistent/sbatch"), std::string::npos) << r.output;
+}
+
+TEST(Slurm, TimeLimitsAndTaskCounts) {
+  const fs::path d = TempDir("slurm_tasks");
+  Write(d / "s.toml", kSpec);
+  const eng::Plan plan = eng::PlanStudy((d / "s.toml").string(), 1000);
+  eng::SlurmRequest r;
+  EXPECT_EQ(eng::ChooseTaskCount(plan.trials, plan.spec.study, r), 1);
+  // A thousand-fold longer study needs more tasks, never more than trials.
+  eng::StudySettings longer = plan.spec.study;
+  longer.duration = 3.0e7;
+  EXPECT_EQ(eng::ChooseTaskCount(plan.trials, longer, r), 12);
+  r.time = "10";  // minutes
+  longer.duration = 3.0e5;
+  const int short_limit = eng::ChooseTaskCount(plan.trials, longer, r);
+  EXPECT_GT(short_limit, 1);
+  r.time = "2-00:00:00";
+  EXPECT_LT(eng::ChooseTaskCount(plan.trials, longer, r), short_limit);
+}
