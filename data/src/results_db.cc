@@ -17,7 +17,7 @@
 namespace homeo::data {
 namespace {
 
-constexpr int kSchemaVersion = 3;  // 3: the episodes table; 2: trials.end_reason
+constexpr int kSchemaVersion = 4;  // 4: trials.trajectory_rows; 3: the episodes table; 2: trials.end_reason
 
 const char* kSchema = R"SQL(
 CREATE TABLE IF NOT EXISTS meta(
@@ -47,7 +47,8 @@ CREATE TABLE IF NOT EXISTS trials(
   end_reason  TEXT,
   trajectory  TEXT,
   spec_hash   TEXT NOT NULL,
-  finished_at TEXT);
+  finished_at TEXT,
+  trajectory_rows INTEGER);
 CREATE TABLE IF NOT EXISTS parameters(
   trial_key TEXT NOT NULL REFERENCES trials(key),
   path      TEXT NOT NULL,
@@ -232,14 +233,14 @@ ResultsDb ResultsDb::OpenWriter(const std::string& path) {
       Stmt v(db.impl_->db, "SELECT value FROM meta WHERE name = 'schema_version'");
       const int found = v.Step() ? std::stoi(v.Text(0)) : kSchemaVersion;
       v.Reset();
-      if (found == 1) {
-        // Version 1 lacked trials.end_reason: add it (NULL: every old trial ran to its end).
-        // The episodes table (version 3) was created above, empty: old runs had no learning runs.
-        db.impl_->Exec(
-            "ALTER TABLE trials ADD COLUMN end_reason TEXT;"
-            "UPDATE meta SET value = '3' WHERE name = 'schema_version';");
-      } else if (found == 2) {
-        db.impl_->Exec("UPDATE meta SET value = '3' WHERE name = 'schema_version';");
+      if (found >= 1 && found < kSchemaVersion) {
+        // Version 1 lacked trials.end_reason (NULL: every old trial ran to its end); the episodes
+        // table (version 3) was created above, empty; version 4 added trials.trajectory_rows (NULL:
+        // not recorded, resume then checks the file by its steps).
+        if (found == 1) db.impl_->Exec("ALTER TABLE trials ADD COLUMN end_reason TEXT;");
+        db.impl_->Exec("ALTER TABLE trials ADD COLUMN trajectory_rows INTEGER;");
+        db.impl_->Exec("UPDATE meta SET value = '" + std::to_string(kSchemaVersion) +
+                       "' WHERE name = 'schema_version';");
       } else if (found != kSchemaVersion) {
         throw StorageError(path + " has schema version " + std::to_string(found) + "; this homeo writes " +
                            std::to_string(kSchemaVersion));
@@ -424,10 +425,11 @@ std::vector<ResultsDb::MergeCandidate> ResultsDb::MergeCandidates(const std::str
   Attached a(impl_->db, other);
   std::vector<MergeCandidate> out;
   Stmt s(impl_->db,
-         "SELECT o.key, o.status, coalesce(o.trajectory, ''), coalesce(o.steps, 0) FROM other.trials o "
+         "SELECT o.key, o.status, coalesce(o.trajectory, ''), coalesce(o.steps, 0), coalesce(o.trajectory_rows, -1) "
+         "FROM other.trials o "
          "LEFT JOIN main.trials m ON m.key = o.key WHERE o.status != 'pending' AND (m.key IS NULL OR "
          "m.status = 'pending' OR (m.status = 'failed' AND o.status = 'done')) ORDER BY o.key");
-  while (s.Step()) out.push_back({s.Text(0), s.Text(1), s.Text(2), s.Int(3)});
+  while (s.Step()) out.push_back({s.Text(0), s.Text(1), s.Text(2), s.Int(3), s.Int(4)});
   return out;
 }
 
@@ -454,22 +456,24 @@ std::int64_t ResultsDb::MergeFrom(const std::string& other, const std::vector<st
     // Trials unknown here: as planned, with their results only if taken.
     Stmt(impl_->db,
          "INSERT INTO main.trials(key, point, repetition, seed, status, active, steps, wall_time, error, error_step, "
-         "end_reason, trajectory, spec_hash, finished_at) "
+         "end_reason, trajectory, spec_hash, finished_at, trajectory_rows) "
          "SELECT o.key, o.point, o.repetition, o.seed, CASE WHEN t.key IS NULL THEN 'pending' ELSE o.status END, "
          "o.active, CASE WHEN t.key IS NULL THEN NULL ELSE o.steps END, "
          "CASE WHEN t.key IS NULL THEN NULL ELSE o.wall_time END, CASE WHEN t.key IS NULL THEN NULL ELSE o.error END, "
          "CASE WHEN t.key IS NULL THEN NULL ELSE o.error_step END, "
          "CASE WHEN t.key IS NULL THEN NULL ELSE o.end_reason END, "
          "CASE WHEN t.key IS NULL THEN NULL ELSE o.trajectory END, o.spec_hash, "
-         "CASE WHEN t.key IS NULL THEN NULL ELSE o.finished_at END "
+         "CASE WHEN t.key IS NULL THEN NULL ELSE o.finished_at END, "
+         "CASE WHEN t.key IS NULL THEN NULL ELSE o.trajectory_rows END "
          "FROM other.trials o LEFT JOIN temp.take t ON t.key = o.key "
          "WHERE o.key NOT IN (SELECT key FROM main.trials) ORDER BY o.rowid")
         .Run();
     added = sqlite3_changes(impl_->db);
     // Trials known here that are taken: the other's outcome replaces this one's.
     impl_->Exec(
-        "UPDATE main.trials SET (status, steps, wall_time, error, error_step, end_reason, trajectory, finished_at) = "
-        "  (SELECT o.status, o.steps, o.wall_time, o.error, o.error_step, o.end_reason, o.trajectory, o.finished_at "
+        "UPDATE main.trials SET (status, steps, wall_time, error, error_step, end_reason, trajectory, finished_at, "
+        "  trajectory_rows) = (SELECT o.status, o.steps, o.wall_time, o.error, o.error_step, o.end_reason, "
+        "  o.trajectory, o.finished_at, o.trajectory_rows "
         "   FROM other.trials o WHERE o.key = main.trials.key) "
         "WHERE key IN (SELECT key FROM temp.take);"
         "INSERT OR IGNORE INTO main.parameters(trial_key, path, value) "
@@ -493,8 +497,10 @@ std::int64_t ResultsDb::MergeFrom(const std::string& other, const std::vector<st
 
 std::vector<ResultsDb::DoneTrial> ResultsDb::DoneTrials() {
   std::vector<DoneTrial> out;
-  Stmt s(impl_->db, "SELECT key, trajectory, steps FROM trials WHERE active = 1 AND status = 'done'");
-  while (s.Step()) out.push_back({s.Text(0), s.Text(1), s.Int(2)});
+  Stmt s(
+      impl_->db,
+      "SELECT key, trajectory, steps, coalesce(trajectory_rows, -1) FROM trials WHERE active = 1 AND status = 'done'");
+  while (s.Step()) out.push_back({s.Text(0), s.Text(1), s.Int(2), s.Int(3)});
   return out;
 }
 
@@ -547,7 +553,8 @@ void ResultsDb::RecordRows(const TrialRecord& r) {
   sqlite3* db = impl_->db;
   Stmt up(db,
           "UPDATE trials SET status = ?, steps = ?, wall_time = ?, error = ?, error_step = ?, "
-          "trajectory = ?, end_reason = ?, finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') WHERE key = ?");
+          "trajectory = ?, end_reason = ?, trajectory_rows = ?, finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') "
+          "WHERE key = ?");
   up.Bind(1, std::string(r.failed ? "failed" : "done")).Bind(2, r.steps).Bind(3, r.wall_time);
   if (r.failed) {
     up.Bind(4, r.error).Bind(5, r.error_step);
@@ -562,7 +569,11 @@ void ResultsDb::RecordRows(const TrialRecord& r) {
     up.BindNull(7);
   else
     up.Bind(7, r.end_reason);
-  up.Bind(8, r.key);
+  if (r.trajectory.empty() || r.trajectory_rows < 0)
+    up.BindNull(8);
+  else
+    up.Bind(8, r.trajectory_rows);
+  up.Bind(9, r.key);
   up.Run();
   if (sqlite3_changes(db) != 1) throw StorageError("trial " + r.key + " is not in the plan");
   Stmt del(db, "DELETE FROM metrics WHERE trial_key = ?");

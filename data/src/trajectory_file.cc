@@ -247,6 +247,12 @@ TrajectoryFile::~TrajectoryFile() {
   }
 }
 
+std::int64_t TrajectoryFile::Rows() const {
+  for (const auto& s : impl_->series)
+    if (s.spec.name == "t") return static_cast<std::int64_t>(s.count);
+  return 0;
+}
+
 void TrajectoryFile::Append(const TrajectoryChunk& chunk) {
   errno = 0;
   if (chunk.data.size() != impl_->series.size()) throw StorageError("trajectory chunk has the wrong number of series");

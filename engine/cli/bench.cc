@@ -197,7 +197,8 @@ int RunBench(double seconds, const std::string& filter) {
               [&] { return TrialRate(BenchSpec(k, "[model]\nkind = \"" + model->name + "\"\n"), 1, seconds, false); },
               0);
       for (const auto& ctrl : ControllerKinds())
-        if (ctrl->name != "homeokinetic")
+        // Learning agents (actor-critic, ...) need a task and its robot: not a rover trial.
+        if (ctrl->name != "homeokinetic" && !ctrl->episodic)
           row(
               "trial " + k + ", " + ctrl->name + " controller, 1 thread",
               [&] {

@@ -423,8 +423,9 @@ int SlurmCommand(const SlurmRequest& req) {
     std::cout << "study \"" << m.study << "\": " << m.tasks << " shards, ";
     std::int64_t total = 0;
     for (auto t : m.trials) total += t;
-    std::cout << total << " trials, estimated " << std::fixed << std::setprecision(1) << r.core_hours
-              << " core-hours (nominal rates, docs/cluster.md)\n"
+    std::cout << total << " trials, estimated " << std::fixed << std::setprecision(1)
+              << (r.core_hours >= 1 ? r.core_hours : r.core_hours * 60)
+              << (r.core_hours >= 1 ? " core-hours" : " core-minutes") << " at nominal rates (docs/cluster.md)\n"
               << std::defaultfloat;
     if (r.submission.shards.empty()) {
       std::cout << "every shard's trials have ended: nothing to submit; merge with: homeo merge " << r.dir.string()
@@ -661,7 +662,9 @@ int main(int argc, char** argv) {
       }
       if (resume) {
         try {
-          o.spec_path = RunDir::OpenReadOnly(o.out_dir).SpecFile().string();
+          RunDir rd = RunDir::OpenReadOnly(o.out_dir);
+          o.spec_path = rd.SpecFile().string();
+          if (const auto shard = rd.db().Meta("shard")) o.shard = ParseShard(*shard);  // a shard resumes as itself
         } catch (...) {
           return Fail();
         }

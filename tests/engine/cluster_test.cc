@@ -45,7 +45,8 @@ set = { "robot.kind" = "pendulum" }
 set = { "robot.kind" = "rover" }
 )";
 
-const char* kTrials = "SELECT key, status, steps, point, repetition, seed, trajectory, error, active FROM trials ORDER BY key";
+const char* kTrials =
+    "SELECT key, status, steps, point, repetition, seed, trajectory, error, active FROM trials ORDER BY key";
 const char* kMetrics = "SELECT trial_key, name, value FROM metrics ORDER BY trial_key, name";
 const char* kParams = "SELECT trial_key, path, value FROM parameters ORDER BY trial_key, path";
 
@@ -53,7 +54,8 @@ std::string Bytes(const fs::path& p) { return ReadAll(p); }
 
 /// Same trials, metrics and parameters to the bit, byte-identical trajectory files.
 void ExpectSameRun(const fs::path& a, const fs::path& b, std::size_t trials) {
-  for (const char* q : {kTrials, kMetrics, kParams}) EXPECT_EQ(Sql(a / "results.sqlite", q), Sql(b / "results.sqlite", q)) << q;
+  for (const char* q : {kTrials, kMetrics, kParams})
+    EXPECT_EQ(Sql(a / "results.sqlite", q), Sql(b / "results.sqlite", q)) << q;
   EXPECT_EQ(Sql(a / "results.sqlite", kTrials).size(), trials);
   std::size_t files = 0;
   for (const auto& e : fs::directory_iterator(a / "trajectories")) {
@@ -109,7 +111,8 @@ TEST(Shards, SplitIsCompleteDeterministicAndBalancedByCost) {
     for (int i = 0; i < n; ++i) {
       std::vector<homeo::engine::Trial> mine = plan.trials;
       eng::KeepShard(mine, plan.spec.study, {i, n});
-      for (std::size_t k = 1; k < mine.size(); ++k) EXPECT_LT(mine[k - 1].point * 100 + mine[k - 1].repetition, mine[k].point * 100 + mine[k].repetition);
+      for (std::size_t k = 1; k < mine.size(); ++k)
+        EXPECT_LT(mine[k - 1].point * 100 + mine[k - 1].repetition, mine[k].point * 100 + mine[k].repetition);
       for (const auto& t : mine) all.insert(t.key);
     }
     EXPECT_EQ(all.size(), 12u);
@@ -145,7 +148,8 @@ TEST(Merge, ShardsMergeIntoTheSingleMachineRunBitForBitAndTwiceChangesNothing) {
   long planned = 0;
   for (int i = 0; i < 3; ++i) {
     const fs::path sd = d / ("s" + std::to_string(i));
-    const auto r = Homeo("run " + spec + " --shard " + std::to_string(i) + "/3 --threads 1 --out " + sd.string() + " -q");
+    const auto r =
+        Homeo("run " + spec + " --shard " + std::to_string(i) + "/3 --threads 1 --out " + sd.string() + " -q");
     ASSERT_EQ(r.code, 0) << r.output;
     planned += Count(sd / "results.sqlite", "SELECT count(*) FROM trials");
     EXPECT_EQ(Sql(sd / "results.sqlite", "SELECT value FROM meta WHERE name = 'shard'"),
@@ -176,7 +180,8 @@ TEST(Merge, ShardsMergeIntoTheSingleMachineRunBitForBitAndTwiceChangesNothing) {
   ExpectSameRun(d / "single", d / "merged", 12);
   // The shards keep their files: they stay resumable (nothing to do).
   for (int i = 0; i < 3; ++i) {
-    const auto r = Homeo("run " + spec + " --shard " + std::to_string(i) + "/3 --out " + (d / ("s" + std::to_string(i))).string());
+    const auto r =
+        Homeo("run " + spec + " --shard " + std::to_string(i) + "/3 --out " + (d / ("s" + std::to_string(i))).string());
     EXPECT_EQ(r.code, 0) << r.output;
     EXPECT_NE(r.output.find("0 to run"), std::string::npos) << r.output;
   }
@@ -188,7 +193,10 @@ TEST(Merge, AShardFinishedLaterFillsTheGapAndAnotherSpecOrModelIsRefused) {
   const std::string spec = (d / "s.toml").string();
   ASSERT_EQ(Homeo("run " + spec + " --out " + (d / "single").string() + " -q").code, 0);
   for (int i = 0; i < 2; ++i)
-    ASSERT_EQ(Homeo("run " + spec + " --shard " + std::to_string(i) + "/2 --out " + (d / ("s" + std::to_string(i))).string() + " -q").code, 0);
+    ASSERT_EQ(Homeo("run " + spec + " --shard " + std::to_string(i) + "/2 --out " +
+                    (d / ("s" + std::to_string(i))).string() + " -q")
+                  .code,
+              0);
   // Shard 1 as if its task had been cancelled after 2 trials: the rest pending, files gone.
   {
     sqlite3* db = nullptr;
@@ -197,7 +205,12 @@ TEST(Merge, AShardFinishedLaterFillsTheGapAndAnotherSpecOrModelIsRefused) {
     ASSERT_EQ(rest.size(), 4u);
     for (const auto& r : rest) {
       const std::string k = r[0];
-      ASSERT_EQ(sqlite3_exec(db, ("DELETE FROM metrics WHERE trial_key = '" + k + "'; UPDATE trials SET status = 'pending', trajectory = NULL WHERE key = '" + k + "'").c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
+      ASSERT_EQ(sqlite3_exec(db,
+                             ("DELETE FROM metrics WHERE trial_key = '" + k +
+                              "'; UPDATE trials SET status = 'pending', trajectory = NULL WHERE key = '" + k + "'")
+                                 .c_str(),
+                             nullptr, nullptr, nullptr),
+                SQLITE_OK);
       fs::remove(d / "s1" / "trajectories" / (k + ".h5"));
     }
     sqlite3_close(db);
@@ -229,7 +242,9 @@ TEST(Merge, AShardFinishedLaterFillsTheGapAndAnotherSpecOrModelIsRefused) {
   {
     sqlite3* db = nullptr;
     ASSERT_EQ(sqlite3_open((d / "s0" / "results.sqlite").c_str(), &db), SQLITE_OK);
-    ASSERT_EQ(sqlite3_exec(db, "UPDATE meta SET value = 'homeo-model-0' WHERE name = 'model_version'", nullptr, nullptr, nullptr), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(db, "UPDATE meta SET value = 'homeo-model-0' WHERE name = 'model_version'", nullptr, nullptr,
+                           nullptr),
+              SQLITE_OK);
     sqlite3_close(db);
   }
   m = Homeo("merge " + (d / "merged").string() + " " + (d / "s0").string());
@@ -294,8 +309,9 @@ TEST(Slurm, DryRunPrintsTheScriptsAndBadOptionsAreRefused) {
   const fs::path d = TempDir("slurm_dry");
   Write(d / "s.toml", kSpec);
   const std::string base = "slurm " + (d / "s.toml").string() + " --out " + (d / "c").string();
-  auto r = Homeo(base + " --tasks 3 --parallel 2 --time 1:00:00 --partition short --account lab "
-                        "--extra-sbatch '--mem=1G --qos=low' --dry-run");
+  auto r = Homeo(base +
+                 " --tasks 3 --parallel 2 --time 1:00:00 --partition short --account lab "
+                 "--extra-sbatch '--mem=1G --qos=low' --dry-run");
   ASSERT_EQ(r.code, 0) << r.output;
   for (const char* want :
        {"#SBATCH --array=0-2%2", "#SBATCH --time=1:00:00", "#SBATCH --partition=short", "#SBATCH --account=lab",
@@ -312,12 +328,12 @@ TEST(Slurm, DryRunPrintsTheScriptsAndBadOptionsAreRefused) {
   // More tasks than trials: one per trial.
   r = Homeo(base + " --tasks 50 --dry-run");
   EXPECT_NE(r.output.find("12 shards"), std::string::npos) << r.output;
-  for (const auto& [opt, why] : std::vector<std::pair<std::string, std::string>>{
-           {"--tasks 2000", "MaxArraySize"},
-           {"--time abc", "is not a Slurm time"},
-           {"--extra-sbatch 'mem=1G'", "is not an sbatch option"},
-           {"--cpus-per-task 0", "at least 1"},
-           {"--resubmit", "holds no cluster run"}}) {
+  for (const auto& [opt, why] :
+       std::vector<std::pair<std::string, std::string>>{{"--tasks 2000", "MaxArraySize"},
+                                                        {"--time abc", "is not a Slurm time"},
+                                                        {"--extra-sbatch 'mem=1G'", "is not an sbatch option"},
+                                                        {"--cpus-per-task 0", "at least 1"},
+                                                        {"--resubmit", "holds no cluster run"}}) {
     r = Homeo(base + " " + opt + " --dry-run");
     EXPECT_EQ(r.code, 2) << opt << "\n" << r.output;
     EXPECT_NE(r.output.find(why), std::string::npos) << opt << "\n" << r.output;
@@ -344,4 +360,40 @@ TEST(Slurm, TimeLimitsAndTaskCounts) {
   EXPECT_GT(short_limit, 1);
   r.time = "2-00:00:00";
   EXPECT_LT(eng::ChooseTaskCount(plan.trials, longer, r), short_limit);
+}
+
+TEST(Merge, LearningRunsMergeWithTheirEpisodesAndAShardResumesAsItself) {
+  const fs::path d = TempDir("merge_rl");
+  std::string spec = ReadAll(fs::path(HOMEO_SOURCE_DIR) / "studies/rl-doya-pendulum-quick.toml");
+  spec.replace(spec.find("episodes = 600"), 14, "episodes = 20");
+  spec.replace(spec.find("repetitions = 2"), 15, "repetitions = 3");
+  Write(d / "s.toml", spec);
+  const std::string s = (d / "s.toml").string();
+  auto r = Homeo("run " + s + " --out " + (d / "single").string() + " -q");
+  ASSERT_EQ(r.code == 0 || r.code == 3, true) << r.output;
+  for (int i = 0; i < 2; ++i) {
+    r = Homeo("run " + s + " --shard " + std::to_string(i) + "/2 --out " + (d / ("s" + std::to_string(i))).string() +
+              " -q");
+    ASSERT_EQ(r.code == 0 || r.code == 3, true) << r.output;
+  }
+  // `homeo resume` of a shard's directory runs it as its shard (nothing left to do here).
+  r = Homeo("resume " + (d / "s1").string());
+  EXPECT_EQ(r.code == 0 || r.code == 3, true) << r.output;
+  EXPECT_NE(r.output.find("0 to run"), std::string::npos) << r.output;
+  r = Homeo("merge " + (d / "merged").string() + " " + (d / "s0").string() + " " + (d / "s1").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  ExpectSameRun(d / "single", d / "merged", 3);
+  const char* episodes = "SELECT trial_key, episode, return, t_up, failed, steps FROM episode_rows ORDER BY 1, 2";
+  const Rows a = Sql(d / "single" / "results.sqlite", episodes);
+  EXPECT_EQ(a.size(), 60u);
+  EXPECT_EQ(a, Sql(d / "merged" / "results.sqlite", episodes));
+  EXPECT_EQ(Count(d / "merged" / "results.sqlite", "SELECT count(*) FROM episodes"), 60);
+  // A learning run's directory resumes without running its done trials again (their trajectory
+  // rows are those the writer recorded, not steps / record_every), also once merged.
+  for (const char* dir : {"single", "merged"}) {
+    r = Homeo("resume " + (d / dir).string());
+    EXPECT_EQ(r.code == 0 || r.code == 3, true) << r.output;
+    EXPECT_NE(r.output.find("3 already finished, 0 to run"), std::string::npos) << dir << "\n" << r.output;
+    EXPECT_EQ(Count(d / dir / "results.sqlite", "SELECT count(*) FROM events WHERE kind = 'rerun'"), 0) << dir;
+  }
 }

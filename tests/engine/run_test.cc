@@ -456,7 +456,7 @@ roll0 = 3.141592653589793
 
 // A results database of schema version 1 (before trials.end_reason) is migrated when a writer
 // opens it: the column is added, NULL for the old trials, the (empty) episode table is created
-// (version 3), and nothing else changes.
+// (version 3), trials.trajectory_rows is added, NULL (version 4), and nothing else changes.
 TEST(Storage, SchemaVersionOneIsMigrated) {
   const fs::path d = TempDir("migrate");
   const fs::path db_path = d / "results.sqlite";
@@ -474,8 +474,9 @@ TEST(Storage, SchemaVersionOneIsMigrated) {
   ASSERT_EQ(sqlite3_exec(db, v1, nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(db);
   sqlite3_close(db);
   { auto w = homeo::data::ResultsDb::OpenWriter(db_path.string()); }
-  EXPECT_EQ(Sql(db_path, "SELECT value FROM meta WHERE name = 'schema_version'"), (Rows{{"3"}}));
-  EXPECT_EQ(Sql(db_path, "SELECT key, status, end_reason FROM trials"), (Rows{{"k", "done", "NULL"}}));
+  EXPECT_EQ(Sql(db_path, "SELECT value FROM meta WHERE name = 'schema_version'"), (Rows{{"4"}}));
+  EXPECT_EQ(Sql(db_path, "SELECT key, status, end_reason, trajectory_rows FROM trials"),
+            (Rows{{"k", "done", "NULL", "NULL"}}));
   EXPECT_EQ(Sql(db_path, "SELECT count(*) FROM episode_rows"), (Rows{{"0"}}));
   // A database of a version this homeo does not know is refused.
   ASSERT_EQ(sqlite3_open(db_path.c_str(), &db), SQLITE_OK);

@@ -17,18 +17,17 @@ struct Source {
   RunDir dir;
   std::string study, spec_hash, model;
   std::optional<Shard> shard;
-  std::int64_t record_every = 1;
 };
 
 Source Describe(RunDir dir) {
-  Source s{std::move(dir), "", "", "", std::nullopt, 1};
+  Source s{std::move(dir), "", "", "", std::nullopt};
   data::ResultsDb& db = s.dir.db();
   s.study = db.StudyName().value_or("");
   s.spec_hash = s.study.empty() ? "" : db.SpecHash(s.study).value_or("");
   s.model = db.Meta("model_version").value_or("");
   if (const auto sh = db.Meta("shard")) s.shard = ParseShard(*sh);
   try {
-    s.record_every = s.dir.StoredSpec().study.record_every;
+    s.dir.StoredSpec();  // its spec must parse: it becomes the merged directory's
   } catch (const std::exception& e) {
     throw RunDirError(s.dir.path().string() + ": its spec: " + e.what());
   }
@@ -104,7 +103,7 @@ MergeReport MergeShards(const fs::path& dest, const std::vector<fs::path>& shard
       const std::string other = s.dir.Results().string();
       std::vector<std::string> take;
       for (const auto& c : w.MergeCandidates(other)) {
-        if (!RunDir::SoundTrajectory(s.dir.path(), c.trajectory, c.steps, s.record_every)) {
+        if (!RunDir::SoundTrajectory(s.dir.path(), c.trajectory, c.rows)) {
           m.broken.push_back(c.key);
           continue;
         }

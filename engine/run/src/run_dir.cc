@@ -189,11 +189,9 @@ data::ResultsDb& RunDir::db() {
 
 data::ResultsDb RunDir::OpenWriterConnection() const { return data::ResultsDb::OpenWriter(Results().string()); }
 
-bool RunDir::SoundTrajectory(const fs::path& dir, const std::string& trajectory, std::int64_t steps,
-                             std::int64_t record_every) {
+bool RunDir::SoundTrajectory(const fs::path& dir, const std::string& trajectory, std::int64_t expected_rows) {
   if (trajectory.empty()) return true;
-  const std::int64_t rows = (steps + record_every - 1) / record_every;
-  return data::IsReadableTrajectory((dir / trajectory).string(), rows);
+  return data::IsReadableTrajectory((dir / trajectory).string(), expected_rows);
 }
 
 Reconciliation RunDir::Reconcile(const Spec& spec, const std::vector<Trial>& plan, const std::optional<Shard>& shard) {
@@ -244,8 +242,19 @@ Reconciliation RunDir::Reconcile(const Spec& spec, const std::vector<Trial>& pla
       fs::remove(e.path());
       ++rc.removed_temporaries;
     }
+  std::map<std::string, const Trial*> by_key;
+  for (const auto& t : plan) by_key.emplace(t.key, &t);
   for (const auto& t : d.DoneTrials()) {
-    if (!SoundTrajectory(dir_, t.trajectory, t.steps, spec.study.record_every))
+    // The rows the file was written with; a trial recorded before they were stored (schema
+    // version < 4): ⌈steps / record_every⌉ for a plain trial, only readability for a learning
+    // run (it records some episodes only).
+    std::int64_t rows = t.rows;
+    if (rows < 0) {
+      const auto it = by_key.find(t.key);
+      const bool learning = it != by_key.end() && it->second->config.task != nullptr;
+      rows = learning ? -1 : (t.steps + spec.study.record_every - 1) / spec.study.record_every;
+    }
+    if (!SoundTrajectory(dir_, t.trajectory, rows))
       rc.broken.push_back(t.key);
     else
       rc.done.insert(t.key);

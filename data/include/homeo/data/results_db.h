@@ -43,6 +43,7 @@ struct TrialRecord {
   std::int64_t steps = 0;                               ///< control steps simulated
   double wall_time = 0.0;                               ///< seconds
   std::string trajectory;                               ///< path relative to the run directory
+  std::int64_t trajectory_rows = -1;                    ///< rows of its "t" dataset (-1: unknown)
   std::vector<std::pair<std::string, double>> metrics;  ///< NaN is stored as NULL
   std::vector<EpisodeRecord> episodes;                  ///< a learning run's episodes (none otherwise)
 };
@@ -89,10 +90,12 @@ class ResultsDb {
                     const std::string& spec_text, const std::vector<PlannedTrial>& trials,
                     const std::vector<std::string>& metric_names);
 
-  /// A done trial: key, trajectory path (relative to the run directory), control steps run.
+  /// A done trial: key, trajectory path (relative to the run directory), control steps run,
+  /// the rows its trajectory was written with (-1: not recorded, before schema version 4).
   struct DoneTrial {
     std::string key, trajectory;
     std::int64_t steps = 0;
+    std::int64_t rows = -1;
   };
   /// The active trials that are done.
   std::vector<DoneTrial> DoneTrials();
@@ -133,6 +136,7 @@ class ResultsDb {
   struct MergeCandidate {
     std::string key, status, trajectory;  ///< status done or failed; trajectory relative, may be empty
     std::int64_t steps = 0;
+    std::int64_t rows = -1;  ///< its trajectory's rows (-1: not recorded)
   };
   /// The trials of the database at `other` (a shard) that ended (done or failed) and that this
   /// one has not, has pending, or has failed where the other has them done; by key.

@@ -67,6 +67,8 @@ class TrajectoryFile {
   void Commit();
 
   const std::string& final_path() const { return final_path_; }
+  /// Rows of the time dataset "t" appended so far.
+  std::int64_t Rows() const;
 
  private:
   struct Impl;

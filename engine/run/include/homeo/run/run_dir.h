@@ -85,10 +85,10 @@ class RunDir {
   /// directory of another shard, or of a whole run, is refused (RunDirError).
   Reconciliation Reconcile(const Spec& spec, const std::vector<Trial>& plan, const std::optional<Shard>& shard = {});
 
-  /// Whether a done trial's trajectory (relative to `dir`) opens and has its rows (steps /
-  /// record_every, rounded up); true for a trial without a trajectory.
-  static bool SoundTrajectory(const std::filesystem::path& dir, const std::string& trajectory, std::int64_t steps,
-                              std::int64_t record_every);
+  /// Whether a done trial's trajectory (relative to `dir`) opens as HDF5 and, when
+  /// `expected_rows` >= 0, has that many rows; true for a trial without a trajectory.
+  static bool SoundTrajectory(const std::filesystem::path& dir, const std::string& trajectory,
+                              std::int64_t expected_rows);
 
  private:
   class Lock;

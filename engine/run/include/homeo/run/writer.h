@@ -139,7 +139,8 @@ class Writer final : public TrajectorySink {
         auto it = files_.find(m.key);
         if (it != files_.end()) {
           if (!m.chunk.data.empty()) it->second->Append(m.chunk);
-          it->second->Commit();  // HDF5 renamed into place before the trial becomes done
+          m.record.trajectory_rows = it->second->Rows();  // what resume and merge check the file against
+          it->second->Commit();                           // HDF5 renamed into place before the trial becomes done
           files_.erase(it);
         }
         if (!db_) {
