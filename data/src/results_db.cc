@@ -218,13 +218,14 @@ ResultsDb::~ResultsDb() = default;
 ResultsDb::ResultsDb(ResultsDb&&) noexcept = default;
 ResultsDb& ResultsDb::operator=(ResultsDb&&) noexcept = default;
 
-ResultsDb ResultsDb::OpenWriter(const std::string& path) {
+ResultsDb ResultsDb::OpenWriter(const std::string& path, bool keep_journal_mode) {
   auto impl = std::make_unique<Impl>();
   impl->writer = true;
   if (sqlite3_open_v2(path.c_str(), &impl->db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr) != SQLITE_OK)
     throw StorageError("cannot open " + path + ": " + (impl->db ? sqlite3_errmsg(impl->db) : "out of memory"));
   sqlite3_busy_timeout(impl->db, 10000);
-  impl->Exec("PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL; PRAGMA foreign_keys=ON;");
+  if (!keep_journal_mode) impl->Exec("PRAGMA journal_mode=WAL;");
+  impl->Exec("PRAGMA synchronous=NORMAL; PRAGMA foreign_keys=ON;");
   ResultsDb db(std::move(impl));
   {
     Transaction tx(db);

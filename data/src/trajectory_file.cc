@@ -371,10 +371,22 @@ void EncodeFullChunks(TrajectoryChunk& chunk, const std::vector<SeriesSpec>& ser
   }
 }
 
+namespace {
+
+/// File access for reading: HDF5's file locks where the filesystem has them, none where it has
+/// not (an NFS mount without lockd: `homeo merge` and `status` read shards there, docs/cluster.md).
+Hid ReadAccess() {
+  Hid fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "H5Pcreate");
+  Check(H5Pset_file_locking(fapl.get(), true, true), "H5Pset_file_locking");
+  return fapl;
+}
+
+}  // namespace
+
 std::vector<double> ReadDataset(const std::string& path, const std::string& dataset,
                                 std::vector<std::uint64_t>* dims_out) {
   QuietHdf5();
-  Hid file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose, ("open " + path).c_str());
+  Hid file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, ReadAccess().get()), H5Fclose, ("open " + path).c_str());
   Hid ds(H5Dopen2(file.get(), dataset.c_str(), H5P_DEFAULT), H5Dclose,
          ("open dataset " + dataset + " in " + path).c_str());
   Hid space(H5Dget_space(ds.get()), H5Sclose, "H5Dget_space");
@@ -392,7 +404,7 @@ std::vector<double> ReadDataset(const std::string& path, const std::string& data
 
 std::string ReadRootAttribute(const std::string& path, const std::string& name) {
   QuietHdf5();
-  Hid file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose, ("open " + path).c_str());
+  Hid file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, ReadAccess().get()), H5Fclose, ("open " + path).c_str());
   Hid attr(H5Aopen(file.get(), name.c_str(), H5P_DEFAULT), H5Aclose, ("open attribute " + name).c_str());
   Hid type(H5Aget_type(attr.get()), H5Tclose, "H5Aget_type");
   const std::size_t size = H5Tget_size(type.get());
@@ -406,7 +418,7 @@ bool IsReadableTrajectory(const std::string& path, std::int64_t expected_rows) {
   QuietHdf5();
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec) || H5Fis_hdf5(path.c_str()) <= 0) return false;
-  hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, ReadAccess().get());
   if (f < 0) return false;
   bool ok = H5Lexists(f, "t", H5P_DEFAULT) > 0;
   if (ok && expected_rows >= 0) {

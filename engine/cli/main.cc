@@ -380,6 +380,9 @@ int MergeCommand(const std::string& dir, std::vector<std::string> shard_args) {
       std::cout << "merged " << s.dir.string() << (s.shard ? " (shard " + s.shard->Text() + ")" : std::string()) << ": "
                 << s.counts.done << " done, " << s.counts.failed << " failed, " << s.counts.pending << " pending; "
                 << s.taken << " trials taken\n";
+      if (s.unlocked)
+        std::cout << "  note: " << s.dir.string() << " is on a filesystem without locks: make sure no task still "
+                  << "runs it (squeue)\n";
       for (const auto& k : s.broken)
         std::cout << "  left out " << k << ": its trajectory is missing or short (the shard runs it again)\n";
       incomplete += s.counts.pending + static_cast<std::int64_t>(s.broken.size());
@@ -414,7 +417,7 @@ and publishing its results back every --publish-every seconds and at the end), m
 logs/ (%A_%a.out). Prints the job ids. Watch with `homeo status DIR` and squeue.
 --resubmit: after failures, time-outs or pre-emption, submits only the shards with trials not
 done, and a new merge job; earlier jobs of DIR must have left the queue. Options not given on
-the command line are those of the first submission.)";
+the command line are those of the previous submission (--retry-failed: this one only).)";
 
 int SlurmCommand(const SlurmRequest& req) {
   try {
@@ -719,11 +722,12 @@ int main(int argc, char** argv) {
           "where tasks work: auto (node-local scratch when DIR is on a network filesystem), none, or a directory")(
           "signal-seconds", po::value(&r.signal_seconds)->default_value(300),
           "SIGTERM the task this long before its time limit")(
-          "grace", po::value(&r.grace_seconds)->default_value(120.0),
-          "after SIGTERM, seconds running trials may take to finish")(
+          "grace", po::value(&r.grace_seconds)->default_value(20.0),
+          "after SIGTERM, seconds running trials may take to finish (keep it below the cluster's KillWait, "
+          "30 s by default, so the task publishes before it is killed)")(
           "publish-every", po::value(&r.publish_every)->default_value(300.0),
-          "seconds between a task's publications of its shard")("retry-failed", po::bool_switch(&r.retry_failed),
-                                                                "run failed trials again")(
+          "seconds between a task's publications of its shard")(
+          "retry-failed", po::bool_switch(&r.retry_failed), "run failed trials again (this submission only)")(
           "resubmit", po::bool_switch(&r.resubmit), "submit only the shards with trials not done")(
           "dry-run", po::bool_switch(&r.dry_run), "print the scripts; write and submit nothing")(
           "sbatch", po::value(&r.sbatch)->default_value("sbatch"), "the sbatch program")(
@@ -735,7 +739,7 @@ int main(int argc, char** argv) {
       r.homeo = std::filesystem::canonical("/proc/self/exe", ec).string();
       if (ec) r.homeo = std::filesystem::absolute(argv[0]).string();
       if (r.resubmit) {
-        // Options not given now are those of the first submission.
+        // Options not given now are those of the previous submission.
         try {
           if (const auto m = ReadSlurmManifest(out)) {
             const SlurmRequest& o = m->options;
@@ -749,7 +753,6 @@ int main(int argc, char** argv) {
             if (vm["signal-seconds"].defaulted()) r.signal_seconds = o.signal_seconds;
             if (vm["grace"].defaulted()) r.grace_seconds = o.grace_seconds;
             if (vm["publish-every"].defaulted()) r.publish_every = o.publish_every;
-            if (!r.retry_failed) r.retry_failed = o.retry_failed;
           }
         } catch (...) {
           return Fail("slurm: ");

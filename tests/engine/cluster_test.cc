@@ -338,6 +338,10 @@ TEST(Slurm, DryRunPrintsTheScriptsAndBadOptionsAreRefused) {
     EXPECT_EQ(r.code, 2) << opt << "\n" << r.output;
     EXPECT_NE(r.output.find(why), std::string::npos) << opt << "\n" << r.output;
   }
+  // sbatch reads the log path from the script: a directory it would split is refused.
+  r = Homeo("slurm " + (d / "s.toml").string() + " --out '" + (d / "a b").string() + "' --dry-run");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("may not contain white space"), std::string::npos) << r.output;
   // Without Slurm on PATH: a clear error, and the manifest records no job.
   r = Homeo(base + " --sbatch /nonexistent/sbatch");
   EXPECT_EQ(r.code, 1) << r.output;
@@ -396,4 +400,92 @@ TEST(Merge, LearningRunsMergeWithTheirEpisodesAndAShardResumesAsItself) {
     EXPECT_NE(r.output.find("3 already finished, 0 to run"), std::string::npos) << dir << "\n" << r.output;
     EXPECT_EQ(Count(d / dir / "results.sqlite", "SELECT count(*) FROM events WHERE kind = 'rerun'"), 0) << dir;
   }
+}
+
+// Submission and resubmission against stand-ins for sbatch and squeue (the real ones:
+// tests/slurm/slurm-cluster.sh): what is written, which shards go out again, and when the queue
+// check refuses.
+TEST(Slurm, ResubmissionSendsTheShardsWithWorkLeftAndHeedsTheQueue) {
+  const fs::path d = TempDir("slurm_resubmit");
+  Write(d / "s.toml", kSpec);
+  // sbatch: prints a job id and logs its arguments; squeue: what the test puts in squeue.out/.err/.rc.
+  Write(d / "sbatch", "#!/bin/sh\necho \"$@\" >> " + (d / "sbatch.log").string() + "\necho 4$(wc -l < " +
+                          (d / "sbatch.log").string() + ")\n");
+  Write(d / "squeue", "#!/bin/sh\ncat " + (d / "squeue.out").string() + "\ncat " + (d / "squeue.err").string() +
+                          " >&2\nexit $(cat " + (d / "squeue.rc").string() + ")\n");
+  fs::permissions(d / "sbatch", fs::perms::owner_all);
+  fs::permissions(d / "squeue", fs::perms::owner_all);
+  auto queue = [&](const std::string& out, const std::string& err, int rc) {
+    Write(d / "squeue.out", out);
+    Write(d / "squeue.err", err);
+    Write(d / "squeue.rc", std::to_string(rc));
+  };
+  queue("", "", 0);
+  const fs::path c = d / "c";
+  const std::string tools = " --sbatch " + (d / "sbatch").string() + " --squeue " + (d / "squeue").string();
+  auto r = Homeo("slurm " + (d / "s.toml").string() + " --out " + c.string() + " --tasks 2 --parallel 1" + tools);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("submitted shards 2 of 2: array job 41, merge job 42"), std::string::npos) << r.output;
+  const std::string log = ReadAll(d / "sbatch.log");
+  EXPECT_NE(log.find("--parsable --array=0-1%1 " + (c / "slurm" / "array.sbatch").string()), std::string::npos) << log;
+  EXPECT_NE(log.find("--parsable --dependency=afterany:41 " + (c / "slurm" / "merge.sbatch").string()),
+            std::string::npos)
+      << log;
+  for (const char* f : {"study.toml", "array.sbatch", "merge.sbatch", "manifest.toml"})
+    EXPECT_TRUE(fs::exists(c / "slurm" / f)) << f;
+  EXPECT_NE(ReadAll(c / "slurm" / "manifest.toml").find("array_job = \"41\""), std::string::npos);
+  // Submitting again into the same directory is refused; so is another spec on resubmit.
+  r = Homeo("slurm " + (d / "s.toml").string() + " --out " + c.string() + tools);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("already holds a cluster run"), std::string::npos) << r.output;
+  std::string other = kSpec;
+  other.replace(other.find("seed = 5"), 8, "seed = 6");
+  Write(d / "o.toml", other);
+  r = Homeo("slurm " + (d / "o.toml").string() + " --out " + c.string() + " --resubmit" + tools);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("is not the spec this cluster run was submitted with"), std::string::npos) << r.output;
+
+  // The tasks' work, done by hand: both shards complete, then one trajectory of shard 1 lost.
+  for (int i = 0; i < 2; ++i)
+    ASSERT_EQ(Homeo("run " + (c / "slurm" / "study.toml").string() + " --shard " + std::to_string(i) + "/2 --out " +
+                    (c / "shards" / std::to_string(i)).string() + " -q")
+                  .code,
+              0);
+  r = Homeo("slurm --out " + c.string() + " --resubmit" + tools);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("nothing to submit"), std::string::npos) << r.output;
+  const Rows one = Sql(c / "shards" / "1" / "results.sqlite", "SELECT trajectory FROM trials LIMIT 1");
+  fs::remove(c / "shards" / "1" / one[0][0]);
+  // The queue still holds a job of this run: refused. Slurm cannot be asked: refused (error).
+  queue("41_1 RUNNING\n", "", 0);
+  r = Homeo("slurm --out " + c.string() + " --resubmit" + tools);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("still queued or running"), std::string::npos) << r.output;
+  queue("", "squeue: error: Unable to contact slurm controller\n", 1);
+  r = Homeo("slurm --out " + c.string() + " --resubmit" + tools);
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("nothing was resubmitted"), std::string::npos) << r.output;
+  // Jobs Slurm has forgotten: only shard 1, with its old options.
+  queue("", "slurm_load_jobs error: Invalid job id specified\n", 1);
+  r = Homeo("slurm --out " + c.string() + " --resubmit" + tools);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("submitted shards 1 of 2"), std::string::npos) << r.output;
+  EXPECT_NE(ReadAll(d / "sbatch.log").find("--array=1%1 "), std::string::npos) << ReadAll(d / "sbatch.log");
+  // Status lists the shards (not merged yet); the merge of them leaves the lost trial out.
+  r = Homeo("status " + c.string());
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("cluster run: 2 shards"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("not merged yet"), std::string::npos) << r.output;
+  r = Homeo("merge " + c.string());
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("left out"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(": 11 done, 0 failed, 1 pending"), std::string::npos) << r.output;
+  // The resubmitted shard reruns the trial (here by hand); the merge completes; pareto keeps the
+  // merged database one file.
+  ASSERT_EQ(Homeo("resume " + (c / "shards" / "1").string() + " -q").code, 0);
+  r = Homeo("merge " + c.string());
+  EXPECT_EQ(r.code, 0) << r.output;
+  ASSERT_EQ(Homeo("pareto " + c.string() + " --min pred_error --max mean_abs_x").code, 0);
+  EXPECT_EQ(Sql(c / "results.sqlite", "PRAGMA journal_mode"), (Rows{{"delete"}}));
+  EXPECT_FALSE(fs::exists(c.string() + "/results.sqlite-wal"));
 }

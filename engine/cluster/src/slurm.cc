@@ -1,8 +1,13 @@
 #include "homeo/cluster/slurm.h"
 
+#include <fcntl.h>
+#include <poll.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 
 #include <toml++/toml.h>
 
@@ -33,6 +38,7 @@ constexpr const char* kSpec = "study.toml";
 constexpr const char* kArrayScript = "array.sbatch";
 constexpr const char* kMergeScript = "merge.sbatch";
 constexpr const char* kLogs = "logs";
+constexpr std::int64_t kMaxPlan = 1000000;  // trials a cluster run may have (homeo run's default is 100,000)
 
 /// 'text' for sh, single quotes escaped.
 std::string ShQuote(const std::string& s) {
@@ -148,16 +154,25 @@ std::string CommonHeader(const SlurmRequest& r) {
   return h;
 }
 
-/// Runs a program (no shell), returns its exit status and what it printed (stdout, then stderr).
-std::pair<int, std::string> RunProgram(const std::vector<std::string>& argv, std::string* err_out = nullptr) {
-  int out_pipe[2], err_pipe[2];
-  if (pipe(out_pipe) != 0 || pipe(err_pipe) != 0) throw SlurmError("cannot create a pipe");
+/// What a program printed and how it ended.
+struct Ran {
+  int code = 0;  ///< exit status (128 + signal when killed)
+  std::string out, err;
+};
+
+/// Runs a program (no shell) and collects stdout and stderr (both at once, so neither fills up).
+Ran RunProgram(const std::vector<std::string>& argv) {
+  int out_pipe[2] = {-1, -1}, err_pipe[2] = {-1, -1};
+  if (pipe2(out_pipe, O_CLOEXEC) != 0) throw SlurmError("cannot create a pipe: " + std::string(std::strerror(errno)));
+  if (pipe2(err_pipe, O_CLOEXEC) != 0) {
+    close(out_pipe[0]);
+    close(out_pipe[1]);
+    throw SlurmError("cannot create a pipe: " + std::string(std::strerror(errno)));
+  }
   posix_spawn_file_actions_t fa;
   posix_spawn_file_actions_init(&fa);
   posix_spawn_file_actions_adddup2(&fa, out_pipe[1], 1);
   posix_spawn_file_actions_adddup2(&fa, err_pipe[1], 2);
-  posix_spawn_file_actions_addclose(&fa, out_pipe[0]);
-  posix_spawn_file_actions_addclose(&fa, err_pipe[0]);
   std::vector<char*> args;
   for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
   args.push_back(nullptr);
@@ -166,25 +181,42 @@ std::pair<int, std::string> RunProgram(const std::vector<std::string>& argv, std
   posix_spawn_file_actions_destroy(&fa);
   close(out_pipe[1]);
   close(err_pipe[1]);
-  auto drain = [](int fd) {
-    std::string s;
-    char buf[4096];
-    ssize_t n;
-    while ((n = read(fd, buf, sizeof buf)) > 0) s.append(buf, static_cast<std::size_t>(n));
-    close(fd);
-    return s;
-  };
   if (rc != 0) {
     close(out_pipe[0]);
     close(err_pipe[0]);
     throw SlurmError("cannot run " + argv[0] + ": " + std::strerror(rc) + " (is Slurm installed and on PATH?)");
   }
-  std::string out = drain(out_pipe[0]);  // sbatch and squeue print little: no deadlock on stderr
-  std::string err = drain(err_pipe[0]);
+  Ran ran;
+  pollfd fds[2] = {{out_pipe[0], POLLIN, 0}, {err_pipe[0], POLLIN, 0}};
+  std::string* into[2] = {&ran.out, &ran.err};
+  int open_fds = 2;
+  while (open_fds > 0) {
+    if (poll(fds, 2, -1) < 0) {
+      if (errno == EINTR) continue;
+      break;
+    }
+    for (int i = 0; i < 2; ++i) {
+      if (fds[i].fd < 0 || !(fds[i].revents & (POLLIN | POLLHUP | POLLERR))) continue;
+      char buf[4096];
+      const ssize_t n = read(fds[i].fd, buf, sizeof buf);
+      if (n > 0) {
+        into[i]->append(buf, static_cast<std::size_t>(n));
+      } else if (n == 0 || errno != EINTR) {
+        close(fds[i].fd);
+        fds[i].fd = -1;
+        --open_fds;
+      }
+    }
+  }
+  for (auto& f : fds)
+    if (f.fd >= 0) close(f.fd);
   int status = 0;
-  waitpid(pid, &status, 0);
-  if (err_out) *err_out = err;
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : 128, out + err};
+  pid_t w;
+  while ((w = waitpid(pid, &status, 0)) < 0 && errno == EINTR) {
+  }
+  if (w != pid) throw SlurmError("cannot wait for " + argv[0] + ": " + std::strerror(errno));
+  ran.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+  return ran;
 }
 
 std::string CommandLine(const std::vector<std::string>& argv) {
@@ -195,13 +227,11 @@ std::string CommandLine(const std::vector<std::string>& argv) {
 }
 
 /// sbatch --parsable: "ID" or "ID;cluster".
-std::string Submit(const SlurmRequest& r, const std::vector<std::string>& argv) {
-  std::string err;
-  const auto [code, text] = RunProgram(argv, &err);
-  std::string id = text.substr(0, text.find_first_of(";\n"));
-  if (code != 0 || id.empty() || id.find_first_not_of("0123456789") != std::string::npos)
-    throw SlurmError(CommandLine(argv) + " failed (exit " + std::to_string(code) + "): " + text);
-  (void)r;
+std::string Submit(const std::vector<std::string>& argv) {
+  const Ran ran = RunProgram(argv);
+  std::string id = ran.out.substr(0, ran.out.find_first_of(";\n"));
+  if (ran.code != 0 || id.empty() || id.find_first_not_of("0123456789") != std::string::npos)
+    throw SlurmError(CommandLine(argv) + " failed (exit " + std::to_string(ran.code) + "): " + ran.out + ran.err);
   return id;
 }
 
@@ -230,7 +260,7 @@ std::string ManifestText(const SlurmManifest& m) {
     << "\npartition = " << TomlString(o.partition) << "\naccount = " << TomlString(o.account)
     << "\nextra_sbatch = " << TomlString(o.extra_sbatch) << "\nscratch = " << TomlString(o.scratch)
     << "\nsignal_seconds = " << o.signal_seconds << "\ngrace_seconds = " << o.grace_seconds
-    << "\npublish_every = " << o.publish_every << "\nretry_failed = " << (o.retry_failed ? "true" : "false") << "\n";
+    << "\npublish_every = " << o.publish_every << "\n";
   for (const auto& sub : m.submissions)
     s << "\n[[submission]]\nat = " << TomlString(sub.at) << "\narray_job = " << TomlString(sub.array_job)
       << "\nmerge_job = " << TomlString(sub.merge_job) << "\nshards = " << TomlArray(sub.shards) << "\n";
@@ -243,9 +273,16 @@ std::set<std::string> EndedKeys(const fs::path& dir, bool retry_failed) {
   if (!fs::exists(dir)) return out;
   try {
     RunDir rd = RunDir::OpenReadOnly(dir);
-    const std::string sql = retry_failed ? "SELECT key FROM trials WHERE status = 'done'"
-                                         : "SELECT key FROM trials WHERE status IN ('done', 'failed')";
-    for (const auto& r : rd.db().Query(sql).rows) out.insert(*r[0]);
+    const auto rows = rd.db()
+                          .Query("SELECT key, status, coalesce(trajectory, ''), coalesce(trajectory_rows, -1) "
+                                 "FROM trials WHERE status != 'pending'")
+                          .rows;
+    for (const auto& r : rows) {
+      if (*r[1] == "failed" && retry_failed) continue;
+      // A done trial whose file is missing or short is run again (merge leaves it out).
+      if (*r[1] == "done" && !RunDir::SoundTrajectory(dir, *r[2], std::stoll(*r[3]))) continue;
+      out.insert(*r[0]);
+    }
   } catch (const RunDirError&) {
     // Not (yet) a run directory: nothing ended there.
   }
@@ -284,7 +321,7 @@ std::string ArrayScript(const SlurmRequest& r, const std::string& study, int tas
     << "exec " << ShQuote(r.homeo) << " run " << ShQuote((dir / kSlurmDir / kSpec).string())
     << " --shard \"$SLURM_ARRAY_TASK_ID/" << tasks << "\" --out " << ShQuote((dir / "shards").string() + "/")
     << "\"$SLURM_ARRAY_TASK_ID\" --threads \"${SLURM_CPUS_PER_TASK:-1}\" --scratch " << ShQuote(r.scratch)
-    << " --grace " << r.grace_seconds << " --publish-every " << r.publish_every
+    << " --grace " << r.grace_seconds << " --publish-every " << r.publish_every << " --max-trials " << kMaxPlan
     << (r.retry_failed ? " --retry-failed" : "") << "\n";
   return s.str();
 }
@@ -332,7 +369,6 @@ std::optional<SlurmManifest> ReadSlurmManifest(const fs::path& dir) {
   o.signal_seconds = static_cast<int>(opt["signal_seconds"].value_or(std::int64_t{300}));
   o.grace_seconds = opt["grace_seconds"].value_or(120.0);
   o.publish_every = opt["publish_every"].value_or(300.0);
-  o.retry_failed = opt["retry_failed"].value_or(false);
   if (auto subs = t["submission"].as_array())
     for (const auto& e : *subs) {
       const toml::table* st = e.as_table();
@@ -391,6 +427,17 @@ SlurmResult SubmitSlurm(const SlurmRequest& req) {
   for (const auto& w : SplitWords(r.extra_sbatch))
     if (w[0] != '-') throw BadInput("--extra-sbatch: \"" + w + "\" is not an sbatch option (they start with -)");
   if (r.signal_seconds < 0) throw BadInput("--signal-seconds must be >= 0");
+  // #SBATCH lines are split at white space and end at '#'; '%' starts a file name pattern.
+  if (r.out.string().find_first_of(" \t\n#%'\"\\") != std::string::npos)
+    throw BadInput("--out " + r.out.string() +
+                   ": a cluster run's directory may not contain white space, #, %, quotes or backslashes (sbatch "
+                   "reads its log path from the script)");
+  for (const auto& [name, value] : {std::pair<const char*, const std::string*>{"--partition", &r.partition},
+                                    {"--account", &r.account}, {"--time", &r.time}})
+    if (value->find_first_of(" \t\n#'\"\\") != std::string::npos)
+      throw BadInput(std::string(name) + " \"" + *value + "\" may not contain white space, # or quotes");
+  if (r.extra_sbatch.find_first_of("\n#") != std::string::npos)
+    throw BadInput("--extra-sbatch may not contain newlines or #");
 
   // The spec: frozen in DIR/slurm/study.toml at the first submission.
   std::string spec_path = req.spec_path;
@@ -412,7 +459,7 @@ SlurmResult SubmitSlurm(const SlurmRequest& req) {
                      "\": resubmit what is missing with --resubmit, or give another --out");
     if (spec_path.empty()) throw BadInput("homeo slurm needs a SPEC (or --resubmit)");
   }
-  Plan plan = PlanStudy(spec_path, 1000000);
+  Plan plan = PlanStudy(spec_path, kMaxPlan);
   if (plan.trials.empty()) throw BadInput(spec_path + " expands to no trials");
 
   SlurmResult res;
@@ -478,9 +525,15 @@ SlurmResult SubmitSlurm(const SlurmRequest& req) {
       for (const auto& id : {s.array_job, s.merge_job})
         if (!id.empty()) ids.push_back(id);
     for (const auto& id : ids) {
-      const auto [code, text] = RunProgram({r.squeue, "--noheader", "--format=%i %T", "--jobs=" + id});
-      if (code == 0 && text.find_first_not_of(" \n") != std::string::npos)
-        throw BadInput("jobs of this cluster run are still queued or running:\n" + text +
+      const std::vector<std::string> cmd = {r.squeue, "--noheader", "--format=%i %T", "--jobs=" + id};
+      const Ran ran = RunProgram(cmd);
+      // A job Slurm has forgotten (after MinJobAge) is "Invalid job id": gone. Any other
+      // failure means we cannot tell, and a resubmission could race a running task.
+      if (ran.code != 0 && ran.err.find("Invalid job id") == std::string::npos)
+        throw SlurmError(CommandLine(cmd) + " failed (exit " + std::to_string(ran.code) + "): " + ran.err +
+                         "; cannot tell whether earlier jobs still run, so nothing was resubmitted");
+      if (ran.code == 0 && ran.out.find_first_not_of(" \n") != std::string::npos)
+        throw BadInput("jobs of this cluster run are still queued or running:\n" + ran.out +
                        "wait for them (squeue --jobs=" + id + ") or cancel them (scancel " + id +
                        ") before resubmitting");
     }
@@ -494,12 +547,12 @@ SlurmResult SubmitSlurm(const SlurmRequest& req) {
   WriteText(sdir / kArrayScript, res.array_script, true);
   WriteText(sdir / kMergeScript, res.merge_script, true);
   res.submission.at = UtcNow();
-  res.submission.array_job = Submit(r, array_cmd);
+  res.submission.array_job = Submit(array_cmd);
   m.submissions.push_back(res.submission);
   WriteText(sdir / kManifest, ManifestText(m));
   merge_cmd[2] = "--dependency=afterany:" + res.submission.array_job;
   res.merge_command = CommandLine(merge_cmd);
-  res.submission.merge_job = Submit(r, merge_cmd);
+  res.submission.merge_job = Submit(merge_cmd);
   m.submissions.back() = res.submission;
   WriteText(sdir / kManifest, ManifestText(m));
   return res;

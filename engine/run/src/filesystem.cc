@@ -72,9 +72,17 @@ void CopyFileDurably(const fs::path& from, const fs::path& to) {
   ::close(fd);
 }
 
+void SyncDirectory(const fs::path& dir) {
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) return;  // best effort: some filesystems do not open directories
+  ::fsync(fd);
+  ::close(fd);
+}
+
 void PlaceFile(const fs::path& from, const fs::path& to, bool link) {
   const fs::path tmp = to.string() + ".tmp";
   std::error_code ec;
+  if (fs::exists(to, ec) && fs::equivalent(from, to, ec)) return;  // already this very file (a link)
   fs::remove(tmp, ec);
   bool linked = false;
   if (link) {
@@ -84,6 +92,7 @@ void PlaceFile(const fs::path& from, const fs::path& to, bool link) {
   if (!linked) CopyFileDurably(from, tmp);
   fs::rename(tmp, to, ec);
   if (ec) throw data::StorageError("cannot rename " + tmp.string() + " to " + to.string() + ": " + ec.message());
+  SyncDirectory(to.parent_path());
 }
 
 }  // namespace homeo::engine

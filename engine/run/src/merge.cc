@@ -6,6 +6,7 @@
 
 #include "homeo/data/storage_error.h"
 #include "homeo/run/filesystem.h"
+#include "homeo/run/stage.h"
 
 namespace fs = std::filesystem;
 
@@ -77,7 +78,7 @@ MergeReport MergeShards(const fs::path& dest, const std::vector<fs::path>& shard
   // 2. The merged database is built in a work file: beside the old one, or in local temporary
   //    space when the destination is on a network filesystem (no live database there).
   const bool net = NetworkFilesystemOf(dest).has_value();
-  const fs::path work = net ? fs::temp_directory_path() / ("homeo-merge-" + std::to_string(::getpid()) + ".sqlite")
+  const fs::path work = net ? ResolveScratch("auto", dest) / ("homeo-merge-" + std::to_string(::getpid()) + ".sqlite")
                             : target.path() / ".merge.sqlite";
   std::error_code ec;
   for (const char* suffix : {"", "-wal", "-shm", "-journal"}) fs::remove(work.string() + suffix, ec);
@@ -100,6 +101,7 @@ MergeReport MergeShards(const fs::path& dest, const std::vector<fs::path>& shard
       m.dir = s.dir.path();
       m.shard = s.shard;
       m.counts = s.dir.db().Counts();
+      m.unlocked = s.dir.Unlocked();
       const std::string other = s.dir.Results().string();
       std::vector<std::string> take;
       for (const auto& c : w.MergeCandidates(other)) {
@@ -125,14 +127,19 @@ MergeReport MergeShards(const fs::path& dest, const std::vector<fs::path>& shard
     throw;
   }
 
-  // 3. Into place: the spec, then the database whole.
+  // 3. Into place: the spec, then the database whole (the trajectories it names are in place).
+  SyncDirectory(target.Trajectories());
   PlaceFile(shards.front().dir.SpecFile(), target.SpecFile(), false);
+  if (fs::exists(target.Results().string() + "-wal"))
+    throw RunDirError(dest.string() + " has a live results database (results.sqlite-wal) opened while merging: "
+                      "merge again when nothing else writes it");
   if (net) {
     PlaceFile(work, target.Results(), false);
     fs::remove(work, ec);
   } else {
     fs::rename(work, target.Results(), ec);
     if (ec) throw data::StorageError("cannot rename " + work.string() + ": " + ec.message());
+    SyncDirectory(target.path());
   }
   report.merged = data::ResultsDb::OpenReader(target.Results().string()).Counts();
 

@@ -75,7 +75,17 @@ class RunDir::Lock {
     if (fd_ < 0) throw data::StorageError("cannot open " + path + ": " + std::strerror(errno));
     // A filesystem without locks (ENOLCK: an NFS mount without lockd) only holds targets of
     // copies (OpenAsTarget; live databases are refused there): go on without the lock.
-    if (flock(fd_, LOCK_EX | LOCK_NB) != 0 && errno == EWOULDBLOCK) {
+    const int rc = flock(fd_, LOCK_EX | LOCK_NB);
+    if (rc != 0 && errno == ENOLCK) {
+      unlocked_ = true;
+      return;
+    }
+    if (rc != 0 && errno != EWOULDBLOCK) {
+      const std::string why = std::strerror(errno);
+      ::close(fd_);
+      throw data::StorageError("cannot lock " + path + ": " + why);
+    }
+    if (rc != 0) {
       char buf[32] = {0};
       const ssize_t n = pread(fd_, buf, sizeof buf - 1, 0);
       ::close(fd_);
@@ -99,10 +109,12 @@ class RunDir::Lock {
   Lock(const Lock&) = delete;
   Lock& operator=(const Lock&) = delete;
   bool held() const { return fd_ >= 0; }
+  bool unlocked() const { return unlocked_; }  ///< held without a lock: the filesystem has none
   const std::string& busy_pid() const { return busy_pid_; }
 
  private:
   int fd_ = -1;
+  bool unlocked_ = false;
   std::string busy_pid_;
 };
 
@@ -174,6 +186,8 @@ RunDir RunDir::OpenReadOnly(const fs::path& dir) {
   return RunDir(dir);
 }
 
+bool RunDir::Unlocked() const { return lock_ && lock_->unlocked(); }
+
 fs::path RunDir::Results() const { return dir_ / kResults; }
 fs::path RunDir::SpecFile() const { return dir_ / kSpec; }
 fs::path RunDir::Trajectories() const { return dir_ / kTrajectories; }
@@ -187,7 +201,12 @@ data::ResultsDb& RunDir::db() {
   return *db_;
 }
 
-data::ResultsDb RunDir::OpenWriterConnection() const { return data::ResultsDb::OpenWriter(Results().string()); }
+data::ResultsDb RunDir::OpenWriterConnection() const {
+  // In the database's own journal mode: a live run's stays WAL, a published or merged one stays
+  // one file (it may sit on a network filesystem, and a -wal beside it would be replayed into
+  // the next database renamed into place).
+  return data::ResultsDb::OpenWriter(Results().string(), true);
+}
 
 bool RunDir::SoundTrajectory(const fs::path& dir, const std::string& trajectory, std::int64_t expected_rows) {
   if (trajectory.empty()) return true;

@@ -158,7 +158,17 @@ class Publishing final : public RunObserver {
       inner_.Published(false, e.what());  // tried again next time, and at the end
     }
   }
-  void Stopping(double grace) override { inner_.Stopping(grace); }
+  void Stopping(double grace) override {
+    inner_.Stopping(grace);
+    // At once: a task being cancelled may be killed before its grace time is over (Slurm's
+    // KillWait, 30 s by default); what the running trials finish is published at the end.
+    try {
+      Publish(stage_, out_);
+      inner_.Published(true, "");
+    } catch (const std::exception& e) {
+      inner_.Published(false, e.what());
+    }
+  }
   void Ended(const RunProgress& p) override { inner_.Ended(p); }
 
  private:

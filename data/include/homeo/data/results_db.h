@@ -75,8 +75,10 @@ struct ParetoRow {
 /// One connection to results.sqlite. Writer: creates the schema. Reader: read-only.
 class ResultsDb {
  public:
-  /// Opens (creating if needed) the database for writing.
-  static ResultsDb OpenWriter(const std::string& path);
+  /// Opens (creating if needed) the database for writing, in WAL mode; with
+  /// `keep_journal_mode`, in the mode the file has (a published or merged database stays in
+  /// rollback-journal mode, so no -wal file appears beside it: docs/cluster.md).
+  static ResultsDb OpenWriter(const std::string& path, bool keep_journal_mode = false);
   /// Opens an existing database read-only; throws StorageError if it is missing.
   static ResultsDb OpenReader(const std::string& path);
   ~ResultsDb();

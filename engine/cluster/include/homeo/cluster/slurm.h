@@ -31,9 +31,9 @@ struct SlurmRequest {
   std::string extra_sbatch;       ///< more sbatch options, white-space separated
   std::string scratch = "auto";   ///< homeo run --scratch of every task
   int signal_seconds = 300;       ///< SIGTERM this long before the time limit
-  double grace_seconds = 120;     ///< homeo run --grace of every task
+  double grace_seconds = 20;      ///< homeo run --grace of every task (below Slurm's KillWait, 30 s)
   double publish_every = 300;     ///< homeo run --publish-every of every task
-  bool retry_failed = false;      ///< resubmit: failed trials count as not done
+  bool retry_failed = false;      ///< failed trials run again (this submission only)
   bool resubmit = false;          ///< submit only the shards with trials not done
   bool dry_run = false;           ///< print the scripts, submit nothing, write nothing
   std::string homeo;              ///< absolute path of the homeo program the tasks run

@@ -22,8 +22,11 @@ std::string NetworkFilesystemRefusal(const std::filesystem::path& dir, const std
 
 /// Copies `from` to `to` (replacing it) and flushes it to disk before returning.
 void CopyFileDurably(const std::filesystem::path& from, const std::filesystem::path& to);
+/// Flushes a directory's entries (renames into it) to disk; best effort.
+void SyncDirectory(const std::filesystem::path& dir);
 /// Puts a copy of `from` at `to` atomically: copies to `to`.tmp (a hard link when both are on
-/// one filesystem and `link` is set), flushes, renames over `to`.
+/// one filesystem and `link` is set), flushes, renames over `to`, flushes the directory. Does
+/// nothing when `to` is already `from` (a hard link of it).
 void PlaceFile(const std::filesystem::path& from, const std::filesystem::path& to, bool link);
 
 }  // namespace homeo::engine

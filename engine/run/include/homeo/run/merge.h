@@ -20,6 +20,7 @@ struct ShardMerge {
   std::int64_t taken = 0;           ///< trials whose outcome the merged directory took from it
   std::int64_t new_trials = 0;      ///< trials the merged directory did not know before
   std::vector<std::string> broken;  ///< ended trials left out: their trajectory is missing or short
+  bool unlocked = false;            ///< its filesystem has no locks: a homeo still running there went unseen
 };
 
 struct MergeReport {

@@ -63,6 +63,9 @@ class RunDir {
   ~RunDir();
 
   const std::filesystem::path& path() const { return dir_; }
+  /// Opened for writing or as a target on a filesystem without locks (ENOLCK): nothing keeps a
+  /// second homeo out.
+  bool Unlocked() const;
   std::filesystem::path Results() const;                           ///< DIR/results.sqlite
   std::filesystem::path SpecFile() const;                          ///< DIR/study.toml
   std::filesystem::path Trajectories() const;                      ///< DIR/trajectories
