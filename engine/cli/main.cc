@@ -726,8 +726,8 @@ int main(int argc, char** argv) {
           "after SIGTERM, seconds running trials may take to finish (keep it below the cluster's KillWait, "
           "30 s by default, so the task publishes before it is killed)")(
           "publish-every", po::value(&r.publish_every)->default_value(300.0),
-          "seconds between a task's publications of its shard")(
-          "retry-failed", po::bool_switch(&r.retry_failed), "run failed trials again (this submission only)")(
+          "seconds between a task's publications of its shard")("retry-failed", po::bool_switch(&r.retry_failed),
+                                                                "run failed trials again (this submission only)")(
           "resubmit", po::bool_switch(&r.resubmit), "submit only the shards with trials not done")(
           "dry-run", po::bool_switch(&r.dry_run), "print the scripts; write and submit nothing")(
           "sbatch", po::value(&r.sbatch)->default_value("sbatch"), "the sbatch program")(

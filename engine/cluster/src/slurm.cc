@@ -212,8 +212,7 @@ Ran RunProgram(const std::vector<std::string>& argv) {
     if (f.fd >= 0) close(f.fd);
   int status = 0;
   pid_t w;
-  while ((w = waitpid(pid, &status, 0)) < 0 && errno == EINTR) {
-  }
+  while ((w = waitpid(pid, &status, 0)) < 0 && errno == EINTR) {}
   if (w != pid) throw SlurmError("cannot wait for " + argv[0] + ": " + std::strerror(errno));
   ran.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
   return ran;
@@ -274,8 +273,9 @@ std::set<std::string> EndedKeys(const fs::path& dir, bool retry_failed) {
   try {
     RunDir rd = RunDir::OpenReadOnly(dir);
     const auto rows = rd.db()
-                          .Query("SELECT key, status, coalesce(trajectory, ''), coalesce(trajectory_rows, -1) "
-                                 "FROM trials WHERE status != 'pending'")
+                          .Query(
+                              "SELECT key, status, coalesce(trajectory, ''), coalesce(trajectory_rows, -1) "
+                              "FROM trials WHERE status != 'pending'")
                           .rows;
     for (const auto& r : rows) {
       if (*r[1] == "failed" && retry_failed) continue;
@@ -433,7 +433,8 @@ SlurmResult SubmitSlurm(const SlurmRequest& req) {
                    ": a cluster run's directory may not contain white space, #, %, quotes or backslashes (sbatch "
                    "reads its log path from the script)");
   for (const auto& [name, value] : {std::pair<const char*, const std::string*>{"--partition", &r.partition},
-                                    {"--account", &r.account}, {"--time", &r.time}})
+                                    {"--account", &r.account},
+                                    {"--time", &r.time}})
     if (value->find_first_of(" \t\n#'\"\\") != std::string::npos)
       throw BadInput(std::string(name) + " \"" + *value + "\" may not contain white space, # or quotes");
   if (r.extra_sbatch.find_first_of("\n#") != std::string::npos)

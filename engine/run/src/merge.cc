@@ -131,7 +131,8 @@ MergeReport MergeShards(const fs::path& dest, const std::vector<fs::path>& shard
   SyncDirectory(target.Trajectories());
   PlaceFile(shards.front().dir.SpecFile(), target.SpecFile(), false);
   if (fs::exists(target.Results().string() + "-wal"))
-    throw RunDirError(dest.string() + " has a live results database (results.sqlite-wal) opened while merging: "
+    throw RunDirError(dest.string() +
+                      " has a live results database (results.sqlite-wal) opened while merging: "
                       "merge again when nothing else writes it");
   if (net) {
     PlaceFile(work, target.Results(), false);

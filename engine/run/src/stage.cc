@@ -81,7 +81,8 @@ void Publish(const fs::path& stage, RunDir& out) {
   // A -wal beside the database renamed in would be replayed into it: only homeo's published
   // files may be there (a writer of ours never opens them in WAL mode, docs/cluster.md).
   if (fs::exists(out.Results().string() + "-wal"))
-    throw RunDirError(out.path().string() + " has a live results database (results.sqlite-wal) opened by another "
+    throw RunDirError(out.path().string() +
+                      " has a live results database (results.sqlite-wal) opened by another "
                       "program: not publishing over it");
   PlaceFile(snap, out.Results(), false);
   fs::remove(snap, ec);
