@@ -1,4 +1,5 @@
-// The homeo command line: plan, run, resume, status, query, pareto, report, check, bench, spec-doc.
+// The homeo command line: plan, run, resume, status, query, pareto, report, check, bench, spec-doc
+// (slurm and merge: cluster_commands.cc).
 // It owns everything the user sees: options and --help, progress, signals, output formats, and
 // the one mapping from engine errors to exit codes (exit_codes.h). The engine libraries print
 // nothing.
@@ -12,7 +13,6 @@
 #include <csignal>
 #include <cstdlib>
 #include <filesystem>
-#include <iomanip>
 #include <iostream>
 #include <optional>
 #include <string>
@@ -29,10 +29,11 @@
 #include "homeo/report/report.h"
 #include "homeo/report/table_format.h"
 #include "homeo/robots/physics.h"
-#include "homeo/run/merge.h"
 #include "homeo/run/run_dir.h"
 #include "homeo/run/study.h"
 #include "homeo/spec/schema.h"
+#include "cluster_commands.h"
+#include "command_line.h"
 #include "progress.h"
 
 namespace po = boost::program_options;
@@ -66,40 +67,6 @@ commands:
 exit codes: 0 all done; 1 storage or internal error; 2 bad input (spec or command line);
             3 finished but some trials failed (check: some claim did not pass); 130 interrupted.
 )";
-
-int Usage(const std::string& error) {
-  std::cerr << "error: " << error << "\n(see 'homeo --help')\n";
-  return kExitBadInput;
-}
-
-/// Parses a sub-command's options; returns false and sets `code` on --help or error.
-bool Parse(const std::vector<std::string>& args, po::options_description& desc, po::positional_options_description& pos,
-           po::variables_map& vm, const char* usage, int& code) {
-  desc.add_options()("help,h", "show this help");
-  try {
-    // No abbreviations: "--ma" is an error, not a guess (pareto reads --max/--min in order).
-    const int style = po::command_line_style::default_style & ~po::command_line_style::allow_guessing;
-    po::store(po::command_line_parser(args).options(desc).positional(pos).style(style).run(), vm);
-    if (vm.count("help")) {
-      std::cout << "usage: " << usage << "\n\n" << desc << "\n";
-      code = kExitOk;
-      return false;
-    }
-    po::notify(vm);
-  } catch (const po::required_option& e) {
-    std::string name = e.get_option_name();
-    while (!name.empty() && name[0] == '-') name.erase(0, 1);
-    for (auto& c : name) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
-    std::cerr << "error: missing argument " << name << "\nusage: " << usage << " (see --help)\n";
-    code = kExitBadInput;
-    return false;
-  } catch (const po::error& e) {
-    std::cerr << "error: " << e.what() << "\nusage: " << usage << " (see --help)\n";
-    code = kExitBadInput;
-    return false;
-  }
-  return true;
-}
 
 /// "a,b , c" → {"a", "b", "c"} (empty items dropped).
 std::vector<std::string> SplitList(const std::string& s) {
@@ -136,26 +103,6 @@ std::vector<Objective> ObjectivesInOrder(const std::vector<std::string>& args) {
     }
   }
   return out;
-}
-
-/// Leaves with `code`. After a storage error HDF5 may hold a file it can no longer flush, and its
-/// at-exit shutdown would retry (and was seen to crash); by then every store of ours is closed and
-/// every uncommitted trajectory file deleted, so we leave without running at-exit handlers.
-int Finish(int code) {
-  if (code == kExitError) {
-    std::cout.flush();
-    std::cerr.flush();
-    std::_Exit(code);
-  }
-  return code;
-}
-
-/// Prints the current exception's error line and returns its exit code (leaving at once on an error);
-/// `user_sql`: the command ran SQL the user wrote (query, pareto, report).
-int Fail(const std::string& context = "", bool context_for_other = false, bool user_sql = false) {
-  const std::exception_ptr e = std::current_exception();
-  std::cerr << ErrorLine(e, context, context_for_other, user_sql) << "\n";
-  return Finish(ExitCodeFor(e, user_sql));
 }
 
 std::atomic<int> g_signals{0};
@@ -286,37 +233,6 @@ int PlanCommand(const std::string& spec_path, int rows, std::int64_t max_trials)
   }
 }
 
-/// The shards of a cluster run (DIR/slurm/manifest.toml) and their progress.
-void PrintShards(const std::filesystem::path& dir, const SlurmManifest& m) {
-  const auto shards = ReadShardProgress(dir, m);
-  std::int64_t planned = 0, done = 0, failed = 0, started = 0;
-  std::cout << "cluster run: " << m.tasks << " shards (" << (dir / "slurm").string() << ")\n"
-            << "  shard  trials    done  failed  pending  updated\n";
-  for (const auto& p : shards) {
-    planned += p.trials;
-    started += p.started;
-    done += p.counts.done;
-    failed += p.counts.failed;
-    char line[160];
-    if (p.started)
-      std::snprintf(line, sizeof line, "  %5d  %6lld  %6lld  %6lld  %7lld  %s\n", p.index,
-                    static_cast<long long>(p.trials), static_cast<long long>(p.counts.done),
-                    static_cast<long long>(p.counts.failed),
-                    static_cast<long long>(p.trials - p.counts.done - p.counts.failed), p.updated.c_str());
-    else
-      std::snprintf(line, sizeof line, "  %5d  %6lld  %6s  %6s  %7lld  not started\n", p.index,
-                    static_cast<long long>(p.trials), "-", "-", static_cast<long long>(p.trials));
-    std::cout << line;
-  }
-  std::cout << "  shards started: " << started << " of " << m.tasks << "; trials done " << done << ", failed " << failed
-            << ", of " << planned << "\n";
-  if (!m.submissions.empty()) {
-    const auto& s = m.submissions.back();
-    std::cout << "  last submission " << s.at << ": array job " << s.array_job << ", merge job " << s.merge_job
-              << " (squeue --jobs=" << s.array_job << "," << s.merge_job << ")\n";
-  }
-}
-
 int StatusCommand(const std::string& dir) {
   try {
     const auto manifest = ReadSlurmManifest(dir);
@@ -339,124 +255,6 @@ int StatusCommand(const std::string& dir) {
     return kExitOk;
   } catch (...) {
     return Fail();
-  }
-}
-
-const char* kMergeHelp = R"(homeo merge DIR [SHARD_DIR...]
-
-Folds shard directories (homeo run --shard I/N) into the run directory DIR, by trial key: an
-ended trial of a shard is taken when DIR lacks it, has it pending, or has it failed where the
-shard has it done; its rows are copied and its trajectory hard-linked (copied across
-filesystems). Spec versions and events are kept. Shards of another spec or model version are
-refused before anything changes. Merging again changes nothing; the shards stay resumable.
-Without SHARD_DIR, DIR is a cluster run of homeo slurm and its shards are DIR/shards/*.
-
-exit codes: 0 merged, every trial of the plan has ended; 3 merged, but shards are missing or
-            have trials not done (homeo slurm --resubmit); 2 bad input; 1 storage error.)";
-
-int MergeCommand(const std::string& dir, std::vector<std::string> shard_args) {
-  try {
-    namespace fs = std::filesystem;
-    const auto manifest = ReadSlurmManifest(dir);
-    std::vector<fs::path> shards;
-    std::vector<int> never;  // shards of the cluster run without a database
-    if (shard_args.empty()) {
-      if (!manifest)
-        throw BadInput("merge: no SHARD_DIR given and " + dir + " is not a cluster run (no slurm/manifest.toml)");
-      for (int i = 0; i < manifest->tasks; ++i) {
-        const fs::path sd = ShardDir(dir, i);
-        if (fs::exists(sd / "results.sqlite"))
-          shards.push_back(sd);
-        else
-          never.push_back(i);
-      }
-      if (shards.empty()) throw BadInput("merge: no shard of " + dir + " has results yet");
-    } else {
-      for (const auto& a : shard_args) shards.emplace_back(a);
-    }
-    const MergeReport r = MergeShards(dir, shards);
-    std::int64_t incomplete = 0;
-    for (const auto& s : r.shards) {
-      std::cout << "merged " << s.dir.string() << (s.shard ? " (shard " + s.shard->Text() + ")" : std::string()) << ": "
-                << s.counts.done << " done, " << s.counts.failed << " failed, " << s.counts.pending << " pending; "
-                << s.taken << " trials taken\n";
-      if (s.unlocked)
-        std::cout << "  note: " << s.dir.string() << " is on a filesystem without locks: make sure no task still "
-                  << "runs it (squeue)\n";
-      for (const auto& k : s.broken)
-        std::cout << "  left out " << k << ": its trajectory is missing or short (the shard runs it again)\n";
-      incomplete += s.counts.pending + static_cast<std::int64_t>(s.broken.size());
-    }
-    std::vector<int> missing = r.missing;
-    if (manifest) missing = never;
-    for (int i : missing)
-      std::cout << "missing: shard " << i << (manifest ? " (" + std::to_string(manifest->trials[i]) + " trials)" : "")
-                << " has no results\n";
-    std::cout << r.dir.string() << ": " << r.merged.done << " done, " << r.merged.failed << " failed, "
-              << r.merged.pending << " pending\n";
-    if (!missing.empty() || incomplete > 0 || r.merged.pending > 0) {
-      std::cout << "incomplete: "
-                << (manifest ? "resubmit what is missing with: homeo slurm --out " + dir + " --resubmit"
-                             : std::string("run the missing shards, then merge again"))
-                << "\n";
-      return kExitTrialsFailed;
-    }
-    return kExitOk;
-  } catch (...) {
-    return Fail("merge: ");
-  }
-}
-
-const char* kSlurmHelp = R"(homeo slurm SPEC --out DIR [options]
-homeo slurm [SPEC] --out DIR --resubmit [options]
-
-Runs the study on a Slurm cluster. Writes DIR/slurm/: the spec (frozen), array.sbatch (a job
-array: task I runs `homeo run --shard I/N` into DIR/shards/I, working in node-local scratch
-and publishing its results back every --publish-every seconds and at the end), merge.sbatch
-(`homeo merge DIR`, submitted with --dependency=afterany on the array), manifest.toml and
-logs/ (%A_%a.out). Prints the job ids. Watch with `homeo status DIR` and squeue.
---resubmit: after failures, time-outs or pre-emption, submits only the shards with trials not
-done, and a new merge job; earlier jobs of DIR must have left the queue. Options not given on
-the command line are those of the previous submission (--retry-failed: this one only).)";
-
-int SlurmCommand(const SlurmRequest& req) {
-  try {
-    const SlurmResult r = SubmitSlurm(req);
-    const auto& m = r.manifest;
-    std::cout << "study \"" << m.study << "\": " << m.tasks << " shards, ";
-    std::int64_t total = 0;
-    for (auto t : m.trials) total += t;
-    std::cout << total << " trials, estimated " << std::fixed << std::setprecision(1)
-              << (r.core_hours >= 1 ? r.core_hours : r.core_hours * 60)
-              << (r.core_hours >= 1 ? " core-hours" : " core-minutes") << " at nominal rates (docs/cluster.md)\n"
-              << std::defaultfloat;
-    if (r.submission.shards.empty()) {
-      std::cout << "every shard's trials have ended: nothing to submit; merge with: homeo merge " << r.dir.string()
-                << "\n";
-      return kExitOk;
-    }
-    if (req.dry_run) {
-      std::cout << "dry run: nothing written, nothing submitted\n\n# " << (r.dir / "slurm" / "array.sbatch").string()
-                << "\n"
-                << r.array_script << "\n# " << (r.dir / "slurm" / "merge.sbatch").string() << "\n"
-                << r.merge_script << "\n# submitted with:\n"
-                << r.array_command << "\n"
-                << r.merge_command << "\n";
-      return kExitOk;
-    }
-    std::cout << "submitted shards " << r.submission.shards.size() << " of " << m.tasks << ": array job "
-              << r.submission.array_job << ", merge job " << r.submission.merge_job << "\n"
-              << "scripts and logs: " << (r.dir / "slurm").string() << "\n"
-              << "watch: squeue --jobs=" << r.submission.array_job << "," << r.submission.merge_job
-              << "   or   homeo status " << r.dir.string() << "\n"
-              << "after it: homeo status " << r.dir.string() << "; if shards are missing: homeo slurm --out "
-              << r.dir.string() << " --resubmit\n";
-    return kExitOk;
-  } catch (const SlurmError& e) {
-    std::cerr << "error: slurm: " << e.what() << "\n";
-    return kExitError;
-  } catch (...) {
-    return Fail("slurm: ");
   }
 }
 
@@ -694,72 +492,8 @@ int main(int argc, char** argv) {
       if (!Parse(args, d, pos, vm, "homeo status DIR", code)) return code;
       return StatusCommand(dir);
     }
-    if (cmd == "merge") {
-      po::options_description d("merge options");
-      std::string dir;
-      std::vector<std::string> shard_dirs;
-      d.add_options()("dir", po::value(&dir)->required(), "the run directory merged into")(
-          "shard-dir", po::value(&shard_dirs)->multitoken(), "shard directories (default: DIR/shards/*)");
-      pos.add("dir", 1).add("shard-dir", -1);
-      if (!Parse(args, d, pos, vm, kMergeHelp, code)) return code;
-      return MergeCommand(dir, shard_dirs);
-    }
-    if (cmd == "slurm") {
-      po::options_description d("slurm options");
-      SlurmRequest r;
-      std::string out;
-      d.add_options()("spec", po::value(&r.spec_path), "study spec (TOML); with --resubmit it may be left out")(
-          "out,o", po::value(&out)->required(), "the run directory (scripts in DIR/slurm, shards in DIR/shards)")(
-          "tasks", po::value(&r.tasks)->default_value(0),
-          "array tasks = shards N (0: about an hour of estimated work per task, at most one per trial and 1000)")(
-          "parallel", po::value(&r.parallel)->default_value(0), "at most P tasks at once (--array=...%P; 0: no limit)")(
-          "cpus-per-task", po::value(&r.cpus_per_task)->default_value(1), "CPUs of each task (its threads)")(
-          "time", po::value(&r.time), "time limit of each task (sbatch --time; default: the partition's)")(
-          "partition", po::value(&r.partition), "sbatch --partition")(
-          "account", po::value(&r.account), "sbatch --account")("extra-sbatch", po::value(&r.extra_sbatch),
-                                                                "more sbatch options, e.g. '--mem=4G --qos=long'")(
-          "scratch", po::value(&r.scratch)->default_value("auto"),
-          "where tasks work: auto (node-local scratch when DIR is on a network filesystem), none, or a directory")(
-          "signal-seconds", po::value(&r.signal_seconds)->default_value(300),
-          "SIGTERM the task this long before its time limit")(
-          "grace", po::value(&r.grace_seconds)->default_value(20.0),
-          "after SIGTERM, seconds running trials may take to finish (keep it below the cluster's KillWait, "
-          "30 s by default, so the task publishes before it is killed)")(
-          "publish-every", po::value(&r.publish_every)->default_value(300.0),
-          "seconds between a task's publications of its shard")("retry-failed", po::bool_switch(&r.retry_failed),
-                                                                "run failed trials again (this submission only)")(
-          "resubmit", po::bool_switch(&r.resubmit), "submit only the shards with trials not done")(
-          "dry-run", po::bool_switch(&r.dry_run), "print the scripts; write and submit nothing")(
-          "sbatch", po::value(&r.sbatch)->default_value("sbatch"), "the sbatch program")(
-          "squeue", po::value(&r.squeue)->default_value("squeue"), "the squeue program");
-      pos.add("spec", 1);
-      if (!Parse(args, d, pos, vm, kSlurmHelp, code)) return code;
-      r.out = out;
-      std::error_code ec;
-      r.homeo = std::filesystem::canonical("/proc/self/exe", ec).string();
-      if (ec) r.homeo = std::filesystem::absolute(argv[0]).string();
-      if (r.resubmit) {
-        // Options not given now are those of the previous submission.
-        try {
-          if (const auto m = ReadSlurmManifest(out)) {
-            const SlurmRequest& o = m->options;
-            if (vm["parallel"].defaulted()) r.parallel = o.parallel;
-            if (vm["cpus-per-task"].defaulted()) r.cpus_per_task = o.cpus_per_task;
-            if (!vm.count("time")) r.time = o.time;
-            if (!vm.count("partition")) r.partition = o.partition;
-            if (!vm.count("account")) r.account = o.account;
-            if (!vm.count("extra-sbatch")) r.extra_sbatch = o.extra_sbatch;
-            if (vm["scratch"].defaulted()) r.scratch = o.scratch;
-            if (vm["signal-seconds"].defaulted()) r.signal_seconds = o.signal_seconds;
-            if (vm["grace"].defaulted()) r.grace_seconds = o.grace_seconds;
-            if (vm["publish-every"].defaulted()) r.publish_every = o.publish_every;
-          }
-        } catch (...) {
-          return Fail("slurm: ");
-        }
-      }
-      return SlurmCommand(r);
-    }
+    if (cmd == "merge") return MergeMain(args);
+    if (cmd == "slurm") return SlurmMain(args);
     if (cmd == "query") {
       // SQL that starts with a comment ("-- ...") is not an option: a leading space keeps the
       // parser from reading it as one, and is taken off again below.
