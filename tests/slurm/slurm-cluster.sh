@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # homeo on a real Slurm (docs/cluster.md "Tested against a real Slurm"): starts a single-node
 # cluster under a temporary directory (its own munge key and socket, a slurm.conf with this host
-# as controller and compute node, process tracking and task plugins that need no cgroups, ports
-# of its own), then
+# as controller and compute node at 127.0.0.1 so no name service is needed, process tracking and
+# task plugins that need no cgroups, ports of its own), then
 #   1. submits a 4-task array of a small study with `homeo slurm`, waits for its merge job, and
 #      compares the merged directory with a local run of the same spec: same trials, the same
 #      metrics to the bit, byte-identical HDF5 files;
@@ -74,7 +74,7 @@ free_port() {  # a TCP port nothing listens on
 ctld_port=$(free_port); d_port=$(free_port)
 cat > "$W/slurm.conf" <<CONF
 ClusterName=homeotest
-SlurmctldHost=$host
+SlurmctldHost=$host(127.0.0.1)
 SlurmctldPort=$ctld_port
 SlurmdPort=$d_port
 SlurmUser=root
@@ -101,7 +101,7 @@ SwitchType=switch/none
 ReturnToService=2
 KillWait=30
 MinJobAge=3600
-NodeName=$host CPUs=$(nproc) State=UNKNOWN
+NodeName=$host NodeAddr=127.0.0.1 CPUs=$(nproc) State=UNKNOWN
 PartitionName=debug Nodes=ALL Default=YES MaxTime=INFINITE State=UP
 CONF
 export SLURM_CONF="$W/slurm.conf"
