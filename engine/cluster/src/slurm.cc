@@ -15,7 +15,6 @@
 #include <chrono>
 #include <cmath>
 #include <ctime>
-#include <fstream>
 #include <iomanip>
 #include <map>
 #include <set>
@@ -23,6 +22,7 @@
 
 #include "homeo/core/build_info.h"
 #include "homeo/data/storage_error.h"
+#include "homeo/run/filesystem.h"
 #include "homeo/run/shard.h"
 
 extern char** environ;
@@ -232,19 +232,6 @@ std::string Submit(const std::vector<std::string>& argv) {
   if (ran.code != 0 || id.empty() || id.find_first_not_of("0123456789") != std::string::npos)
     throw SlurmError(CommandLine(argv) + " failed (exit " + std::to_string(ran.code) + "): " + ran.out + ran.err);
   return id;
-}
-
-void WriteText(const fs::path& p, const std::string& text, bool executable = false) {
-  const fs::path tmp = p.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << text;
-    out.flush();
-    if (!out) throw data::StorageError("cannot write " + tmp.string());
-  }
-  if (executable)
-    fs::permissions(tmp, fs::perms::owner_exec | fs::perms::group_exec | fs::perms::others_exec, fs::perm_options::add);
-  fs::rename(tmp, p);
 }
 
 std::string ManifestText(const SlurmManifest& m) {
@@ -544,18 +531,18 @@ SlurmResult SubmitSlurm(const SlurmRequest& req) {
   RunDir::OpenAsTarget(r.out);  // refuses someone else's directory; creates it
   fs::create_directories(sdir / kLogs);
   fs::create_directories(r.out / "shards");
-  if (!old) WriteText(sdir / kSpec, plan.spec.text);
-  WriteText(sdir / kArrayScript, res.array_script, true);
-  WriteText(sdir / kMergeScript, res.merge_script, true);
+  if (!old) WriteFileAtomic(sdir / kSpec, plan.spec.text);
+  WriteFileAtomic(sdir / kArrayScript, res.array_script, true);
+  WriteFileAtomic(sdir / kMergeScript, res.merge_script, true);
   res.submission.at = UtcNow();
   res.submission.array_job = Submit(array_cmd);
   m.submissions.push_back(res.submission);
-  WriteText(sdir / kManifest, ManifestText(m));
+  WriteFileAtomic(sdir / kManifest, ManifestText(m));
   merge_cmd[2] = "--dependency=afterany:" + res.submission.array_job;
   res.merge_command = CommandLine(merge_cmd);
   res.submission.merge_job = Submit(merge_cmd);
   m.submissions.back() = res.submission;
-  WriteText(sdir / kManifest, ManifestText(m));
+  WriteFileAtomic(sdir / kManifest, ManifestText(m));
   return res;
 }
 

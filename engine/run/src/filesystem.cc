@@ -7,6 +7,7 @@
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
 #include <map>
 
 #include "homeo/data/storage_error.h"
@@ -70,6 +71,19 @@ void CopyFileDurably(const fs::path& from, const fs::path& to) {
     throw data::StorageError("cannot flush " + to.string() + ": " + why);
   }
   ::close(fd);
+}
+
+void WriteFileAtomic(const fs::path& p, const std::string& text, bool executable) {
+  const fs::path tmp = p.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out << text;
+    out.flush();
+    if (!out) throw data::StorageError("cannot write " + tmp.string());
+  }
+  if (executable)
+    fs::permissions(tmp, fs::perms::owner_exec | fs::perms::group_exec | fs::perms::others_exec, fs::perm_options::add);
+  fs::rename(tmp, p);
 }
 
 void SyncDirectory(const fs::path& dir) {

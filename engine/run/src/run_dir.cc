@@ -7,7 +7,6 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
-#include <fstream>
 #include <map>
 
 #include "homeo/data/storage_error.h"
@@ -26,17 +25,6 @@ constexpr const char* kTrajectories = "trajectories";
 constexpr const char* kLock = ".lock";
 constexpr const char* kSlurm = "slurm";    // a cluster run's scripts and manifest (docs/cluster.md)
 constexpr const char* kShards = "shards";  // a cluster run's shard directories
-
-void WriteFileAtomic(const fs::path& p, const std::string& text) {
-  const fs::path tmp = p.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << text;
-    out.flush();
-    if (!out) throw data::StorageError("cannot write " + tmp.string());
-  }
-  fs::rename(tmp, p);
-}
 
 std::vector<data::PlannedTrial> ToPlanned(const std::vector<Trial>& trials) {
   std::vector<data::PlannedTrial> out;

@@ -151,17 +151,19 @@ class Publishing final : public RunObserver {
     const auto now = std::chrono::steady_clock::now();
     if (std::chrono::duration<double>(now - last_).count() < every_) return;
     last_ = now;
-    try {
-      Publish(stage_, out_);
-      inner_.Published(true, "");
-    } catch (const std::exception& e) {
-      inner_.Published(false, e.what());  // tried again next time, and at the end
-    }
+    PublishNow();
   }
   void Stopping(double grace) override {
     inner_.Stopping(grace);
     // At once: a task being cancelled may be killed before its grace time is over (Slurm's
     // KillWait, 30 s by default); what the running trials finish is published at the end.
+    PublishNow();
+  }
+  void Ended(const RunProgress& p) override { inner_.Ended(p); }
+
+ private:
+  /// A publication that fails is reported and tried again at the next one, and at the end.
+  void PublishNow() {
     try {
       Publish(stage_, out_);
       inner_.Published(true, "");
@@ -169,9 +171,6 @@ class Publishing final : public RunObserver {
       inner_.Published(false, e.what());
     }
   }
-  void Ended(const RunProgress& p) override { inner_.Ended(p); }
-
- private:
   RunObserver& inner_;
   const fs::path& stage_;
   RunDir& out_;

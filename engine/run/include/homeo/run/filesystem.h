@@ -22,6 +22,9 @@ std::string NetworkFilesystemRefusal(const std::filesystem::path& dir, const std
 
 /// Copies `from` to `to` (replacing it) and flushes it to disk before returning.
 void CopyFileDurably(const std::filesystem::path& from, const std::filesystem::path& to);
+/// Writes `text` to `path` atomically: to `path`.tmp, then renamed over `path`; `executable` adds
+/// the execute bits (scripts).
+void WriteFileAtomic(const std::filesystem::path& path, const std::string& text, bool executable = false);
 /// Flushes a directory's entries (renames into it) to disk; best effort.
 void SyncDirectory(const std::filesystem::path& dir);
 /// Puts a copy of `from` at `to` atomically: copies to `to`.tmp (a hard link when both are on
