@@ -44,7 +44,7 @@ find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)
 
 # Version string stamped into every trial key: change it when physics or learner semantics change.
-set(HOMEO_MODEL_VERSION "homeo-model-4")  # 4: the sphere's slider sign and servo PID as the reference's; 3: sensor-noise colour, damping, cause-aware, learn_start; tle, mean_abs_x/y, stuck
+set(HOMEO_MODEL_VERSION "homeo-model-5")  # 5: the controller step in plain loops with Cholesky (round-off differs from 4); 4: the sphere's slider sign and servo PID as the reference's; 3: sensor-noise colour, damping, cause-aware, learn_start; tle, mean_abs_x/y, stuck
 
 add_subdirectory(core)
 add_subdirectory(robots)

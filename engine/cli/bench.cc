@@ -31,10 +31,13 @@ double Elapsed(Clock::time_point t0) { return std::chrono::duration<double>(Cloc
 
 /// Homeokinetic controller steps per second at m×n with the given model on a fixed table of
 /// bounded inputs (the model learns from them as on a robot).
-double ControllerRate(int n, int m, double seconds, const std::string& model = "linear", int units = 0) {
+/// `direct` false runs the step on the Eigen reference kernel (the implementation up to homeo-model-4).
+double ControllerRate(int n, int m, double seconds, const std::string& model = "linear", int units = 0,
+                      bool direct = true) {
   learners::HomeokineticParams p;
   p.n = n;
   p.m = m;
+  p.direct_kernel = direct;
   Rng model_rng(7);
   ParamSet params;
   if (units > 0) params["model.units"] = Value{std::int64_t{units}};
@@ -155,6 +158,13 @@ int RunBench(double seconds, const std::string& filter) {
       "homeokinetic step 4x4", [&] { return ControllerRate(4, 4, seconds); }, 470000);
   row(
       "homeokinetic step 12x12", [&] { return ControllerRate(12, 12, seconds); }, 75000);
+  // The same on the Eigen reference kernel, side by side (docs/performance.md "Controller step").
+  row(
+      "homeokinetic step 4x4, Eigen reference kernel",
+      [&] { return ControllerRate(4, 4, seconds, "linear", 0, false); }, 470000);
+  row(
+      "homeokinetic step 12x12, Eigen reference kernel",
+      [&] { return ControllerRate(12, 12, seconds, "linear", 0, false); }, 75000);
   for (const auto& model : ModelKinds()) {
     if (model->name == "linear") continue;
     const std::string mk = model->name;

@@ -16,7 +16,8 @@ namespace {
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
 
-double Clip(double v, double limit) { return limit > 0.0 ? std::clamp(v, -limit, limit) : v; }
+// v clipped to ±limit, limit ≤ 0: not clipped. Branch-free in v (the value std::clamp gives, NaN kept).
+double Clip(double v, double limit) { return limit > 0.0 ? std::min(std::max(v, -limit), limit) : v; }
 
 void CheckShape(int n, int m, const char* who) {
   if (n < 1 || m < 1)
@@ -46,29 +47,29 @@ class LinearModel final : public ForwardModel {
   void Predict(const VectorXd& x, const VectorXd& y, VectorXd& xhat) override { Map(x, y, xhat); }
   void Learn(const VectorXd& x_prev, const VectorXd& y_prev, const VectorXd&, const VectorXd& xi) override {
     if (p_.eps_a == 0.0) return;
-    const double ea = p_.eps_a;
+    const double ea = p_.eps_a, clip = p_.clip, a_init = p_.a_init;  // locals: the updates cannot alias them
     for (Eigen::Index j = 0; j < A_.cols(); ++j)
-      for (Eigen::Index i = 0; i < A_.rows(); ++i) A_(i, j) += Clip(ea * xi(i) * y_prev(j), p_.clip);
+      for (Eigen::Index i = 0; i < A_.rows(); ++i) A_(i, j) += Clip(ea * xi(i) * y_prev(j), clip);
     if (p_.damping > 0.0) {
       // model damping (docs/equations.md "Damping"): A drifts back towards A₀ = a_init·I with the cube of the
       // deviation, clipped on its own; S and b decay inside their own (clipped) updates
       const double d = p_.damping;
       for (Eigen::Index j = 0; j < A_.cols(); ++j)
         for (Eigen::Index i = 0; i < A_.rows(); ++i) {
-          const double dev = (i == j ? p_.a_init : 0.0) - A_(i, j);
-          A_(i, j) += Clip(d * dev * dev * dev, p_.clip);
+          const double dev = (i == j ? a_init : 0.0) - A_(i, j);
+          A_(i, j) += Clip(d * dev * dev * dev, clip);
         }
-      for (Eigen::Index i = 0; i < b_.rows(); ++i) b_(i, 0) += Clip(ea * xi(i) - d * b_(i, 0), p_.clip);
+      for (Eigen::Index i = 0; i < b_.rows(); ++i) b_(i, 0) += Clip(ea * xi(i) - d * b_(i, 0), clip);
       if (p_.extended)
         for (Eigen::Index j = 0; j < S_.cols(); ++j)
           for (Eigen::Index i = 0; i < S_.rows(); ++i)
-            S_(i, j) += Clip(ea * xi(i) * x_prev(j) - 10.0 * d * S_(i, j), p_.clip);
+            S_(i, j) += Clip(ea * xi(i) * x_prev(j) - 10.0 * d * S_(i, j), clip);
       return;
     }
-    for (Eigen::Index i = 0; i < b_.rows(); ++i) b_(i, 0) += Clip(ea * xi(i), p_.clip);
+    for (Eigen::Index i = 0; i < b_.rows(); ++i) b_(i, 0) += Clip(ea * xi(i), clip);
     if (p_.extended)
       for (Eigen::Index j = 0; j < S_.cols(); ++j)
-        for (Eigen::Index i = 0; i < S_.rows(); ++i) S_(i, j) += Clip(ea * xi(i) * x_prev(j), p_.clip);
+        for (Eigen::Index i = 0; i < S_.rows(); ++i) S_(i, j) += Clip(ea * xi(i) * x_prev(j), clip);
   }
   std::vector<NamedMatrix> Parameters() const override {
     std::vector<NamedMatrix> out{{"model/A", &A_}, {"model/b", &b_}};

@@ -763,5 +763,60 @@ TEST(HomeokineticState, RejectsBadSizes) {
   EXPECT_THROW(ctl.Step(VectorXd::Zero(3), y), std::invalid_argument);
 }
 
+// The direct kernel (plain loops, Cholesky; sizes compiled in for the small robots) computes what
+// the Eigen reference kernel (direct_kernel = false, the implementation up to homeo-model-4)
+// computes: over a long run with every option that changes the step (extended model, cause-aware
+// target, damping, log error), outputs, C, h and the model agree to round-off, which the loop
+// amplifies only slowly (seen: ≤ 3e-10 after 3000 steps at 24x24, ≤ 1e-15 at 4x4).
+TEST(HomeokineticKernel, DirectKernelMatchesTheEigenReference) {
+  struct Dims {
+    int n, m;
+  };
+  // every (n, m) with sizes compiled in (homeokinetic.cc MakeKernel), the robots' others, and more
+  const Dims dims[] = {{1, 1}, {2, 2}, {3, 1}, {3, 3}, {4, 4}, {6, 6}, {12, 12}, {24, 12}, {18, 18}, {24, 24}, {5, 3}};
+  for (const Dims& d : dims)
+    for (int variant = 0; variant < 2; ++variant) {
+      SCOPED_TRACE(std::to_string(d.n) + "x" + std::to_string(d.m) + " variant " + std::to_string(variant));
+      HomeokineticParams p;
+      p.n = d.n;
+      p.m = d.m;
+      p.c_init = 1.2;
+      if (variant == 1) {
+        p.extended = true;
+        p.cause_aware = 0.01;
+        p.damping = 1e-5;
+        p.damping_a = 1e-5;
+        p.log_error = true;
+        p.eps_c = 0.05;
+        p.eps_a = 0.05;
+      }
+      HomeokineticParams q = p;
+      q.direct_kernel = false;
+      HomeokineticController direct(p), general(q);
+      Rng rng(static_cast<std::uint64_t>(d.n * 100 + d.m + variant));
+      VectorXd ys(d.m), yg(d.m), x(d.n);
+      for (int t = 0; t < 3000; ++t) {
+        // sensors that follow the outputs, so the loop runs through the controller's whole range
+        for (int i = 0; i < d.n; ++i) x[i] = 0.7 * ys[i % d.m] * (t > 0) + rng.Uniform(-0.3, 0.3);
+        direct.Step(x, ys);
+        general.Step(x, yg);
+        const double tol = t < 300 ? 1e-10 : 1e-7;
+        if (!((ys - yg).cwiseAbs().maxCoeff() <= tol)) {
+          ADD_FAILURE() << "outputs differ at step " << t << " by " << (ys - yg).cwiseAbs().maxCoeff();
+          break;
+        }
+      }
+      EXPECT_TRUE(direct.Finite());
+      const auto ps = direct.Parameters(), pg = general.Parameters();
+      ASSERT_EQ(ps.size(), pg.size());
+      for (std::size_t k = 0; k < ps.size(); ++k) {
+        SCOPED_TRACE(ps[k].name);
+        ASSERT_EQ(ps[k].value->size(), pg[k].value->size());
+        EXPECT_LE((*ps[k].value - *pg[k].value).cwiseAbs().maxCoeff(), 1e-7);
+      }
+      EXPECT_NEAR(direct.TimeLoopError(), general.TimeLoopError(), 1e-7 * (1.0 + general.TimeLoopError()));
+    }
+}
+
 }  // namespace
 }  // namespace homeo::learners

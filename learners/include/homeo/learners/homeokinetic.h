@@ -12,6 +12,8 @@
 
 namespace homeo::learners {
 
+class HomeokineticKernel;  // the step's arithmetic for one (n, m), homeokinetic.cc
+
 /// Parameters of the homeokinetic controller and its linear model. Defaults follow docs/equations.md
 /// (LpzRobots' regularisation); every field is a spec key (controller.* / model.*).
 struct HomeokineticParams {
@@ -31,6 +33,10 @@ struct HomeokineticParams {
   double learn_start = 0.0;  ///< s of simulated time before C, h and the model start learning
   /// learn_start in control steps (set by whoever knows the control period; not a spec key).
   long learn_start_steps = 0;
+  /// The step's arithmetic in DirectKernel (plain loops, Cholesky); false: in EigenKernel, the
+  /// implementation up to homeo-model-4, the reference tests and benchmarks compare it with (not a
+  /// spec key; homeokinetic.cc, docs/performance.md).
+  bool direct_kernel = true;
   // model.*
   double eps_a = 0.1;      ///< model learning rate ε_A (0 freezes A, b, S)
   double a_init = 1.0;     ///< A₀ = a_init · I (n×m)
@@ -86,6 +92,7 @@ class HomeokineticController final : public Controller {
   explicit HomeokineticController(const HomeokineticParams& p);
   /// With the given model (its n and m must match p's); the model.* fields of p are unused.
   HomeokineticController(const HomeokineticParams& p, std::unique_ptr<ForwardModel> model);
+  ~HomeokineticController() override;
 
   void Step(const Eigen::VectorXd& x, Eigen::VectorXd& y) override;
   const Eigen::VectorXd& Prediction() const override { return xhat_next_; }
@@ -130,20 +137,11 @@ class HomeokineticController final : public Controller {
   bool have_update_ = false;  ///< sig_ holds an update
   double pred_error_;
   HomeokineticSignals sig_;
-  // preallocated workspaces
+  std::unique_ptr<HomeokineticKernel> kernel_;  ///< the gradient, update and output for (n, m)
+  // preallocated outputs of the kernel
   Eigen::MatrixXd dC_;
   Eigen::VectorXd dh_;
-  Eigen::VectorXd ym_;                 ///< m, y at the update point, then reused for μ ⊙ ζ ⊙ y
-  Eigen::VectorXd gp_;                 ///< m, diagonal of G' = 1 − y²
-  Eigen::VectorXd tmp_m_;              ///< m, G'ζ for the model's curvature
-  Eigen::MatrixXd ag_;                 ///< n×m, A G'
-  Eigen::MatrixXd gram_;               ///< n×n, L Lᵀ + λI
-  Eigen::VectorXd tmp_n_;              ///< n, scratch for the two solves
-  Eigen::LDLT<Eigen::MatrixXd> ldlt_;  ///< factorisation of gram_
-  // cause-aware model update: ŷ = y + c·M_y⁺ξ with M_y⁺ξ = (M_yᵀM_y + λI)⁻¹M_yᵀξ
-  Eigen::VectorXd yhat_;                 ///< m
-  Eigen::MatrixXd gram_m_;               ///< m×m, M_yᵀM_y + λI
-  Eigen::LDLT<Eigen::MatrixXd> ldlt_m_;  ///< its factorisation
+  Eigen::VectorXd yhat_;  ///< m, the cause-aware model target ŷ = y + c·M_y⁺ξ
 };
 
 }  // namespace homeo::learners
