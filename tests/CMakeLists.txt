@@ -14,7 +14,9 @@ function(homeo_test_dir dir)
     HOMEO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     HOMEO_BUILD_DIR="${CMAKE_BINARY_DIR}"
     HOMEO_BINARY="$<TARGET_FILE:homeo>")
-  gtest_discover_tests(${exe} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  # HOMEO_RATES: no calibration of the machine running the tests changes their cost estimates
+  gtest_discover_tests(${exe} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
+    ENVIRONMENT "HOMEO_RATES=${CMAKE_BINARY_DIR}/no-such-rates.toml")
 endfunction()
 
 homeo_test_dir(learners homeo::learners homeo::core)

@@ -217,11 +217,14 @@ TrajectoryFile::TrajectoryFile(const std::string& final_path, const std::vector<
     dims[1] = maxdims[1] = static_cast<hsize_t>(snapshot ? s.rows : s.columns);
     dims[2] = maxdims[2] = static_cast<hsize_t>(s.columns);
     maxdims[0] = H5S_UNLIMITED;
-    // Producer-chosen chunk rows for time series, else ~32 KiB chunks along time.
+    // Producer-chosen chunk rows for time series, else ~32 KiB chunks along time, and never more
+    // rows than the producer expects to write.
     const hsize_t row_bytes = out.row_size * sizeof(double);
     chunk[0] = (!snapshot && s.chunk_rows > 0)
                    ? static_cast<hsize_t>(s.chunk_rows)
                    : std::max<hsize_t>(1, std::min<hsize_t>(4096, 32768 / std::max<hsize_t>(1, row_bytes)));
+    if (s.expected_rows > 0 && !(!snapshot && s.chunk_rows > 0))
+      chunk[0] = std::min<hsize_t>(chunk[0], static_cast<hsize_t>(s.expected_rows));
     chunk[1] = dims[1];
     chunk[2] = dims[2];
     Hid space(H5Screate_simple(rank, dims, maxdims), H5Sclose, "H5Screate_simple");

@@ -6,16 +6,19 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <ctime>
 #include <filesystem>
 #include <cstdio>
 #include <iostream>
 #include <map>
 #include <thread>
 
+#include "homeo/core/build_info.h"
 #include "homeo/core/rng.h"
 #include "homeo/kinds/registry.h"
 #include "homeo/learners/homeokinetic.h"
 #include "homeo/robots/physics.h"
+#include "homeo/run/rates.h"
 #include "homeo/run/trial.h"
 #include "homeo/run/writer.h"
 #include "homeo/spec/spec.h"
@@ -83,10 +86,10 @@ double TrialRate(const std::string& spec_text, int threads, double seconds, bool
           o.study = &spec.study;
           o.record = record;
           Trial t = trial;
-          while (Elapsed(t0) < seconds) {
+          do {  // at least one whole trial per thread
             t.key = trial.key + "-" + std::to_string(counter++);
             steps += RunTrial(t, o, writer.get()).steps;
-          }
+          } while (Elapsed(t0) < seconds);
         },
         tbb::static_partitioner());
   });
@@ -236,6 +239,88 @@ int RunBench(double seconds, const std::string& filter) {
       " reference: docs/robots.md, this machine kind: LpzRobots' homeokinetic step alone, its rover (Sox),\n"
       " sphere and hexapod trials with the homeokinetic controller, one core, no logging, and a bare\n"
       " ODE four-wheel car on a heightfield)\n");
+  return 0;
+}
+
+namespace {
+
+/// One thread's control steps per second of a trial of `robot` with `extra` spec text, recorded as
+/// a study records (every record_every-th step to HDF5). The simulated duration grows until one
+/// trial takes about a quarter of `seconds`, so slow kinds are measured on whole short trials and
+/// fast ones are not dominated by their set-up; then trials run back to back for `seconds`.
+double CalibrationRate(const std::string& robot, const std::string& extra, double seconds, int threads = 1) {
+  double duration = 1.0;
+  for (;;) {
+    char d[32];
+    std::snprintf(d, sizeof d, "%.2f", duration);
+    const std::string spec = "[study]\nname = \"calibrate\"\nduration = " + std::string(d) + "\n[robot]\nkind = \"" +
+                             robot + "\"\n" + extra;
+    const auto t0 = Clock::now();
+    TrialRate(spec, 1, 0.0, true);
+    const double el = Elapsed(t0);
+    if (el >= seconds / 4 || duration >= 1e5) return TrialRate(spec, threads, seconds, true);
+    duration *= std::min(64.0, std::max(2.0, seconds / 3 / std::max(el, 1e-4)));
+  }
+}
+
+std::string HostName() {
+  char buf[256] = {};
+  if (::gethostname(buf, sizeof buf - 1) != 0) return "";
+  return buf;
+}
+
+}  // namespace
+
+int RunCalibrate(double seconds, const std::string& path) {
+  robots::PrepareThreadForPhysics();
+  RateTable t;
+  t.source = path;
+  t.cores = static_cast<int>(std::thread::hardware_concurrency());
+  t.host = HostName();
+  t.homeo = std::string(Version()) + " (" + GitCommit() + ")";
+  t.model_version = ModelVersion();
+  {
+    char buf[32];
+    const std::time_t now = std::time(nullptr);
+    std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+    t.measured = buf;
+  }
+  std::printf("%-44s %14s\n", "rate (one trial, one thread, recorded)", "steps/s");
+  auto measure = [&](const std::string& robot, const std::string& controller, const std::string& model,
+                     const std::string& extra) {
+    const std::string key = robot + "/" + controller + "/" + model;
+    try {
+      const double r = CalibrationRate(robot, extra, seconds);
+      t.rates[key] = r;
+      std::printf("%-44s %14.0f\n", key.c_str(), r);
+    } catch (const std::exception& e) {  // a combination the kinds do not allow
+      std::printf("%-44s %14s  (%s)\n", key.c_str(), "-", e.what());
+    }
+    std::fflush(stdout);
+  };
+  for (const auto& robot : RobotKinds()) {
+    for (const auto& ctrl : ControllerKinds()) {
+      if (ctrl->episodic) continue;  // learning runs need a task: their robot's homeokinetic rate stands in
+      const std::string c = "[controller]\nkind = \"" + ctrl->name + "\"\n";
+      if (!ctrl->has_model) {
+        measure(robot->name, ctrl->name, "-", c);
+        continue;
+      }
+      for (const auto& model : ModelKinds())
+        measure(robot->name, ctrl->name, model->name, c + "[model]\nkind = \"" + model->name + "\"\n");
+    }
+  }
+  if (t.cores > 1) {
+    const double one = t.rates.count("rover/homeokinetic/linear") ? t.rates["rover/homeokinetic/linear"] : 0;
+    const double all = CalibrationRate("rover", "", seconds, t.cores);
+    if (one > 0) t.parallel_efficiency = std::clamp(all / (t.cores * one), 0.1, 1.5);
+    std::printf("%-44s %14.2f  (%d threads: %.0f steps/s)\n", "parallel efficiency, rover", t.parallel_efficiency,
+                t.cores, all);
+  } else {
+    t.parallel_efficiency = 1.0;
+  }
+  SaveRates(t, path);
+  std::printf("stored in %s: homeo plan, run, and slurm estimate costs from it\n", path.c_str());
   return 0;
 }
 

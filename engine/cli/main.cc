@@ -11,11 +11,13 @@
 #include <cctype>
 #include <cmath>
 #include <csignal>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "bench.h"
@@ -29,6 +31,7 @@
 #include "homeo/report/report.h"
 #include "homeo/report/table_format.h"
 #include "homeo/robots/physics.h"
+#include "homeo/run/rates.h"
 #include "homeo/run/run_dir.h"
 #include "homeo/run/study.h"
 #include "homeo/spec/schema.h"
@@ -183,7 +186,25 @@ int RunCommand(const RunRequest& request, const std::string& program, bool quiet
   }
 }
 
-int PlanCommand(const std::string& spec_path, int rows, std::int64_t max_trials) {
+/// "3.2 core-hours" / "41 core-minutes" / "12 core-seconds".
+std::string CoreTime(double seconds) {
+  char buf[64];
+  if (seconds >= 3600)
+    std::snprintf(buf, sizeof buf, "%.1f core-hours", seconds / 3600);
+  else if (seconds >= 60)
+    std::snprintf(buf, sizeof buf, "%.1f core-minutes", seconds / 60);
+  else
+    std::snprintf(buf, sizeof buf, "%.1f core-seconds", seconds);
+  return buf;
+}
+
+/// Where the rates of a cost estimate come from, for the reader.
+std::string RatesSource(const RateTable& r) {
+  if (!r.Calibrated()) return "nominal rates; `homeo bench --calibrate` measures this machine's";
+  return "rates measured " + r.measured + (r.host.empty() ? "" : " on " + r.host) + ", " + r.source;
+}
+
+int PlanCommand(const std::string& spec_path, int rows, std::int64_t max_trials, int threads) {
   try {
     const Plan plan = PlanStudy(spec_path, max_trials);
     const Spec& spec = plan.spec;
@@ -199,6 +220,13 @@ int PlanCommand(const std::string& spec_path, int rows, std::int64_t max_trials)
       std::cout << spec.study.duration << " s simulated each\n";
     }
     if (trials.empty()) return kExitOk;
+    {
+      const RateTable rates = LocalRates();
+      const int t = threads > 0 ? threads : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+      const CostEstimate c = EstimateCost(trials, spec.study, rates, t);
+      std::cout << "estimated cost: " << CoreTime(c.core_seconds) << ", about " << FormatDuration(c.wall_seconds)
+                << " on " << t << " thread" << (t == 1 ? "" : "s") << " (" << RatesSource(rates) << ")\n";
+    }
     // Columns: key, repetition, seed, robot.kind, then every swept path; widths fit the rows shown.
     std::vector<std::string> header = {"key", "rep", "seed", "robot.kind"};
     for (const auto& p : trials.front().swept)
@@ -477,12 +505,16 @@ int main(int argc, char** argv) {
       std::string spec;
       int rows = 20;
       std::int64_t max_trials = 100000;
+      int threads = 0;
       d.add_options()("spec", po::value(&spec)->required(), "study spec (TOML)")(
           "rows,n", po::value(&rows)->default_value(20), "rows to print")(
-          "max-trials", po::value(&max_trials)->default_value(100000), "refuse larger sweeps");
+          "max-trials", po::value(&max_trials)->default_value(100000), "refuse larger sweeps")(
+          "threads,j", po::value(&threads)->default_value(0),
+          "estimate the wall time on this many threads (0: all cores)");
       pos.add("spec", 1);
-      if (!Parse(args, d, pos, vm, "homeo plan SPEC [--rows N]", code)) return code;
-      return PlanCommand(spec, rows, max_trials);
+      if (!Parse(args, d, pos, vm, "homeo plan SPEC [--rows N] [--threads N]", code)) return code;
+      if (threads < 0) return Usage("--threads must be >= 0");
+      return PlanCommand(spec, rows, max_trials, threads);
     }
     if (cmd == "status") {
       po::options_description d("status options");
@@ -583,10 +615,17 @@ int main(int argc, char** argv) {
       po::options_description d("bench options");
       double seconds = 1.0;
       std::string filter;
+      std::string rates;
       d.add_options()("seconds,s", po::value(&seconds)->default_value(1.0), "measuring time per row")(
-          "filter", po::value(&filter), "only rows whose name contains this text");
-      if (!Parse(args, d, pos, vm, "homeo bench [--seconds S] [--filter TEXT]", code)) return code;
+          "filter", po::value(&filter), "only rows whose name contains this text")(
+          "calibrate", "measure this machine's trial rates for cost estimates and store them")(
+          "rates-file", po::value(&rates),
+          "where --calibrate stores them (default: $HOMEO_RATES, else ~/.config/homeo/rates.toml)");
+      if (!Parse(args, d, pos, vm, "homeo bench [--seconds S] [--filter TEXT] | --calibrate [--rates-file FILE]", code))
+        return code;
       if (!(seconds > 0)) return Usage("--seconds must be > 0");
+      if (vm.count("calibrate")) return RunCalibrate(seconds, rates.empty() ? DefaultRatesPath().string() : rates);
+      if (vm.count("rates-file")) return Usage("--rates-file goes with --calibrate");
       return RunBench(seconds, filter);
     }
     if (cmd == "spec-doc") {

@@ -38,8 +38,10 @@ void ProgressPrinter::Started(const engine::RunStart& s) {
 void ProgressPrinter::Line(const engine::RunProgress& p, bool final) {
   const std::int64_t d = p.done + p.failed;
   const std::int64_t remaining = p.todo - d;
-  const double eta = d > 0 ? p.elapsed / static_cast<double>(d) * static_cast<double>(remaining)
-                           : std::numeric_limits<double>::quiet_NaN();
+  // the engine's estimate (rates.h); without one, from the trials ended so far
+  const double eta = p.cost_total > 0 ? p.eta
+                     : d > 0          ? p.elapsed / static_cast<double>(d) * static_cast<double>(remaining)
+                                      : std::numeric_limits<double>::quiet_NaN();
   const double rate = p.elapsed > 0 ? p.sim_seconds / p.elapsed : 0;
   char buf[256];
   std::snprintf(buf, sizeof buf, "%lld/%lld trials, %lld failed, ETA %s, %.0f sim-s/s",

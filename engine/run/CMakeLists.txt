@@ -8,7 +8,8 @@ add_library(homeo_run
   src/filesystem.cc
   src/stage.cc
   src/merge.cc
+  src/rates.cc
 )
 add_library(homeo::run ALIAS homeo_run)
 target_include_directories(homeo_run PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(homeo_run PUBLIC homeo::spec homeo::data PRIVATE TBB::tbb Threads::Threads homeo_build_info)
+target_link_libraries(homeo_run PUBLIC homeo::spec homeo::data PRIVATE TBB::tbb Threads::Threads tomlplusplus::tomlplusplus homeo_build_info)

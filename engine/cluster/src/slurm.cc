@@ -1,5 +1,7 @@
 #include "homeo/cluster/slurm.h"
 
+#include "homeo/run/rates.h"
+
 #include <fcntl.h>
 #include <poll.h>
 #include <spawn.h>
@@ -282,7 +284,8 @@ fs::path ShardDir(const fs::path& dir, int index) { return dir / "shards" / std:
 
 int ChooseTaskCount(const std::vector<Trial>& trials, const StudySettings& study, const SlurmRequest& r) {
   double total = 0;
-  for (const auto& t : trials) total += EstimatedCost(t, study);
+  const RateTable rates = LocalRates();  // this machine's calibration, else nominal
+  for (const auto& t : trials) total += EstimatedSeconds(t, study, rates);
   const double per_task = TimeLimitSeconds(r.time).value_or(7200.0) * 0.5 * std::max(1, r.cpus_per_task);
   const double want = std::ceil(total / per_task);
   const double cap = std::min<double>(static_cast<double>(trials.size()), kMaxArrayTasks);
@@ -471,9 +474,10 @@ SlurmResult SubmitSlurm(const SlurmRequest& req) {
   }
   const std::vector<int> of = AssignShards(plan.trials, plan.spec.study, r.tasks);
   std::vector<std::vector<std::string>> keys(static_cast<std::size_t>(r.tasks));
+  const RateTable rates = LocalRates();
   for (std::size_t i = 0; i < plan.trials.size(); ++i) {
     keys[static_cast<std::size_t>(of[i])].push_back(plan.trials[i].key);
-    res.core_hours += EstimatedCost(plan.trials[i], plan.spec.study) / 3600.0;
+    res.core_hours += EstimatedSeconds(plan.trials[i], plan.spec.study, rates) / 3600.0;
   }
   m.trials.clear();
   for (const auto& k : keys) m.trials.push_back(static_cast<std::int64_t>(k.size()));

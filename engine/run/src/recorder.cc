@@ -1,5 +1,8 @@
 #include "homeo/run/recorder.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include "homeo/core/build_info.h"
 
 namespace homeo::engine {
@@ -10,7 +13,14 @@ Recorder::Recorder(const Trial& trial, const StudySettings& study, const robots:
     : key_(trial.key), study_(study), sink_(sink), chunk_rows_(chunk_rows) {
   if (!sink_) return;
   const int n = world.SensorCount(), m = world.MotorCount();
-  const int cr = static_cast<int>(chunk_rows);
+  // The rows and snapshots this trial will record (steps 0, k, 2k, ... below its step count): a
+  // trial shorter than one chunk gets a chunk of its own length, so its file is sized by its rows.
+  const std::int64_t steps = std::llround(study.duration / robots::kControlPeriod);
+  const std::int64_t rows = std::max<std::int64_t>(1, (steps + study.record_every - 1) / study.record_every);
+  const std::int64_t snaps = std::max<std::int64_t>(1, (steps + study.snapshot_every - 1) / study.snapshot_every);
+  chunk_rows_ = static_cast<std::size_t>(std::min<std::int64_t>(static_cast<std::int64_t>(chunk_rows), rows));
+  const int cr = static_cast<int>(chunk_rows_);
+  const int expected_snaps = static_cast<int>(std::min<std::int64_t>(snaps, 1 << 30));
   // Time series first, then snapshot time and parameter snapshots.
   series_.push_back({"t", 0, 1, "s", {}, cr});
   series_.push_back({"x", 0, n, "", world.SensorNames(), cr});
@@ -26,10 +36,11 @@ Recorder::Recorder(const Trial& trial, const StudySettings& study, const robots:
   signal_index_ = series_.size();
   for (const auto& sg : signals_) series_.push_back({"controller/" + sg.name, 0, 1, "", {}, cr});
   snap_t_index_ = series_.size();
-  series_.push_back({"snapshot_t", 0, 1, "s", {}});
+  series_.push_back({"snapshot_t", 0, 1, "s", {}, 0, expected_snaps});
   params_ = controller.Parameters();
   for (const auto& nm : params_)
-    series_.push_back({nm.name, static_cast<int>(nm.value->rows()), static_cast<int>(nm.value->cols()), "", {}});
+    series_.push_back({nm.name, static_cast<int>(nm.value->rows()), static_cast<int>(nm.value->cols()), "", {}, 0,
+                       expected_snaps});
 
   data::TrajectoryAttributes attrs{trial.key,        trial.seed,           study.name, ParamsJson(trial.params),
                                    homeo::Version(), homeo::ModelVersion()};

@@ -4,31 +4,9 @@
 #include <map>
 #include <numeric>
 
-#include "homeo/robots/physics.h"
+#include "homeo/run/rates.h"
 
 namespace homeo::engine {
-namespace {
-
-/// Control steps per second of one trial on one core, by robot kind: `homeo bench` rows
-/// "trial <kind>, 1 thread" on the development machine (docs/cluster.md). Only their ratios
-/// matter for balancing.
-double NominalRate(const std::string& robot) {
-  static const std::map<std::string, double> rates = {
-      {"toy1d", 3.0e6},  {"pendulum", 5.5e5}, {"rover", 6.0e4},
-      {"sphere", 2.0e5}, {"hexapod", 1.5e4},  {"wentelteefje", 2.0e4},
-  };
-  const auto it = rates.find(robot);
-  return it == rates.end() ? 1.0e5 : it->second;
-}
-
-/// How much slower a trial runs with this model kind than with the default linear model.
-double ModelSlowdown(const std::string& model) {
-  static const std::map<std::string, double> slow = {{"lwr", 40.0}, {"rtrl", 2.0}, {"esn", 1.1}};
-  const auto it = slow.find(model);
-  return it == slow.end() ? 1.0 : it->second;
-}
-
-}  // namespace
 
 std::string Shard::Text() const { return std::to_string(index) + "/" + std::to_string(count); }
 
@@ -56,15 +34,7 @@ Shard ParseShard(const std::string& text) {
 }
 
 double EstimatedCost(const Trial& trial, const StudySettings& study) {
-  double steps = study.duration / robots::kControlPeriod;
-  if (trial.config.task) {
-    const EpisodeRules r = trial.config.task->Rules();
-    steps = static_cast<double>(r.episodes) * static_cast<double>(r.steps) * r.control_steps;
-  }
-  double slow = 1.0;
-  if (auto it = trial.params.find("model.kind"); it != trial.params.end())
-    if (auto s = std::get_if<std::string>(&it->second)) slow = ModelSlowdown(*s);
-  return steps * slow / NominalRate(trial.config.robot_kind->name);
+  return EstimatedSeconds(trial, study, NominalRates());
 }
 
 std::vector<int> AssignShards(const std::vector<Trial>& trials, const StudySettings& study, int count) {

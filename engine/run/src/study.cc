@@ -1,5 +1,7 @@
 #include "homeo/run/study.h"
 
+#include "homeo/run/rates.h"
+
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -52,11 +54,23 @@ RunSummary RunIn(const fs::path& where, const Plan& plan, const RunRequest& req,
   start.todo = static_cast<std::int64_t>(todo.size());
   start.already = start.total - start.todo;
   start.threads = req.threads > 0 ? req.threads : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  // Estimated cost of every trial to run, for the ETA (a malformed calibration is not worth failing over).
+  RateTable rates;
+  try {
+    rates = LocalRates();
+  } catch (const BadInput&) {
+    rates = NominalRates();
+  }
+  std::vector<double> cost(todo.size());
+  double cost_total = 0;
+  for (std::size_t i = 0; i < todo.size(); ++i) cost_total += cost[i] = EstimatedSeconds(*todo[i], spec.study, rates);
+  const double prior_speed = start.threads * (start.threads > 1 ? rates.parallel_efficiency : 1.0);
   observer.Started(start);
 
   // 3. Run on the pool; this thread reports progress and watches for stop requests.
   std::atomic<bool> stop_new{false}, abort_running{false};
   std::atomic<std::int64_t> sim_steps{0}, run_done{0}, run_failed{0};
+  std::atomic<double> cost_done{0};
   Writer writer([&dir](const std::string& key) { return dir.Trajectory(key).string(); }, &dir.db());
   TrialOptions topt;
   topt.study = &spec.study;
@@ -79,7 +93,10 @@ RunSummary RunIn(const fs::path& where, const Plan& plan, const RunRequest& req,
                 try {
                   TrialRun tr = RunTrial(*todo[i], topt, &writer);
                   sim_steps += tr.steps;
-                  if (!tr.interrupted) (tr.record.failed ? run_failed : run_done).fetch_add(1);
+                  if (!tr.interrupted) {
+                    (tr.record.failed ? run_failed : run_done).fetch_add(1);
+                    cost_done.fetch_add(cost[i]);
+                  }
                 } catch (const std::exception& e) {
                   // A failed trial is a value: record it, go on with the sweep.
                   data::TrialRecord rec;
@@ -88,6 +105,7 @@ RunSummary RunIn(const fs::path& where, const Plan& plan, const RunRequest& req,
                   rec.error = std::string("internal error: ") + e.what();
                   writer.Finish(rec.key, data::TrajectoryChunk{}, std::move(rec));
                   run_failed.fetch_add(1);
+                  cost_done.fetch_add(cost[i]);
                 }
               }
             },
@@ -107,6 +125,12 @@ RunSummary RunIn(const fs::path& where, const Plan& plan, const RunRequest& req,
     p.done = run_done.load(), p.failed = run_failed.load();
     p.sim_seconds = static_cast<double>(sim_steps.load()) * robots::kControlPeriod;
     p.elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    p.cost_total = cost_total;
+    p.cost_done = cost_done.load();
+    const double left = std::max(0.0, p.cost_total - p.cost_done);
+    // until every thread has ended a trial, the estimate alone; then the pace it is worked off at
+    const bool observed = p.done + p.failed >= start.threads && p.cost_done > 0 && p.elapsed > 0;
+    p.eta = observed ? left * p.elapsed / p.cost_done : left / prior_speed;
     return p;
   };
   std::optional<std::chrono::steady_clock::time_point> first_stop;

@@ -20,6 +20,9 @@ struct SeriesSpec {
   /// Rows per HDF5 chunk of a time series (0: chosen here). A producer that sends exactly this
   /// many rows per TrajectoryChunk can encode them itself (EncodeFullChunks).
   int chunk_rows = 0;
+  /// Rows the producer expects to write (0: unknown). A snapshot series' chunks are no longer
+  /// than this, so a short trial's file is not padded to a long one's chunk size.
+  int expected_rows = 0;
 };
 
 /// Root attributes of a trajectory file.

@@ -23,9 +23,10 @@ struct Shard {
 /// Parses "I/N" (BadInput with what is wrong).
 Shard ParseShard(const std::string& text);
 
-/// A trial's estimated cost in core-seconds on the machine `homeo bench` was measured on: its
-/// control steps (a learning run: episodes × RL steps × control periods per RL step) divided by a
-/// nominal step rate of its robot kind, slowed by its model kind (docs/cluster.md "Balancing").
+/// A trial's estimated cost in core-seconds at the built-in nominal rates (rates.h): its control
+/// steps (a learning run: episodes × RL steps × control periods per RL step) divided by the rate of
+/// its robot, controller and model kinds (docs/cluster.md "Balancing"). Shards are dealt with these
+/// fixed rates, so every machine computes the same split.
 double EstimatedCost(const Trial& trial, const StudySettings& study);
 
 /// The shard of every trial of the plan, by the rule above.

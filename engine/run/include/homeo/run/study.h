@@ -47,6 +47,10 @@ struct RunProgress {
   std::int64_t total = 0, already = 0, todo = 0;
   std::int64_t done = 0, failed = 0;
   double sim_seconds = 0, elapsed = 0;
+  /// Estimated core-seconds of this run's trials, in all and of those ended (rates.h: this
+  /// machine's calibration, else nominal), and the seconds left: from the estimate until every
+  /// thread has ended a trial, then from the rate at which the estimate is being worked off.
+  double cost_total = 0, cost_done = 0, eta = 0;
 };
 
 struct RunSummary {
