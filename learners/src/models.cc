@@ -139,12 +139,14 @@ class RlsModel final : public ForwardModel {
   VectorXd phi_, k_, pphi_;
 };
 
-// Locally weighted regression (see LwrModelParams). With M = Σ w φφᵀ + λI, θ = M⁻¹(Σ w φ xᵀ + λθ₀)
+// Locally weighted regression, kernel = "motor" (see LwrModelParams): today's implementation before the
+// one-pass LwrModel below, kept unchanged as the reference for tests and benchmarks (MakeLwrReferenceModel).
+// With M = Σ w φφᵀ + λI, θ = M⁻¹(Σ w φ xᵀ + λθ₀)
 // and residuals e_k = x_k − θᵀφ_k, the exact derivative of x̂ = θᵀφ_q with respect to y_q is
 //   M_y = A + Σ_k e_k (φ_kᵀ M⁻¹ φ_q) (∂w_k/∂y_q)ᵀ,   ∂w_k/∂y_q = −w_k (y_q − y_k)/σ².
-class LwrModel final : public ForwardModel {
+class LwrReferenceModel final : public ForwardModel {
  public:
-  LwrModel(const LwrModelParams& p, int n, int m) : p_(p), n_(n), m_(m) {
+  LwrReferenceModel(const LwrModelParams& p, int n, int m) : p_(p), n_(n), m_(m) {
     CheckShape(n, m, "lwr model");
     if (p_.window < 1) throw std::invalid_argument("lwr model: window must be >= 1");
     if (!(p_.sigma > 0.0)) throw std::invalid_argument("lwr model: sigma must be > 0");
@@ -238,6 +240,368 @@ class LwrModel final : public ForwardModel {
   int next_ = 0, count_ = 0;
   MatrixXd theta_, A_, b_, My_;
   VectorXd y_lin_;
+};
+
+// The sweeps over the stored samples of the one-pass LWR model below, for compile-time sizes N = n and
+// M = m where they are small (the loops unroll, the accumulators stay in registers) and for runtime sizes
+// (N = M = 0). Samples are columns: φ_k = Y[k·q .. k·q+q) with Y[k·q+m] = 1, x_k = X[k·n .. k·n+n).
+struct LwrSweep {
+  int c, n, m;
+  const double* Y;
+  const double* X;
+  const double* yq;  // the query y (m)
+  double inv_s2;     // 1/σ²
+};
+
+// Sweep 1: w_k = exp(−‖y_k − y‖²/(2σ²)) into w; M = Σ w φφᵀ (q×q, both triangles) and R = Σ w φxᵀ (q×n).
+template <int N, int M>
+void LwrFitSweep(const LwrSweep& s, double* __restrict w, double* __restrict Mout, double* __restrict Rout) {
+  constexpr bool kFixed = N > 0 && M > 0;
+  const int n = N > 0 ? N : s.n, m = M > 0 ? M : s.m, q = m + 1;
+  double Mloc[kFixed ? (M + 1) * (M + 1) : 1] = {}, Rloc[kFixed ? (M + 1) * N : 1] = {};
+  double* __restrict Ma = kFixed ? Mloc : Mout;
+  double* __restrict Ra = kFixed ? Rloc : Rout;
+  for (int i = 0; i < q * q; ++i) Ma[i] = 0.0;
+  for (int i = 0; i < q * n; ++i) Ra[i] = 0.0;
+  const double* __restrict Y = s.Y;
+  const double* __restrict X = s.X;
+  const double* __restrict yq = s.yq;
+  const double half = 0.5 * s.inv_s2;
+  for (int k = 0; k < s.c; ++k) {
+    const double* yk = Y + static_cast<std::ptrdiff_t>(k) * q;
+    const double* xk = X + static_cast<std::ptrdiff_t>(k) * n;
+    double r2 = 0.0;
+    for (int i = 0; i < m; ++i) {
+      const double d = yk[i] - yq[i];
+      r2 += d * d;
+    }
+    const double wk = std::exp(-r2 * half);
+    w[k] = wk;
+    for (int j = 0; j < q; ++j) {  // lower triangle of M, column j
+      const double a = wk * yk[j];
+      for (int i = j; i < q; ++i) Ma[j * q + i] += a * yk[i];
+    }
+    for (int j = 0; j < n; ++j) {  // R, column j
+      const double a = wk * xk[j];
+      for (int i = 0; i < q; ++i) Ra[j * q + i] += a * yk[i];
+    }
+  }
+  for (int j = 0; j < q; ++j)
+    for (int i = j + 1; i < q; ++i) Ma[i * q + j] = Ma[j * q + i];
+  if constexpr (kFixed) {
+    for (int i = 0; i < q * q; ++i) Mout[i] = Ma[i];
+    for (int i = 0; i < q * n; ++i) Rout[i] = Ra[i];
+  }
+}
+
+// Sweep 2, given v = M⁻¹φ_q and θᵀ (n×q): p_k = φ_kᵀv, e_k = x_k − θᵀφ_k (into E, n per sample) and, if
+// My is given (n×m, holding A), M_y += Σ_k (w_k p_k/σ²) e_k (y_k − y)ᵀ.
+template <int N, int M>
+void LwrResidualSweep(const LwrSweep& s, const double* __restrict w, const double* __restrict v,
+                      const double* __restrict thetaT, double* __restrict p, double* __restrict E,
+                      double* __restrict My) {
+  constexpr bool kFixed = N > 0 && M > 0;
+  const int n = N > 0 ? N : s.n, m = M > 0 ? M : s.m, q = m + 1;
+  double Myloc[kFixed ? N * M : 1] = {};
+  double* __restrict Mya = kFixed ? Myloc : My;
+  if (My != nullptr && kFixed)
+    for (int i = 0; i < n * m; ++i) Mya[i] = My[i];
+  const double* __restrict Y = s.Y;
+  const double* __restrict X = s.X;
+  const double* __restrict yq = s.yq;
+  for (int k = 0; k < s.c; ++k) {
+    const double* yk = Y + static_cast<std::ptrdiff_t>(k) * q;
+    const double* xk = X + static_cast<std::ptrdiff_t>(k) * n;
+    double* ek = E + static_cast<std::ptrdiff_t>(k) * n;
+    double pk = 0.0;
+    for (int i = 0; i < q; ++i) pk += yk[i] * v[i];
+    p[k] = pk;
+    double e[kFixed ? N : 1] = {};
+    double* __restrict ea = kFixed ? e : ek;
+    for (int j = 0; j < n; ++j) ea[j] = xk[j];
+    for (int i = 0; i < q; ++i) {  // e_k −= θᵀφ_k
+      const double a = yk[i];
+      for (int j = 0; j < n; ++j) ea[j] -= a * thetaT[i * n + j];
+    }
+    if constexpr (kFixed)
+      for (int j = 0; j < n; ++j) ek[j] = ea[j];
+    if (My != nullptr) {
+      const double cw = w[k] * pk * s.inv_s2;
+      for (int i = 0; i < m; ++i) {
+        const double a = cw * (yk[i] - yq[i]);
+        for (int j = 0; j < n; ++j) Mya[i * n + j] += a * ea[j];
+      }
+    }
+  }
+  if (My != nullptr && kFixed)
+    for (int i = 0; i < n * m; ++i) My[i] = Mya[i];
+}
+
+// Curvature sweep A, for χ and u: ε_k = χᵀe_k (into eps), s_k = (y_k − y)ᵀu; ρ = Σ (w ε s/σ²) φ_k and
+// h = Σ (w s p/σ²) φ_k (q each), t = Σ (w s p ε/σ⁴)(y_k − y) (m), t0 = Σ w p ε (returned).
+template <int N, int M>
+double LwrCurvatureSweepA(const LwrSweep& s, const double* __restrict w, const double* __restrict p,
+                          const double* __restrict E, const double* __restrict chi, const double* __restrict u,
+                          double* __restrict eps, double* __restrict rho, double* __restrict h, double* __restrict t) {
+  constexpr bool kFixed = N > 0 && M > 0;
+  const int n = N > 0 ? N : s.n, m = M > 0 ? M : s.m, q = m + 1;
+  double rloc[kFixed ? M + 1 : 1] = {}, hloc[kFixed ? M + 1 : 1] = {}, tloc[kFixed ? M : 1] = {};
+  double* __restrict ra = kFixed ? rloc : rho;
+  double* __restrict ha = kFixed ? hloc : h;
+  double* __restrict ta = kFixed ? tloc : t;
+  for (int i = 0; i < q; ++i) ra[i] = ha[i] = 0.0;
+  for (int i = 0; i < m; ++i) ta[i] = 0.0;
+  double t0 = 0.0;
+  const double* __restrict Y = s.Y;
+  const double* __restrict yq = s.yq;
+  const double is2 = s.inv_s2;
+  for (int k = 0; k < s.c; ++k) {
+    const double* yk = Y + static_cast<std::ptrdiff_t>(k) * q;
+    const double* ek = E + static_cast<std::ptrdiff_t>(k) * n;
+    double e = 0.0;
+    for (int j = 0; j < n; ++j) e += ek[j] * chi[j];
+    double sk = 0.0;
+    for (int i = 0; i < m; ++i) sk += (yk[i] - yq[i]) * u[i];
+    eps[k] = e;
+    const double wk = w[k], pk = p[k];
+    const double a = wk * e * sk * is2, g = wk * sk * pk * is2, tk = g * e * is2;
+    for (int i = 0; i < q; ++i) {
+      ra[i] += a * yk[i];
+      ha[i] += g * yk[i];
+    }
+    for (int i = 0; i < m; ++i) ta[i] += tk * (yk[i] - yq[i]);
+    t0 += wk * pk * e;
+  }
+  if constexpr (kFixed) {
+    for (int i = 0; i < q; ++i) {
+      rho[i] = ra[i];
+      h[i] = ha[i];
+    }
+    for (int i = 0; i < m; ++i) t[i] = ta[i];
+  }
+  return t0;
+}
+
+// Curvature sweep B, given ξ and β_u (q each): τ += Σ_k (w_k/σ²)(ε_k φ_kᵀξ − p_k φ_kᵀβ_u)(y_k − y).
+template <int N, int M>
+void LwrCurvatureSweepB(const LwrSweep& s, const double* __restrict w, const double* __restrict p,
+                        const double* __restrict eps, const double* __restrict xi, const double* __restrict bu,
+                        double* __restrict tau) {
+  constexpr bool kFixed = N > 0 && M > 0;
+  const int m = M > 0 ? M : s.m, q = m + 1;
+  double tloc[kFixed ? M : 1] = {};
+  double* __restrict ta = kFixed ? tloc : tau;
+  if constexpr (kFixed)
+    for (int i = 0; i < m; ++i) ta[i] = tau[i];
+  const double* __restrict Y = s.Y;
+  const double* __restrict yq = s.yq;
+  for (int k = 0; k < s.c; ++k) {
+    const double* yk = Y + static_cast<std::ptrdiff_t>(k) * q;
+    double px = 0.0, pb = 0.0;
+    for (int i = 0; i < q; ++i) {
+      px += yk[i] * xi[i];
+      pb += yk[i] * bu[i];
+    }
+    const double g = w[k] * s.inv_s2 * (eps[k] * px - p[k] * pb);
+    for (int i = 0; i < m; ++i) ta[i] += g * (yk[i] - yq[i]);
+  }
+  if constexpr (kFixed)
+    for (int i = 0; i < m; ++i) tau[i] = ta[i];
+}
+
+struct LwrKernels {
+  void (*fit)(const LwrSweep&, double*, double*, double*);
+  void (*residual)(const LwrSweep&, const double*, const double*, const double*, double*, double*, double*);
+  double (*curvature_a)(const LwrSweep&, const double*, const double*, const double*, const double*, const double*,
+                        double*, double*, double*, double*);
+  void (*curvature_b)(const LwrSweep&, const double*, const double*, const double*, const double*, const double*,
+                      double*);
+};
+
+template <int N, int M>
+LwrKernels LwrKernelsFor() {
+  return {&LwrFitSweep<N, M>, &LwrResidualSweep<N, M>, &LwrCurvatureSweepA<N, M>, &LwrCurvatureSweepB<N, M>};
+}
+
+template <int N>
+LwrKernels LwrKernelsForM(int m) {
+  switch (m) {
+    case 1:
+      return LwrKernelsFor<N, 1>();
+    case 2:
+      return LwrKernelsFor<N, 2>();
+    case 3:
+      return LwrKernelsFor<N, 3>();
+    case 4:
+      return LwrKernelsFor<N, 4>();
+    default:
+      return LwrKernelsFor<0, 0>();
+  }
+}
+
+// Compile-time sizes for n, m ≤ 4, runtime sizes otherwise.
+LwrKernels ChooseLwrKernels(int n, int m) {
+  switch (n) {
+    case 1:
+      return LwrKernelsForM<1>(m);
+    case 2:
+      return LwrKernelsForM<2>(m);
+    case 3:
+      return LwrKernelsForM<3>(m);
+    case 4:
+      return LwrKernelsForM<4>(m);
+    default:
+      return LwrKernelsFor<0, 0>();
+  }
+}
+
+// Locally weighted regression, kernel = "motor" (see LwrModelParams; docs/equations.md "LWR model"), the
+// same model as LwrReferenceModel computed in one pass. Linearise (and Predict) at y_q make two sweeps over
+// the c stored samples: the first forms the weights w_k, M = Σ w φφᵀ + λI and R = Σ w φxᵀ + λθ₀, then
+// θ = M⁻¹R and v = M⁻¹φ_q from one LDLT factorisation; the second forms p_k = φ_kᵀv, the residuals
+// e_k = x_k − θᵀφ_k and M_y = A + Σ_k (w_k p_k/σ²) e_k (y_k − y_q)ᵀ. The weights, p_k, e_k and the
+// factorisation stay cached for Curvature, which is the exact Hessian-vector product of the scalar
+// f(y) = χᵀx̂(y) in two further O(c·(n+q+m)) sweeps instead of 2m finite-difference fits. Learn invalidates
+// the cache (Curvature then refits at the linearisation point). All workspaces are preallocated: no heap
+// allocation per step. Map, being const, fits into its own local buffers.
+class LwrModel final : public ForwardModel {
+ public:
+  LwrModel(const LwrModelParams& p, int n, int m) : p_(p), n_(n), m_(m), q_(m + 1) {
+    CheckShape(n, m, "lwr model");
+    if (p_.window < 1) throw std::invalid_argument("lwr model: window must be >= 1");
+    if (!(p_.sigma > 0.0)) throw std::invalid_argument("lwr model: sigma must be > 0");
+    if (!(p_.ridge > 0.0)) throw std::invalid_argument("lwr model: ridge must be > 0");
+    kernels_ = ChooseLwrKernels(n, m);
+    inv_s2_ = 1.0 / (p_.sigma * p_.sigma);
+    Y_ = MatrixXd::Zero(q_, p_.window);
+    X_ = MatrixXd::Zero(n, p_.window);
+    A_ = MatrixXd::Zero(n, m);
+    b_ = MatrixXd::Zero(n, 1);
+    My_ = MatrixXd::Zero(n, m);
+    y_lin_ = VectorXd::Zero(m);
+    Fit& f = fit_;
+    f.w = VectorXd::Zero(p_.window);
+    f.p = VectorXd::Zero(p_.window);
+    f.E = MatrixXd::Zero(n, p_.window);
+    f.M = MatrixXd::Zero(q_, q_);
+    f.R = MatrixXd::Zero(q_, n);
+    f.theta = MatrixXd::Zero(q_, n);
+    f.thetaT = MatrixXd::Zero(n, q_);
+    f.phi = VectorXd::Zero(q_);
+    f.v = VectorXd::Zero(q_);
+    f.ldlt = Eigen::LDLT<MatrixXd>(q_);
+    eps_ = VectorXd::Zero(p_.window);
+    rho_ = VectorXd::Zero(q_);
+    hv_ = VectorXd::Zero(q_);
+    bu_ = VectorXd::Zero(q_);
+    xi_ = VectorXd::Zero(q_);
+    t3_ = VectorXd::Zero(m);
+    Linearise(VectorXd::Zero(n), y_lin_);
+  }
+  int n() const override { return n_; }
+  int m() const override { return m_; }
+  void Map(const VectorXd&, const VectorXd& y, VectorXd& xhat) const override {
+    MatrixXd M(q_, q_), R(q_, n_);
+    VectorXd w(std::max(count_, 1));
+    kernels_.fit(Sweep(y), w.data(), M.data(), R.data());
+    AddPrior(M, R);
+    Eigen::LDLT<MatrixXd> ldlt(M);
+    const MatrixXd theta = ldlt.solve(R);
+    VectorXd phi(q_);
+    phi << y, 1.0;
+    xhat = theta.transpose() * phi;
+  }
+  void Linearise(const VectorXd&, const VectorXd& y) override {
+    y_lin_ = y;
+    Refit(&My_);
+    A_ = fit_.thetaT.leftCols(m_);
+    b_.col(0) = fit_.thetaT.col(m_);
+  }
+  const MatrixXd& My() const override { return My_; }
+  const MatrixXd* Mx() const override { return nullptr; }
+  bool Curved() const override { return true; }
+  // τ = H_f u for f(y) = χᵀx̂(y) (docs/equations.md "LWR model"); `eta` is unused (no M_x).
+  void Curvature(const VectorXd& chi, const VectorXd&, const VectorXd& u, VectorXd& tau) const override {
+    if (!fit_.valid) Refit(nullptr);
+    const Fit& f = fit_;
+    if (tau.size() != m_) tau.resize(m_);
+    const LwrSweep s = Sweep(y_lin_);
+    const double t0 = kernels_.curvature_a(s, f.w.data(), f.p.data(), f.E.data(), chi.data(), u.data(), eps_.data(),
+                                           rho_.data(), hv_.data(), t3_.data());
+    // β_u = M⁻¹ρ, ξ = M⁻¹([u; 0] − h)
+    bu_ = f.ldlt.solve(rho_);
+    hv_.head(m_) -= u;
+    hv_ = -hv_;
+    xi_ = f.ldlt.solve(hv_);
+    for (int i = 0; i < m_; ++i) tau[i] = t3_[i] + bu_[i] - u[i] * t0 * inv_s2_;
+    kernels_.curvature_b(s, f.w.data(), f.p.data(), eps_.data(), xi_.data(), bu_.data(), tau.data());
+  }
+  void Predict(const VectorXd& x, const VectorXd& y, VectorXd& xhat) override {
+    Linearise(x, y);
+    xhat.noalias() = A_ * y;
+    xhat += b_.col(0);
+  }
+  void Learn(const VectorXd&, const VectorXd& y_prev, const VectorXd& x, const VectorXd&) override {
+    Y_.col(next_).head(m_) = y_prev;
+    Y_(m_, next_) = 1.0;
+    X_.col(next_) = x;
+    next_ = (next_ + 1) % p_.window;
+    count_ = std::min(count_ + 1, p_.window);
+    fit_.valid = false;
+  }
+  std::vector<NamedMatrix> Parameters() const override { return {{"model/A", &A_}, {"model/b", &b_}}; }
+  bool Finite() const override { return A_.allFinite() && b_.allFinite() && My_.allFinite(); }
+
+ private:
+  // The fit at the linearisation point, cached for Curvature.
+  struct Fit {
+    VectorXd w, p;    // per sample: w_k, p_k = φ_kᵀ M⁻¹ φ_q
+    MatrixXd E;       // n×window: e_k = x_k − θᵀφ_k
+    MatrixXd M, R;    // q×q, q×n
+    MatrixXd theta;   // q×n, θ = M⁻¹R
+    MatrixXd thetaT;  // n×q, θᵀ = [A b]
+    VectorXd phi, v;  // q: φ_q, M⁻¹φ_q
+    Eigen::LDLT<MatrixXd> ldlt;
+    bool valid = false;
+  };
+
+  LwrSweep Sweep(const VectorXd& y) const { return {count_, n_, m_, Y_.data(), X_.data(), y.data(), inv_s2_}; }
+
+  // M += λI, R += λθ₀ with θ₀ = [a_init·I 0]ᵀ.
+  void AddPrior(MatrixXd& M, MatrixXd& R) const {
+    M.diagonal().array() += p_.ridge;
+    for (int i = 0; i < std::min(m_, n_); ++i) R(i, i) += p_.ridge * p_.a_init;
+  }
+
+  // Fits at y_lin_ into fit_ (and M_y into *my if given).
+  void Refit(MatrixXd* my) const {
+    Fit& f = fit_;
+    const LwrSweep s = Sweep(y_lin_);
+    kernels_.fit(s, f.w.data(), f.M.data(), f.R.data());
+    AddPrior(f.M, f.R);
+    f.ldlt.compute(f.M);
+    f.theta = f.ldlt.solve(f.R);
+    f.thetaT = f.theta.transpose();
+    f.phi.head(m_) = y_lin_;
+    f.phi[m_] = 1.0;
+    f.v = f.ldlt.solve(f.phi);
+    if (my != nullptr) *my = f.thetaT.leftCols(m_);
+    kernels_.residual(s, f.w.data(), f.v.data(), f.thetaT.data(), f.p.data(), f.E.data(),
+                      my != nullptr ? my->data() : nullptr);
+    f.valid = true;
+  }
+
+  LwrModelParams p_;
+  int n_, m_, q_;
+  LwrKernels kernels_{};
+  double inv_s2_ = 1.0;
+  MatrixXd Y_, X_;  // samples: φ_k = [y_k; 1] and x_k, ring buffer
+  int next_ = 0, count_ = 0;
+  MatrixXd A_, b_, My_;
+  VectorXd y_lin_;
+  mutable Fit fit_;
+  // Curvature workspaces
+  mutable VectorXd eps_, rho_, hv_, bu_, xi_, t3_;
 };
 
 // Eigen-decomposition of a symmetric matrix by cyclic Jacobi rotations, in place and without heap
@@ -649,6 +1013,11 @@ std::unique_ptr<ForwardModel> MakeLwrModel(const LwrModelParams& p, int n, int m
   if (p.kernel == "motor") return std::make_unique<LwrModel>(p, n, m);
   if (p.kernel == "sensor") return std::make_unique<LwrSensorModel>(p, n, m);
   throw std::invalid_argument("lwr model: kernel must be \"motor\" or \"sensor\" (got \"" + p.kernel + "\")");
+}
+std::unique_ptr<ForwardModel> MakeLwrReferenceModel(const LwrModelParams& p, int n, int m) {
+  if (p.kernel != "motor")
+    throw std::invalid_argument("lwr reference model: only kernel \"motor\" has one (got \"" + p.kernel + "\")");
+  return std::make_unique<LwrReferenceModel>(p, n, m);
 }
 std::unique_ptr<ForwardModel> MakeEsnModel(const EsnModelParams& p, int n, int m, Rng& rng) {
   return std::make_unique<EsnModel>(p, n, m, rng);

@@ -223,6 +223,10 @@ struct RtrlModelParams {
 std::unique_ptr<ForwardModel> MakeLinearModel(const LinearModelParams& p, int n, int m);
 std::unique_ptr<ForwardModel> MakeRlsModel(const RlsModelParams& p, int n, int m);
 std::unique_ptr<ForwardModel> MakeLwrModel(const LwrModelParams& p, int n, int m);
+/// Today's implementation of the motor-kernel LWR model before its one-pass form, for tests and
+/// benchmarks: the same model, its curvature by central differences of M_y (1 + 2m full fits per
+/// controller step). Throws unless p.kernel is "motor".
+std::unique_ptr<ForwardModel> MakeLwrReferenceModel(const LwrModelParams& p, int n, int m);
 /// The reservoir's random weights come from rng (the trial's generator).
 std::unique_ptr<ForwardModel> MakeEsnModel(const EsnModelParams& p, int n, int m, Rng& rng);
 
