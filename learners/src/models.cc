@@ -242,9 +242,9 @@ class LwrReferenceModel final : public ForwardModel {
   VectorXd y_lin_;
 };
 
-// The sweeps over the stored samples of the one-pass LWR model below, for compile-time sizes N = n and
-// M = m where they are small (the loops unroll, the accumulators stay in registers) and for runtime sizes
-// (N = M = 0). Samples are columns: φ_k = Y[k·q .. k·q+q) with Y[k·q+m] = 1, x_k = X[k·n .. k·n+n).
+// The sweeps over the stored samples of the one-pass LWR model below: for runtime sizes in plain loops,
+// and for compile-time sizes N = n, M = m ≤ 4 with Eigen's fixed-size types (unrolled, the accumulators
+// in registers). Samples are columns: φ_k = Y[k·q .. k·q+q) with Y[k·q+m] = 1, x_k = X[k·n .. k·n+n).
 struct LwrSweep {
   int c, n, m;
   const double* Y;
@@ -253,30 +253,31 @@ struct LwrSweep {
   double inv_s2;     // 1/σ²
 };
 
-// Sweep 1: w_k = exp(−‖y_k − y‖²/(2σ²)) into w; M = Σ w φφᵀ (q×q, both triangles) and R = Σ w φxᵀ (q×n).
-template <int N, int M>
-void LwrFitSweep(const LwrSweep& s, double* __restrict w, double* __restrict Mout, double* __restrict Rout) {
-  constexpr bool kFixed = N > 0 && M > 0;
-  const int n = N > 0 ? N : s.n, m = M > 0 ? M : s.m, q = m + 1;
-  double Mloc[kFixed ? (M + 1) * (M + 1) : 1] = {}, Rloc[kFixed ? (M + 1) * N : 1] = {};
-  double* __restrict Ma = kFixed ? Mloc : Mout;
-  double* __restrict Ra = kFixed ? Rloc : Rout;
-  for (int i = 0; i < q * q; ++i) Ma[i] = 0.0;
-  for (int i = 0; i < q * n; ++i) Ra[i] = 0.0;
-  const double* __restrict Y = s.Y;
-  const double* __restrict X = s.X;
-  const double* __restrict yq = s.yq;
+// The weights w_k = exp(−‖y_k − y‖²/(2σ²)) into w, in a loop of their own (the exponentials overlap).
+void LwrWeights(const LwrSweep& s, double* __restrict w) {
+  const int m = s.m, q = m + 1;
   const double half = 0.5 * s.inv_s2;
   for (int k = 0; k < s.c; ++k) {
-    const double* yk = Y + static_cast<std::ptrdiff_t>(k) * q;
-    const double* xk = X + static_cast<std::ptrdiff_t>(k) * n;
+    const double* yk = s.Y + static_cast<std::ptrdiff_t>(k) * q;
     double r2 = 0.0;
     for (int i = 0; i < m; ++i) {
-      const double d = yk[i] - yq[i];
+      const double d = yk[i] - s.yq[i];
       r2 += d * d;
     }
-    const double wk = std::exp(-r2 * half);
-    w[k] = wk;
+    w[k] = std::exp(-r2 * half);
+  }
+}
+
+// Sweep 1: the weights into w; M = Σ w φφᵀ (q×q, both triangles) and R = Σ w φxᵀ (q×n).
+void LwrFitSweep(const LwrSweep& s, double* __restrict w, double* __restrict Ma, double* __restrict Ra) {
+  const int n = s.n, q = s.m + 1;
+  for (int i = 0; i < q * q; ++i) Ma[i] = 0.0;
+  for (int i = 0; i < q * n; ++i) Ra[i] = 0.0;
+  LwrWeights(s, w);
+  for (int k = 0; k < s.c; ++k) {
+    const double* yk = s.Y + static_cast<std::ptrdiff_t>(k) * q;
+    const double* xk = s.X + static_cast<std::ptrdiff_t>(k) * n;
+    const double wk = w[k];
     for (int j = 0; j < q; ++j) {  // lower triangle of M, column j
       const double a = wk * yk[j];
       for (int i = j; i < q; ++i) Ma[j * q + i] += a * yk[i];
@@ -288,126 +289,179 @@ void LwrFitSweep(const LwrSweep& s, double* __restrict w, double* __restrict Mou
   }
   for (int j = 0; j < q; ++j)
     for (int i = j + 1; i < q; ++i) Ma[i * q + j] = Ma[j * q + i];
-  if constexpr (kFixed) {
-    for (int i = 0; i < q * q; ++i) Mout[i] = Ma[i];
-    for (int i = 0; i < q * n; ++i) Rout[i] = Ra[i];
-  }
 }
 
 // Sweep 2, given v = M⁻¹φ_q and θᵀ (n×q): p_k = φ_kᵀv, e_k = x_k − θᵀφ_k (into E, n per sample) and, if
 // My is given (n×m, holding A), M_y += Σ_k (w_k p_k/σ²) e_k (y_k − y)ᵀ.
-template <int N, int M>
 void LwrResidualSweep(const LwrSweep& s, const double* __restrict w, const double* __restrict v,
                       const double* __restrict thetaT, double* __restrict p, double* __restrict E,
                       double* __restrict My) {
-  constexpr bool kFixed = N > 0 && M > 0;
-  const int n = N > 0 ? N : s.n, m = M > 0 ? M : s.m, q = m + 1;
-  double Myloc[kFixed ? N * M : 1] = {};
-  double* __restrict Mya = kFixed ? Myloc : My;
-  if (My != nullptr && kFixed)
-    for (int i = 0; i < n * m; ++i) Mya[i] = My[i];
-  const double* __restrict Y = s.Y;
-  const double* __restrict X = s.X;
-  const double* __restrict yq = s.yq;
+  const int n = s.n, m = s.m, q = m + 1;
   for (int k = 0; k < s.c; ++k) {
-    const double* yk = Y + static_cast<std::ptrdiff_t>(k) * q;
-    const double* xk = X + static_cast<std::ptrdiff_t>(k) * n;
+    const double* yk = s.Y + static_cast<std::ptrdiff_t>(k) * q;
+    const double* xk = s.X + static_cast<std::ptrdiff_t>(k) * n;
     double* ek = E + static_cast<std::ptrdiff_t>(k) * n;
     double pk = 0.0;
     for (int i = 0; i < q; ++i) pk += yk[i] * v[i];
     p[k] = pk;
-    double e[kFixed ? N : 1] = {};
-    double* __restrict ea = kFixed ? e : ek;
-    for (int j = 0; j < n; ++j) ea[j] = xk[j];
+    for (int j = 0; j < n; ++j) ek[j] = xk[j];
     for (int i = 0; i < q; ++i) {  // e_k −= θᵀφ_k
       const double a = yk[i];
-      for (int j = 0; j < n; ++j) ea[j] -= a * thetaT[i * n + j];
+      for (int j = 0; j < n; ++j) ek[j] -= a * thetaT[i * n + j];
     }
-    if constexpr (kFixed)
-      for (int j = 0; j < n; ++j) ek[j] = ea[j];
     if (My != nullptr) {
       const double cw = w[k] * pk * s.inv_s2;
       for (int i = 0; i < m; ++i) {
-        const double a = cw * (yk[i] - yq[i]);
-        for (int j = 0; j < n; ++j) Mya[i * n + j] += a * ea[j];
+        const double a = cw * (yk[i] - s.yq[i]);
+        for (int j = 0; j < n; ++j) My[i * n + j] += a * ek[j];
       }
     }
   }
-  if (My != nullptr && kFixed)
-    for (int i = 0; i < n * m; ++i) My[i] = Mya[i];
 }
 
 // Curvature sweep A, for χ and u: ε_k = χᵀe_k (into eps), s_k = (y_k − y)ᵀu; ρ = Σ (w ε s/σ²) φ_k and
 // h = Σ (w s p/σ²) φ_k (q each), t = Σ (w s p ε/σ⁴)(y_k − y) (m), t0 = Σ w p ε (returned).
-template <int N, int M>
 double LwrCurvatureSweepA(const LwrSweep& s, const double* __restrict w, const double* __restrict p,
                           const double* __restrict E, const double* __restrict chi, const double* __restrict u,
                           double* __restrict eps, double* __restrict rho, double* __restrict h, double* __restrict t) {
-  constexpr bool kFixed = N > 0 && M > 0;
-  const int n = N > 0 ? N : s.n, m = M > 0 ? M : s.m, q = m + 1;
-  double rloc[kFixed ? M + 1 : 1] = {}, hloc[kFixed ? M + 1 : 1] = {}, tloc[kFixed ? M : 1] = {};
-  double* __restrict ra = kFixed ? rloc : rho;
-  double* __restrict ha = kFixed ? hloc : h;
-  double* __restrict ta = kFixed ? tloc : t;
-  for (int i = 0; i < q; ++i) ra[i] = ha[i] = 0.0;
-  for (int i = 0; i < m; ++i) ta[i] = 0.0;
+  const int n = s.n, m = s.m, q = m + 1;
+  for (int i = 0; i < q; ++i) rho[i] = h[i] = 0.0;
+  for (int i = 0; i < m; ++i) t[i] = 0.0;
   double t0 = 0.0;
-  const double* __restrict Y = s.Y;
-  const double* __restrict yq = s.yq;
   const double is2 = s.inv_s2;
   for (int k = 0; k < s.c; ++k) {
-    const double* yk = Y + static_cast<std::ptrdiff_t>(k) * q;
+    const double* yk = s.Y + static_cast<std::ptrdiff_t>(k) * q;
     const double* ek = E + static_cast<std::ptrdiff_t>(k) * n;
     double e = 0.0;
     for (int j = 0; j < n; ++j) e += ek[j] * chi[j];
     double sk = 0.0;
-    for (int i = 0; i < m; ++i) sk += (yk[i] - yq[i]) * u[i];
+    for (int i = 0; i < m; ++i) sk += (yk[i] - s.yq[i]) * u[i];
     eps[k] = e;
     const double wk = w[k], pk = p[k];
     const double a = wk * e * sk * is2, g = wk * sk * pk * is2, tk = g * e * is2;
     for (int i = 0; i < q; ++i) {
-      ra[i] += a * yk[i];
-      ha[i] += g * yk[i];
+      rho[i] += a * yk[i];
+      h[i] += g * yk[i];
     }
-    for (int i = 0; i < m; ++i) ta[i] += tk * (yk[i] - yq[i]);
+    for (int i = 0; i < m; ++i) t[i] += tk * (yk[i] - s.yq[i]);
     t0 += wk * pk * e;
-  }
-  if constexpr (kFixed) {
-    for (int i = 0; i < q; ++i) {
-      rho[i] = ra[i];
-      h[i] = ha[i];
-    }
-    for (int i = 0; i < m; ++i) t[i] = ta[i];
   }
   return t0;
 }
 
 // Curvature sweep B, given ξ and β_u (q each): τ += Σ_k (w_k/σ²)(ε_k φ_kᵀξ − p_k φ_kᵀβ_u)(y_k − y).
-template <int N, int M>
 void LwrCurvatureSweepB(const LwrSweep& s, const double* __restrict w, const double* __restrict p,
                         const double* __restrict eps, const double* __restrict xi, const double* __restrict bu,
                         double* __restrict tau) {
-  constexpr bool kFixed = N > 0 && M > 0;
-  const int m = M > 0 ? M : s.m, q = m + 1;
-  double tloc[kFixed ? M : 1] = {};
-  double* __restrict ta = kFixed ? tloc : tau;
-  if constexpr (kFixed)
-    for (int i = 0; i < m; ++i) ta[i] = tau[i];
-  const double* __restrict Y = s.Y;
-  const double* __restrict yq = s.yq;
+  const int m = s.m, q = m + 1;
   for (int k = 0; k < s.c; ++k) {
-    const double* yk = Y + static_cast<std::ptrdiff_t>(k) * q;
+    const double* yk = s.Y + static_cast<std::ptrdiff_t>(k) * q;
     double px = 0.0, pb = 0.0;
     for (int i = 0; i < q; ++i) {
       px += yk[i] * xi[i];
       pb += yk[i] * bu[i];
     }
     const double g = w[k] * s.inv_s2 * (eps[k] * px - p[k] * pb);
-    for (int i = 0; i < m; ++i) ta[i] += g * (yk[i] - yq[i]);
+    for (int i = 0; i < m; ++i) tau[i] += g * (yk[i] - s.yq[i]);
   }
-  if constexpr (kFixed)
-    for (int i = 0; i < m; ++i) tau[i] = ta[i];
 }
+
+// The same four sweeps for compile-time n = N, m = M.
+template <int N, int M>
+struct LwrFixedSweeps {
+  static constexpr int Q = M + 1;
+  using VecQ = Eigen::Matrix<double, Q, 1>;
+  using VecM = Eigen::Matrix<double, M, 1>;
+  using VecN = Eigen::Matrix<double, N, 1>;
+  using CVecQ = Eigen::Map<const VecQ>;
+  using CVecN = Eigen::Map<const VecN>;
+
+  static void Fit(const LwrSweep& s, double* __restrict w, double* __restrict Mout, double* __restrict Rout) {
+    LwrWeights(s, w);
+    Eigen::Matrix<double, Q, Q> Ma = Eigen::Matrix<double, Q, Q>::Zero();
+    Eigen::Matrix<double, Q, N> Ra = Eigen::Matrix<double, Q, N>::Zero();
+    for (int k = 0; k < s.c; ++k) {
+      const CVecQ phi(s.Y + static_cast<std::ptrdiff_t>(k) * Q);
+      const CVecN x(s.X + static_cast<std::ptrdiff_t>(k) * N);
+      const VecQ wp = w[k] * phi;
+      Ma.noalias() += wp * phi.transpose();
+      Ra.noalias() += wp * x.transpose();
+    }
+    Ma.template triangularView<Eigen::StrictlyUpper>() = Ma.transpose();  // the lower triangle, mirrored
+    Eigen::Map<Eigen::Matrix<double, Q, Q>> mo(Mout);
+    Eigen::Map<Eigen::Matrix<double, Q, N>> ro(Rout);
+    mo = Ma;
+    ro = Ra;
+  }
+
+  static void Residual(const LwrSweep& s, const double* __restrict w, const double* __restrict vp,
+                       const double* __restrict thetaT, double* __restrict p, double* __restrict E,
+                       double* __restrict My) {
+    const VecQ v = CVecQ(vp);
+    const Eigen::Matrix<double, N, Q> tT = Eigen::Map<const Eigen::Matrix<double, N, Q>>(thetaT);
+    const VecM yq = Eigen::Map<const VecM>(s.yq);
+    Eigen::Matrix<double, N, M> Mya = Eigen::Matrix<double, N, M>::Zero();
+    for (int k = 0; k < s.c; ++k) {
+      const CVecQ phi(s.Y + static_cast<std::ptrdiff_t>(k) * Q);
+      const CVecN x(s.X + static_cast<std::ptrdiff_t>(k) * N);
+      const double pk = phi.dot(v);
+      p[k] = pk;
+      const VecN e = x - tT * phi;
+      Eigen::Map<VecN> ek(E + static_cast<std::ptrdiff_t>(k) * N);
+      ek = e;
+      if (My != nullptr) Mya.noalias() += (w[k] * pk * s.inv_s2 * e) * (phi.template head<M>() - yq).transpose();
+    }
+    if (My != nullptr) {
+      Eigen::Map<Eigen::Matrix<double, N, M>> my(My);
+      my += Mya;
+    }
+  }
+
+  static double CurvatureA(const LwrSweep& s, const double* __restrict w, const double* __restrict p,
+                           const double* __restrict E, const double* __restrict chip, const double* __restrict up,
+                           double* __restrict eps, double* __restrict rho, double* __restrict h, double* __restrict t) {
+    const VecN chi = CVecN(chip);
+    const VecM u = Eigen::Map<const VecM>(up), yq = Eigen::Map<const VecM>(s.yq);
+    VecQ ra = VecQ::Zero(), ha = VecQ::Zero();
+    VecM ta = VecM::Zero();
+    double t0 = 0.0;
+    const double is2 = s.inv_s2;
+    for (int k = 0; k < s.c; ++k) {
+      const CVecQ phi(s.Y + static_cast<std::ptrdiff_t>(k) * Q);
+      const double e = CVecN(E + static_cast<std::ptrdiff_t>(k) * N).dot(chi);
+      const VecM d = phi.template head<M>() - yq;
+      const double sk = d.dot(u);
+      eps[k] = e;
+      const double wk = w[k], pk = p[k];
+      const double a = wk * e * sk * is2, g = wk * sk * pk * is2;
+      ra += a * phi;
+      ha += g * phi;
+      ta += (g * e * is2) * d;
+      t0 += wk * pk * e;
+    }
+    Eigen::Map<VecQ> rho_out(rho), h_out(h);
+    Eigen::Map<VecM> t_out(t);
+    rho_out = ra;
+    h_out = ha;
+    t_out = ta;
+    return t0;
+  }
+
+  static void CurvatureB(const LwrSweep& s, const double* __restrict w, const double* __restrict p,
+                         const double* __restrict eps, const double* __restrict xip, const double* __restrict bup,
+                         double* __restrict tau) {
+    const VecQ xi = CVecQ(xip), bu = CVecQ(bup);
+    const VecM yq = Eigen::Map<const VecM>(s.yq);
+    VecM ta = Eigen::Map<const VecM>(tau);
+    for (int k = 0; k < s.c; ++k) {
+      const CVecQ phi(s.Y + static_cast<std::ptrdiff_t>(k) * Q);
+      const double g = w[k] * s.inv_s2 * (eps[k] * phi.dot(xi) - p[k] * phi.dot(bu));
+      ta += g * (phi.template head<M>() - yq);
+    }
+    Eigen::Map<VecM> tau_out(tau);
+    tau_out = ta;
+  }
+};
 
 struct LwrKernels {
   void (*fit)(const LwrSweep&, double*, double*, double*);
@@ -420,8 +474,11 @@ struct LwrKernels {
 
 template <int N, int M>
 LwrKernels LwrKernelsFor() {
-  return {&LwrFitSweep<N, M>, &LwrResidualSweep<N, M>, &LwrCurvatureSweepA<N, M>, &LwrCurvatureSweepB<N, M>};
+  using F = LwrFixedSweeps<N, M>;
+  return {&F::Fit, &F::Residual, &F::CurvatureA, &F::CurvatureB};
 }
+
+LwrKernels LwrKernelsDynamic() { return {&LwrFitSweep, &LwrResidualSweep, &LwrCurvatureSweepA, &LwrCurvatureSweepB}; }
 
 template <int N>
 LwrKernels LwrKernelsForM(int m) {
@@ -435,7 +492,7 @@ LwrKernels LwrKernelsForM(int m) {
     case 4:
       return LwrKernelsFor<N, 4>();
     default:
-      return LwrKernelsFor<0, 0>();
+      return LwrKernelsDynamic();
   }
 }
 
@@ -451,7 +508,7 @@ LwrKernels ChooseLwrKernels(int n, int m) {
     case 4:
       return LwrKernelsForM<4>(m);
     default:
-      return LwrKernelsFor<0, 0>();
+      return LwrKernelsDynamic();
   }
 }
 
