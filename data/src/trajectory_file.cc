@@ -195,7 +195,13 @@ TrajectoryFile::TrajectoryFile(const std::string& final_path, const std::vector<
   impl_->tmp_path = final_path + ".tmp";
   // No object timestamps: identical trials give identical files.
   Hid fcpl(H5Pcreate(H5P_FILE_CREATE), H5Pclose, "H5Pcreate");
-  impl_->file = Hid(H5Fcreate(impl_->tmp_path.c_str(), H5F_ACC_TRUNC, fcpl.get(), H5P_DEFAULT), H5Fclose,
+  Check(H5Pset_obj_track_times(fcpl.get(), false), "H5Pset_obj_track_times");  // the root group's
+  // The HDF5 1.10 file format: its compact object headers and chunk indexes (an extensible array
+  // per growing dataset instead of a 2 KiB B-tree node) keep a short trial's file close to the
+  // size of its rows (docs/storage.md "File size"). Readable by HDF5 1.10 and later.
+  Hid fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "H5Pcreate");
+  Check(H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_V110, H5F_LIBVER_V110), "H5Pset_libver_bounds");
+  impl_->file = Hid(H5Fcreate(impl_->tmp_path.c_str(), H5F_ACC_TRUNC, fcpl.get(), fapl.get()), H5Fclose,
                     ("create " + impl_->tmp_path).c_str());
   hid_t f = impl_->file.get();
   WriteStringAttribute(f, "key", attrs.key);
@@ -207,6 +213,18 @@ TrajectoryFile::TrajectoryFile(const std::string& final_path, const std::vector<
 
   Hid lcpl(H5Pcreate(H5P_LINK_CREATE), H5Pclose, "H5Pcreate");
   Check(H5Pset_create_intermediate_group(lcpl.get(), 1), "H5Pset_create_intermediate_group");
+  // Groups ("controller/", "model/", ...) made here, without timestamps: version-2 object headers
+  // would store their creation time, and identical trials would no longer give identical files.
+  Hid gcpl(H5Pcreate(H5P_GROUP_CREATE), H5Pclose, "H5Pcreate");
+  Check(H5Pset_obj_track_times(gcpl.get(), false), "H5Pset_obj_track_times");
+  for (const auto& s : series) {
+    for (std::size_t slash = s.name.find('/'); slash != std::string::npos; slash = s.name.find('/', slash + 1)) {
+      const std::string group = s.name.substr(0, slash);
+      if (H5Lexists(f, group.c_str(), H5P_DEFAULT) > 0) continue;
+      Hid g(H5Gcreate2(f, group.c_str(), lcpl.get(), gcpl.get(), H5P_DEFAULT), H5Gclose,
+            ("create group " + group).c_str());
+    }
+  }
   for (const auto& s : series) {
     Impl::Series out;
     out.spec = s;

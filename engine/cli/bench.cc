@@ -17,6 +17,7 @@
 #include "homeo/core/rng.h"
 #include "homeo/kinds/registry.h"
 #include "homeo/learners/homeokinetic.h"
+#include "homeo/learners/model.h"
 #include "homeo/robots/physics.h"
 #include "homeo/run/rates.h"
 #include "homeo/run/trial.h"
@@ -35,6 +36,7 @@ double Elapsed(Clock::time_point t0) { return std::chrono::duration<double>(Cloc
 /// Homeokinetic controller steps per second at m×n with the given model on a fixed table of
 /// bounded inputs (the model learns from them as on a robot).
 /// `direct` false runs the step on the Eigen reference kernel (the implementation up to homeo-model-4).
+/// `model` "lwr-reference" is the LWR model's reference implementation (MakeLwrReferenceModel).
 double ControllerRate(int n, int m, double seconds, const std::string& model = "linear", int units = 0,
                       bool direct = true) {
   learners::HomeokineticParams p;
@@ -44,7 +46,9 @@ double ControllerRate(int n, int m, double seconds, const std::string& model = "
   Rng model_rng(7);
   ParamSet params;
   if (units > 0) params["model.units"] = Value{std::int64_t{units}};
-  learners::HomeokineticController c(p, FindModelKind(model)->bind(params)->MakeModel(n, m, model_rng));
+  learners::HomeokineticController c(p, model == "lwr-reference"
+                                            ? learners::MakeLwrReferenceModel(learners::LwrModelParams{}, n, m)
+                                            : FindModelKind(model)->bind(params)->MakeModel(n, m, model_rng));
   Rng rng(42);
   std::vector<Eigen::VectorXd> xs(1024, Eigen::VectorXd(n));
   for (auto& x : xs)
@@ -176,6 +180,11 @@ int RunBench(double seconds, const std::string& filter) {
     row(
         "homeokinetic step 12x12, model " + mk, [&] { return ControllerRate(12, 12, seconds, mk); }, 0);
   }
+  // LWR's reference implementation (finite-difference curvature, docs/equations.md "LWR model"), side by side
+  for (int k : {4, 12})
+    row(
+        "homeokinetic step " + std::to_string(k) + "x" + std::to_string(k) + ", model lwr reference",
+        [&] { return ControllerRate(k, k, seconds, "lwr-reference"); }, 0);
   // How large can RTRL go at 100 Hz (thesis Sec 4.5.2: 15 units in real time)?
   for (int q : {15, 30, 60, 80, 100})
     row(
@@ -253,8 +262,8 @@ double CalibrationRate(const std::string& robot, const std::string& extra, doubl
   for (;;) {
     char d[32];
     std::snprintf(d, sizeof d, "%.2f", duration);
-    const std::string spec = "[study]\nname = \"calibrate\"\nduration = " + std::string(d) + "\n[robot]\nkind = \"" +
-                             robot + "\"\n" + extra;
+    const std::string spec =
+        "[study]\nname = \"calibrate\"\nduration = " + std::string(d) + "\n[robot]\nkind = \"" + robot + "\"\n" + extra;
     const auto t0 = Clock::now();
     TrialRate(spec, 1, 0.0, true);
     const double el = Elapsed(t0);
@@ -313,7 +322,7 @@ int RunCalibrate(double seconds, const std::string& path) {
   if (t.cores > 1) {
     const double one = t.rates.count("rover/homeokinetic/linear") ? t.rates["rover/homeokinetic/linear"] : 0;
     const double all = CalibrationRate("rover", "", seconds, t.cores);
-    if (one > 0) t.parallel_efficiency = std::clamp(all / (t.cores * one), 0.1, 1.5);
+    if (one > 0) t.parallel_efficiency = std::clamp(all / (t.cores * one), 0.1, 1.0);
     std::printf("%-44s %14.2f  (%d threads: %.0f steps/s)\n", "parallel efficiency, rover", t.parallel_efficiency,
                 t.cores, all);
   } else {

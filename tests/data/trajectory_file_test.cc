@@ -3,6 +3,8 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 
 #include "homeo/data/results_db.h"
 #include "homeo/data/storage_error.h"
@@ -147,4 +149,26 @@ TEST(TrajectoryFile, ProducerEncodedChunksReadBackExactly) {
   EXPECT_EQ(ReadDataset(path, "x", &dims), all_x);
   EXPECT_EQ(dims, (std::vector<std::uint64_t>{3 * 64 + 17, 3}));
   EXPECT_EQ(ReadDataset(path, "controller/C", &dims).back(), 6.0);
+}
+
+// Identical trials give byte-identical files, whenever they are written: no object (root group,
+// the groups of "controller/C", datasets) carries a creation time (resume and merge compare files
+// byte for byte). The two files are written more than a second apart, the timestamps' resolution.
+TEST(TrajectoryFile, TheSameContentWrittenLaterGivesTheSameBytes) {
+  const fs::path d = Tmp("identical");
+  auto write = [&](const std::string& name) {
+    const std::string path = (d / name).string();
+    TrajectoryFile f(path, Layout(), {"k", 42, "s", "{}", "0.1", "m1"});
+    TrajectoryChunk ch;
+    ch.data = {{0.0, 0.5}, {1, 2, 3, 4}, {1, 2, 3, 4, 5, 6}};
+    f.Append(ch);
+    f.Commit();
+    std::ifstream in(path, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  const std::string a = write("a.h5");
+  ::sleep(2);
+  const std::string b = write("b.h5");
+  ASSERT_FALSE(a.empty());
+  EXPECT_TRUE(a == b) << "the files differ";
 }

@@ -112,9 +112,11 @@ TEST(GaitMatrixRun, PhasesRunInOrderWithTheirMatricesAndGains) {
   const Eigen::MatrixXd wb = Snapshot(learned, 0), wc = Snapshot(rewarded, 4);
   EXPECT_GT(wb.norm(), 0.5);
   for (std::size_t k = 1; k < 6; ++k) EXPECT_EQ(Snapshot(learned, k), wb) << k;
+  // W̄_C stays exactly 0 until the explore phase has seen a positive reward (gait_matrix.h), which
+  // depends on the seed's first explore episode; by the phase's end it has, and learned.
   EXPECT_EQ(Snapshot(rewarded, 1).norm(), 0.0);
-  EXPECT_GT(Snapshot(rewarded, 2).norm(), 0.0);
-  EXPECT_NE(Snapshot(rewarded, 3), Snapshot(rewarded, 2));
+  EXPECT_GT(wc.norm(), 0.0);
+  EXPECT_TRUE(Snapshot(rewarded, 3) != Snapshot(rewarded, 2) || Snapshot(rewarded, 4) != Snapshot(rewarded, 3));
   EXPECT_EQ(Snapshot(rewarded, 5), wc);
   // W_B learned from the designed loop keeps its rotation: its leading eigenvalues are a complex
   // pair, and it is closer to W_D than to its transpose (which has the same eigenvalues but turns

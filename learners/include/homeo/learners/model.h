@@ -111,8 +111,8 @@ struct RlsModelParams {
 ///    weighs w_k = exp(−‖y − y_k‖²/(2σ²)); θ = [A b]ᵀ solves the weighted ridge problem
 ///    (Σ w_k φ_k φ_kᵀ + λI) θ = Σ w_k φ_k x_kᵀ + λ θ₀ with φ = [y; 1] and the prior θ₀ = [a_init·I 0]ᵀ
 ///    (what the model predicts before it has data); x̂ = θᵀ φ_q. M_y is the exact derivative of that
-///    prediction (weights included); its y-derivatives are taken by central differences (2m extra fits
-///    per controller step).
+///    prediction (weights included); the curvature is its exact Hessian-vector product, from the same
+///    weighted sums (docs/equations.md "LWR model"; no extra fits).
 ///  - "sensor" (the thesis author's Ch. 4 program's form): for a query x, sample k weighs
 ///    w_k = exp(−‖x − x_k‖/(2·sigma_sq)) (sensor-space distance, not squared);
 ///    A = ((YᵀWY)⁺ YᵀWX)ᵀ with no intercept and no ridge, x̂ = A y; in the motor directions the weighted

@@ -19,11 +19,11 @@ struct RateTable {
   std::map<std::string, double> rates;
   /// Rate of all cores together ÷ (cores × one thread's rate), measured on the rover.
   double parallel_efficiency = 0.9;
-  int cores = 0;           ///< of the machine measured (0: not measured)
-  std::string source;      ///< "nominal" or the file it was read from
-  std::string measured;    ///< when (UTC, ISO 8601), empty for nominal
-  std::string host;        ///< where
-  std::string homeo;       ///< version and commit that measured
+  int cores = 0;         ///< of the machine measured (0: not measured)
+  std::string source;    ///< "nominal" or the file it was read from
+  std::string measured;  ///< when (UTC, ISO 8601), empty for nominal
+  std::string host;      ///< where
+  std::string homeo;     ///< version and commit that measured
   std::string model_version;
 
   /// The rate of this combination: exact, else the same robot and controller with any model's
