@@ -130,7 +130,7 @@ cat > "$W/study.toml" <<'SPEC'
 name = "slurm-test"
 seed = 7
 repetitions = 6
-duration = 20.0
+duration = 200.0   # long enough that shard 1 is still running when it is cancelled (LWR is fast now)
 record_every = 5
 
 [robot]
