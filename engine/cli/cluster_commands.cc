@@ -100,7 +100,8 @@ int SlurmCommand(const SlurmRequest& req) {
     for (auto t : m.trials) total += t;
     std::cout << total << " trials, estimated " << std::fixed << std::setprecision(1)
               << (r.core_hours >= 1 ? r.core_hours : r.core_hours * 60)
-              << (r.core_hours >= 1 ? " core-hours" : " core-minutes") << " estimated (docs/performance.md \"Cost estimates\")\n"
+              << (r.core_hours >= 1 ? " core-hours" : " core-minutes")
+              << " estimated (docs/performance.md \"Cost estimates\")\n"
               << std::defaultfloat;
     if (r.submission.shards.empty()) {
       std::cout << "every shard's trials have ended: nothing to submit; merge with: homeo merge " << r.dir.string()

@@ -39,8 +39,8 @@ Recorder::Recorder(const Trial& trial, const StudySettings& study, const robots:
   series_.push_back({"snapshot_t", 0, 1, "s", {}, 0, expected_snaps});
   params_ = controller.Parameters();
   for (const auto& nm : params_)
-    series_.push_back({nm.name, static_cast<int>(nm.value->rows()), static_cast<int>(nm.value->cols()), "", {}, 0,
-                       expected_snaps});
+    series_.push_back(
+        {nm.name, static_cast<int>(nm.value->rows()), static_cast<int>(nm.value->cols()), "", {}, 0, expected_snaps});
 
   data::TrajectoryAttributes attrs{trial.key,        trial.seed,           study.name, ParamsJson(trial.params),
                                    homeo::Version(), homeo::ModelVersion()};
