@@ -547,7 +547,8 @@ class LwrModel final : public ForwardModel {
     f.thetaT = MatrixXd::Zero(n, q_);
     f.phi = VectorXd::Zero(q_);
     f.v = VectorXd::Zero(q_);
-    f.ldlt = Eigen::LDLT<MatrixXd>(q_);
+    f.ldlt.compute(
+        MatrixXd::Identity(q_, q_));  // sizes it and sets its state: a moved, never-computed LDLT reads an unset m_info
     eps_ = VectorXd::Zero(p_.window);
     rho_ = VectorXd::Zero(q_);
     hv_ = VectorXd::Zero(q_);
