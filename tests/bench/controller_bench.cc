@@ -8,23 +8,13 @@
 #include <cstdint>
 #include <vector>
 
-#include "homeo/core/rng.h"
+#include "inputs.h"
 #include "homeo/learners/homeokinetic.h"
 
 namespace {
 
 using homeo::learners::HomeokineticController;
 using homeo::learners::HomeokineticParams;
-
-// Table of `count` sensor vectors of size n, entries uniform in [-1, 1).
-std::vector<Eigen::VectorXd> MakeInputs(int n, int count, std::uint64_t seed) {
-  homeo::Rng rng(seed);
-  std::vector<Eigen::VectorXd> inputs(static_cast<std::size_t>(count), Eigen::VectorXd(n));
-  for (auto& x : inputs) {
-    for (int i = 0; i < n; ++i) x(i) = rng.Uniform(-1.0, 1.0);
-  }
-  return inputs;
-}
 
 // Arg 0: n = m (1, 4, 12); arg 1: extended model (0/1).
 void BM_HomeokineticStep(benchmark::State& state) {
@@ -34,7 +24,7 @@ void BM_HomeokineticStep(benchmark::State& state) {
   p.m = n;
   p.extended = state.range(1) != 0;
   HomeokineticController ctl(p);
-  const std::vector<Eigen::VectorXd> inputs = MakeInputs(n, 4096, 17);
+  const std::vector<Eigen::VectorXd> inputs = homeo_bench::MakeInputs(n, 4096, 17, 1.0);
   Eigen::VectorXd y(n);
   std::size_t k = 0;
   for (auto _ : state) {

@@ -12,7 +12,7 @@
 #include <utility>
 #include <vector>
 
-#include "homeo/core/rng.h"
+#include "inputs.h"
 #include "homeo/learners/homeokinetic.h"
 #include "homeo/learners/model.h"
 
@@ -22,16 +22,6 @@ using homeo::learners::ForwardModel;
 using homeo::learners::HomeokineticController;
 using homeo::learners::HomeokineticParams;
 using homeo::learners::LwrModelParams;
-
-// Table of `count` sensor vectors of size n, entries uniform in [-0.8, 0.8).
-std::vector<Eigen::VectorXd> MakeInputs(int n, int count, std::uint64_t seed) {
-  homeo::Rng rng(seed);
-  std::vector<Eigen::VectorXd> inputs(static_cast<std::size_t>(count), Eigen::VectorXd(n));
-  for (auto& x : inputs) {
-    for (int i = 0; i < n; ++i) x(i) = rng.Uniform(-0.8, 0.8);
-  }
-  return inputs;
-}
 
 // A controller with a filled window and its input table; kept across the benchmark library's repeated
 // calls of one benchmark, so the (for the reference, long) warm-up runs once per case.
@@ -52,7 +42,7 @@ Warmed& WarmedController(int n, bool reference) {
   std::unique_ptr<ForwardModel> model =
       reference ? homeo::learners::MakeLwrReferenceModel(lp, n, n) : homeo::learners::MakeLwrModel(lp, n, n);
   w.ctl = std::make_unique<HomeokineticController>(p, std::move(model));
-  w.inputs = MakeInputs(n, 4096, 23);
+  w.inputs = homeo_bench::MakeInputs(n, 4096, 23, 0.8);
   Eigen::VectorXd y(n);
   for (int t = 0; t < lp.window; ++t) {  // warm-up: fill the window
     w.ctl->Step(w.inputs[w.k], y);

@@ -131,11 +131,23 @@ void SaveRates(const RateTable& t, const std::filesystem::path& path) {
   WriteFileAtomic(path, o.str());
 }
 
+namespace {
+
+// The trial's robot, controller and model kinds ("-": a controller without a model).
+struct TrialKinds {
+  std::string robot, controller, model;
+};
+TrialKinds KindsOf(const Trial& trial) {
+  return {trial.config.robot_kind ? trial.config.robot_kind->name : "?",
+          ParamString(trial, "controller.kind", "homeokinetic"),
+          trial.config.model ? ParamString(trial, "model.kind", "linear") : "-"};
+}
+
+}  // namespace
+
 std::string RateKey(const Trial& trial) {
-  const std::string robot = trial.config.robot_kind ? trial.config.robot_kind->name : "?";
-  const std::string controller = ParamString(trial, "controller.kind", "homeokinetic");
-  const std::string model = trial.config.model ? ParamString(trial, "model.kind", "linear") : "-";
-  return robot + "/" + controller + "/" + model;
+  const TrialKinds k = KindsOf(trial);
+  return k.robot + "/" + k.controller + "/" + k.model;
 }
 
 double TrialSteps(const Trial& trial, const StudySettings& study) {
@@ -147,9 +159,8 @@ double TrialSteps(const Trial& trial, const StudySettings& study) {
 }
 
 double EstimatedSeconds(const Trial& trial, const StudySettings& study, const RateTable& rates) {
-  const std::string key = RateKey(trial);
-  const auto a = key.find('/'), b = key.rfind('/');
-  return TrialSteps(trial, study) / rates.Rate(key.substr(0, a), key.substr(a + 1, b - a - 1), key.substr(b + 1));
+  const TrialKinds k = KindsOf(trial);
+  return TrialSteps(trial, study) / rates.Rate(k.robot, k.controller, k.model);
 }
 
 CostEstimate EstimateCost(const std::vector<Trial>& trials, const StudySettings& study, const RateTable& rates,
