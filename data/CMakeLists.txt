@@ -1,5 +1,6 @@
 add_library(homeo_data
   src/trajectory_file.cc
+  src/zlib_block.cc
   src/results_db.cc
 )
 add_library(homeo::data ALIAS homeo_data)

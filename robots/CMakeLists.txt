@@ -1,5 +1,6 @@
 add_library(homeo_robots
   src/ode_world.cc
+  src/bare_car.cc
   src/toy1d.cc
   src/pendulum.cc
   src/rover.cc

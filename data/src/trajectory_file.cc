@@ -1,7 +1,6 @@
 #include "homeo/data/trajectory_file.h"
 
 #include <hdf5.h>
-#include <zlib.h>
 
 #include <cctype>
 #include <cerrno>
@@ -13,6 +12,7 @@
 #include <vector>
 
 #include "homeo/data/storage_error.h"
+#include "zlib_block.h"
 
 namespace homeo::data {
 namespace {
@@ -185,6 +185,7 @@ struct TrajectoryFile::Impl {
   Hid file;
   std::vector<Series> series;
   bool committed = false;
+  bool deflated = true;  // the datasets carry the deflate filter that encoded blocks assume
 };
 
 TrajectoryFile::TrajectoryFile(const std::string& final_path, const std::vector<SeriesSpec>& series,
@@ -193,6 +194,7 @@ TrajectoryFile::TrajectoryFile(const std::string& final_path, const std::vector<
   errno = 0;
   QuietHdf5();
   impl_->tmp_path = final_path + ".tmp";
+  impl_->deflated = deflate_level > 0;
   // No object timestamps: identical trials give identical files.
   Hid fcpl(H5Pcreate(H5P_FILE_CREATE), H5Pclose, "H5Pcreate");
   Check(H5Pset_obj_track_times(fcpl.get(), false), "H5Pset_obj_track_times");  // the root group's
@@ -283,6 +285,7 @@ void TrajectoryFile::Append(const TrajectoryChunk& chunk) {
     if (i < chunk.encoded.size() && chunk.encoded[i].rows > 0) {
       const EncodedBlock& e = chunk.encoded[i];
       const auto cr = static_cast<std::uint64_t>(s.spec.chunk_rows);
+      if (!impl_->deflated) throw StorageError("encoded block for " + s.spec.name + " in a file without deflate");
       if (s.spec.rows > 0 || cr == 0 || e.rows > cr || s.count % cr != 0)
         throw StorageError("encoded block for " + s.spec.name + " is not one aligned chunk");
       hsize_t new_dims[2] = {s.count + e.rows, static_cast<hsize_t>(s.spec.columns)};
@@ -310,7 +313,9 @@ void TrajectoryFile::Append(const TrajectoryChunk& chunk) {
           ("write " + s.spec.name).c_str());
     s.count += n;
   }
-  Check(H5Fflush(impl_->file.get(), H5F_SCOPE_GLOBAL), "H5Fflush");
+  // No flush here: an uncommitted file is never read (resume deletes every .tmp and reruns its
+  // trial), and a flush per chunk rewrote the metadata and recompressed the partial snapshot
+  // chunks every time (docs/storage.md "HDF5 trajectory files").
 }
 
 void TrajectoryFile::Commit() {
@@ -326,25 +331,11 @@ void TrajectoryFile::Commit() {
   impl_->committed = true;
 }
 
-namespace {
-/// One zlib deflate state per producer thread, reset between blocks (initialising one costs a
-/// ~256 KiB allocation and clearing it; per block that dominated the encoding time).
-struct ThreadDeflater {
-  z_stream zs{};
-  bool ok = false;
-  std::vector<unsigned char> shuffled;
-  ThreadDeflater() { ok = deflateInit2(&zs, 1, Z_DEFLATED, 15, 8, Z_DEFAULT_STRATEGY) == Z_OK; }
-  ~ThreadDeflater() {
-    if (ok) deflateEnd(&zs);
-  }
-};
-}  // namespace
-
 void EncodeFullChunks(TrajectoryChunk& chunk, const std::vector<SeriesSpec>& series) {
   chunk.encoded.resize(series.size());
-  thread_local ThreadDeflater z;
-  if (!z.ok) return;  // the writer's filter pipeline compresses instead
-  std::vector<unsigned char>& shuffled = z.shuffled;
+  // Per producer thread: scratch space that only grows (a fresh zero-filled buffer of the raw
+  // size per block, and page faults on it, cost more than the encoding itself).
+  thread_local std::vector<unsigned char> shuffled, stream;
   for (std::size_t i = 0; i < series.size() && i < chunk.data.size(); ++i) {
     const SeriesSpec& s = series[i];
     auto& d = chunk.data[i];
@@ -354,41 +345,11 @@ void EncodeFullChunks(TrajectoryChunk& chunk, const std::vector<SeriesSpec>& ser
       continue;
     const std::uint64_t rows = d.size() / static_cast<std::size_t>(s.columns);
     d.resize(full, 0.0);  // a last, partial chunk is stored full-size; HDF5 ignores the excess
-    // HDF5 shuffle filter: byte k of every element, for k = 0..7 in turn (little-endian doubles).
-    const std::size_t n = d.size();
-    shuffled.resize(n * sizeof(double));
-    const auto* src = reinterpret_cast<const unsigned char*>(d.data());
-    for (std::size_t k = 0; k < sizeof(double); ++k)
-      for (std::size_t e = 0; e < n; ++e) shuffled[k * n + e] = src[e * sizeof(double) + k];
-    // One zlib stream in two parts: the six low-order byte planes (mantissa bits, which noisy
-    // doubles leave incompressible) as stored blocks, then the sign/exponent planes deflated.
-    // Any inflater reads it as one stream; it costs a fraction of deflating every plane.
-    z_stream& zs = z.zs;
-    deflateReset(&zs);
-    deflateParams(&zs, 0, Z_DEFAULT_STRATEGY);
+    const std::size_t len = detail::EncodeShuffledDoubles(d.data(), d.size(), shuffled, stream);
     EncodedBlock& out = chunk.encoded[i];
-    out.bytes.resize(shuffled.size() + shuffled.size() / 64 + 1024);
-    const std::size_t low = 6 * n;
-    zs.next_in = shuffled.data();
-    zs.avail_in = static_cast<uInt>(low);
-    zs.next_out = out.bytes.data();
-    zs.avail_out = static_cast<uInt>(out.bytes.size());
-    int rc = deflate(&zs, Z_NO_FLUSH);
-    if (rc == Z_OK) rc = deflateParams(&zs, 1, Z_RLE);
-    if (rc == Z_OK) {
-      zs.next_in = shuffled.data() + low;
-      zs.avail_in = static_cast<uInt>(shuffled.size() - low);
-      rc = deflate(&zs, Z_FINISH);
-    }
-    const std::size_t produced = out.bytes.size() - zs.avail_out;
-    if (rc != Z_STREAM_END) {  // leave this series to the writer's own filter pipeline
-      out = EncodedBlock{};
-      d.resize(static_cast<std::size_t>(rows) * static_cast<std::size_t>(s.columns));  // drop the padding
-      continue;
-    }
-    out.bytes.resize(produced);
+    out.bytes.assign(stream.data(), stream.data() + len);
     out.rows = rows;
-    std::vector<double>().swap(d);
+    d.clear();  // the rows travel encoded; the producer may refill this buffer (its capacity stays)
   }
 }
 

@@ -228,8 +228,17 @@ int RunBench(double seconds, const std::string& filter) {
               },
               0);
     }
+    double bare = 0;
+    if (k == "rover")  // the same car built from ODE calls alone, measured just before the rover
+      row(
+          "physics bare ODE car, 1 thread", [&] { return bare = robots::BareCarRate(seconds); },
+          ref(physics_reference, k));
+    double physics = 0;
     row(
-        "physics " + k + ", 1 thread", [&] { return PhysicsRate(spec, 1, seconds); }, ref(physics_reference, k));
+        "physics " + k + ", 1 thread", [&] { return physics = PhysicsRate(spec, 1, seconds); },
+        ref(physics_reference, k));
+    if (bare > 0 && physics > 0)
+      std::printf("%-44s %14.2fx\n", "  physics rover / bare ODE car, this run", physics / bare);
     if (k == "rover")  // the thesis's playground: 20 m, 36 boxes 1 m high (docs/robots.md#arena-and-terrain)
       row(
           "physics rover, boxes 20 m alpha 1, 1 thread",
@@ -247,7 +256,7 @@ int RunBench(double seconds, const std::string& filter) {
       " physics rows: control periods/s of the world alone, zero motor commands, no controller;\n"
       " reference: docs/robots.md, this machine kind: LpzRobots' homeokinetic step alone, its rover (Sox),\n"
       " sphere and hexapod trials with the homeokinetic controller, one core, no logging, and a bare\n"
-      " ODE four-wheel car on a heightfield)\n");
+      " ODE four-wheel car on a heightfield; the \"physics bare ODE car\" row is that car measured here)\n");
   return 0;
 }
 

@@ -18,7 +18,12 @@ Recorder::Recorder(const Trial& trial, const StudySettings& study, const robots:
   const std::int64_t steps = std::llround(study.duration / robots::kControlPeriod);
   const std::int64_t rows = std::max<std::int64_t>(1, (steps + study.record_every - 1) / study.record_every);
   const std::int64_t snaps = std::max<std::int64_t>(1, (steps + study.snapshot_every - 1) / study.snapshot_every);
-  chunk_rows_ = static_cast<std::size_t>(std::min<std::int64_t>(static_cast<std::int64_t>(chunk_rows), rows));
+  // Chunks of equal length, at most `chunk_rows` each: a trial of 10,000 rows gets three chunks of
+  // 3,334 rather than two of 4,096 and a third padded from 1,808 (the padding would be encoded
+  // and stored too).
+  const auto most = std::max<std::int64_t>(1, static_cast<std::int64_t>(chunk_rows));
+  const std::int64_t chunks = (rows + most - 1) / most;
+  chunk_rows_ = static_cast<std::size_t>((rows + chunks - 1) / chunks);
   const int cr = static_cast<int>(chunk_rows_);
   const int expected_snaps = static_cast<int>(std::min<std::int64_t>(snaps, 1 << 30));
   // Time series first, then snapshot time and parameter snapshots.
@@ -50,11 +55,30 @@ Recorder::Recorder(const Trial& trial, const StudySettings& study, const robots:
 }
 
 void Recorder::Reserve() {
+  for (std::size_t i = 0; i < series_.size(); ++i) Reserve(i);
+}
+
+void Recorder::Reserve(std::size_t i) {
+  const auto row =
+      static_cast<std::size_t>(series_[i].rows > 0 ? series_[i].rows * series_[i].columns : series_[i].columns);
+  chunk_.data[i].reserve(row * (i < snap_t_index_ ? chunk_rows_ : chunk_rows_ / 16 + 1));
+}
+
+data::TrajectoryChunk Recorder::TakeChunk() {
+  // Encoded series travel as their compressed block; their raw buffers (emptied by
+  // EncodeFullChunks, capacity kept) stay here for the next chunk, so full-rate recording does not
+  // allocate and fault in fresh pages for every chunk. The rest travel raw and are replaced.
+  data::TrajectoryChunk out;
+  out.data.resize(series_.size());
+  out.encoded = std::move(chunk_.encoded);
+  chunk_.encoded.clear();
   for (std::size_t i = 0; i < series_.size(); ++i) {
-    const auto row =
-        static_cast<std::size_t>(series_[i].rows > 0 ? series_[i].rows * series_[i].columns : series_[i].columns);
-    chunk_.data[i].reserve(row * (i < snap_t_index_ ? chunk_rows_ : chunk_rows_ / 16 + 1));
+    if (i < out.encoded.size() && out.encoded[i].rows > 0) continue;
+    std::swap(out.data[i], chunk_.data[i]);
+    Reserve(i);
   }
+  snaps_in_chunk_ = 0;
+  return out;
 }
 
 void Recorder::Record(std::int64_t step, const Eigen::VectorXd& x, const Eigen::VectorXd& y,
@@ -84,10 +108,7 @@ void Recorder::Record(std::int64_t step, const Eigen::VectorXd& x, const Eigen::
   }
   if (rows_in_chunk_ >= chunk_rows_) {
     data::EncodeFullChunks(chunk_, series_);  // compress here, in parallel, not in the writer
-    sink_->Chunk(key_, std::move(chunk_));
-    chunk_ = data::TrajectoryChunk{};
-    chunk_.data.resize(series_.size());
-    Reserve();
+    sink_->Chunk(key_, TakeChunk());
     rows_in_chunk_ = 0;
     snaps_in_chunk_ = 0;
   } else if (snaps_in_chunk_ >= chunk_rows_) {

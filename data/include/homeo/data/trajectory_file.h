@@ -48,10 +48,13 @@ struct TrajectoryChunk {
 };
 
 /// Encodes, in the calling (producer) thread, every time series of `chunk` that holds at most
-/// its `chunk_rows` rows (fewer only in a trial's last chunk, padded to full size): HDF5's byte shuffle, then one zlib
-/// stream whose six low-order byte planes are stored and whose two sign/exponent planes are deflated (level 1,
-/// run-length strategy). Any HDF5 reader decodes it with the dataset's standard shuffle + deflate filters. The writer
-/// stores the bytes as they are, so compression runs on the workers in parallel.
+/// its `chunk_rows` rows (fewer only in a trial's last chunk, padded to full size): HDF5's byte
+/// shuffle, then one zlib stream whose six low-order byte planes are stored blocks and whose two
+/// sign/exponent planes are one fixed-Huffman block of literals and runs (docs/storage.md
+/// "Encoding on the workers"). Any HDF5 reader decodes it with the dataset's standard shuffle +
+/// deflate filters. The writer stores the bytes as they are, so encoding runs on the workers in
+/// parallel. An encoded series' raw buffer is left empty with its capacity, for the producer to
+/// refill.
 void EncodeFullChunks(TrajectoryChunk& chunk, const std::vector<SeriesSpec>& series);
 
 /// Writer of one trajectory file. Not thread-safe: used by the single writer thread.
@@ -64,7 +67,7 @@ class TrajectoryFile {
   TrajectoryFile(const TrajectoryFile&) = delete;
   TrajectoryFile& operator=(const TrajectoryFile&) = delete;
 
-  /// Appends a chunk (data[i].size() must be a multiple of series i's row size) and flushes.
+  /// Appends a chunk (data[i].size() must be a multiple of series i's row size); no flush.
   void Append(const TrajectoryChunk& chunk);
   /// Flushes, closes and renames `<final>.tmp` to `<final>`. After it the object is inert.
   void Commit();

@@ -50,6 +50,9 @@ class Recorder {
 
  private:
   void Reserve();
+  void Reserve(std::size_t series);
+  /// The chunk to send; keeps the raw buffers of the series that travel encoded.
+  data::TrajectoryChunk TakeChunk();
   std::string key_;
   const StudySettings& study_;
   TrajectorySink* sink_;

@@ -1,0 +1,20 @@
+#pragma once
+// The encoder of the workers' pre-compressed HDF5 chunks (docs/storage.md "Encoding on the
+// workers"): the bytes of HDF5's shuffle filter followed by its deflate filter, written directly.
+
+#include <cstddef>
+#include <vector>
+
+namespace homeo::data::detail {
+
+/// Writes into `out[0..returned size)` one zlib stream (RFC 1950) of the HDF5-shuffled
+/// bytes of `values[0..n)`: byte plane k of every little-endian double, for k = 0..7. The six
+/// low-order planes (mantissa bits, incompressible in measured doubles) go into stored blocks; the
+/// two high-order planes (sign, exponent and the top mantissa bits) into one fixed-Huffman block
+/// of literals and runs (matches at distance 1), or stored blocks where that would be larger.
+/// `shuffled` and `out` are scratch space, kept by the caller between calls: they only grow, so
+/// nothing is reallocated or zero-filled once they are large enough.
+std::size_t EncodeShuffledDoubles(const double* values, std::size_t n, std::vector<unsigned char>& shuffled,
+                                  std::vector<unsigned char>& out);
+
+}  // namespace homeo::data::detail
