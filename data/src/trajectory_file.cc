@@ -259,7 +259,7 @@ TrajectoryFile::TrajectoryFile(const std::string& final_path, const std::vector<
     if (!s.column_names.empty()) WriteStringAttribute(out.dataset.get(), "columns", Join(s.column_names));
     impl_->series.push_back(std::move(out));
   }
-  Check(H5Fflush(f, H5F_SCOPE_GLOBAL), "H5Fflush");
+  // Not flushed here: the file is flushed once, at Commit (docs/storage.md "Write protocol").
 }
 
 TrajectoryFile::~TrajectoryFile() {
@@ -351,6 +351,16 @@ void EncodeFullChunks(TrajectoryChunk& chunk, const std::vector<SeriesSpec>& ser
     out.rows = rows;
     d.clear();  // the rows travel encoded; the producer may refill this buffer (its capacity stays)
   }
+}
+
+TrajectoryChunk TakeForSending(TrajectoryChunk& chunk) {
+  TrajectoryChunk out;
+  out.data.resize(chunk.data.size());
+  out.encoded = std::move(chunk.encoded);
+  chunk.encoded.clear();
+  for (std::size_t i = 0; i < chunk.data.size(); ++i)
+    if (i >= out.encoded.size() || out.encoded[i].rows == 0) std::swap(out.data[i], chunk.data[i]);
+  return out;
 }
 
 namespace {

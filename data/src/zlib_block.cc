@@ -161,29 +161,30 @@ LengthCode LengthOf(int length) {
 /// run of a repeated byte as matches at distance 1 (the only distance code). Returns the end.
 unsigned char* DynamicRuns(const unsigned char* bytes, std::size_t n, std::vector<std::uint16_t>& tokens,
                            unsigned char* p) {
-  // Tokens: 0..255 a literal, 256 + L a match of length L (3..258) at distance 1.
-  tokens.clear();
+  // Tokens: 0..255 a literal, 256 + L a match of length L (3..258) at distance 1. At most one
+  // token per byte; the buffer only grows.
+  if (tokens.size() < n) tokens.resize(n);
+  std::uint16_t* tok = tokens.data();
   std::vector<std::uint32_t> freq(286, 0);
   std::size_t i = 0;
   while (i < n) {
     const unsigned char b = bytes[i];
-    tokens.push_back(b);
+    *tok++ = b;
     ++freq[b];
     std::size_t j = i + 1;
     while (j < n && bytes[j] == b) ++j;
     std::size_t run = j - i - 1;
     while (run >= 3) {
       const auto len = static_cast<int>(std::min<std::size_t>(run, 258));
-      tokens.push_back(static_cast<std::uint16_t>(256 + len));
+      *tok++ = static_cast<std::uint16_t>(256 + len);
       ++freq[static_cast<std::size_t>(257 + LengthOf(len).index)];
       run -= static_cast<std::size_t>(len);
     }
-    for (; run > 0; --run) {
-      tokens.push_back(b);
-      ++freq[b];
-    }
+    freq[b] += static_cast<std::uint32_t>(run);
+    for (; run > 0; --run) *tok++ = b;
     i = j;
   }
+  const std::size_t ntokens = static_cast<std::size_t>(tok - tokens.data());
   freq[256] = 1;  // end of block
   std::vector<int> lit_len;
   CodeLengths(freq, 15, lit_len);
@@ -251,17 +252,19 @@ unsigned char* DynamicRuns(const unsigned char* bytes, std::size_t n, std::vecto
     w.Put(c.bits, c.len);
     if (t.extra_bits > 0) w.Put(static_cast<std::uint32_t>(t.extra), t.extra_bits);
   }
-  // Matches: length symbol, its extra bits, then the distance code "0" (one bit, distance 1).
-  std::array<Code, 259> match{};
+  // One code per token: a literal's, or a match's length symbol with its extra bits and then the
+  // distance code "0" (one bit: distance 1).
+  std::array<Code, 256 + 259> code{};
+  for (int c = 0; c < 256; ++c) code[static_cast<std::size_t>(c)] = lit[static_cast<std::size_t>(c)];
   for (int len = 3; len <= 258; ++len) {
     const LengthCode lc = LengthOf(len);
     const Code& c = lit[static_cast<std::size_t>(257 + lc.index)];
     if (c.len == 0) continue;  // never used
-    match[static_cast<std::size_t>(len)] = {c.bits | (static_cast<std::uint32_t>(len - lc.base) << c.len),
-                                            c.len + lc.extra + 1};
+    code[static_cast<std::size_t>(256 + len)] = {c.bits | (static_cast<std::uint32_t>(len - lc.base) << c.len),
+                                                 c.len + lc.extra + 1};
   }
-  for (const std::uint16_t t : tokens) {
-    const Code& c = t < 256 ? lit[t] : match[t - 256u];
+  for (std::size_t k = 0; k < ntokens; ++k) {
+    const Code& c = code[tokens[k]];
     w.Put(c.bits, c.len);
   }
   w.Put(lit[256].bits, lit[256].len);

@@ -133,9 +133,11 @@ class LearningRecorder {
 
  private:
   void Flush() {
-    sink_->Chunk(key_, std::move(chunk_));
-    chunk_ = data::TrajectoryChunk{};
-    chunk_.data.resize(series_.size());
+    // Full chunks are encoded here, on the worker, as a trial's are (Recorder::Record). The last,
+    // partial chunk of a run whose length is not known in advance is left to the writer's filters:
+    // encoded here it would be padded to a full chunk whose padding is stored, not compressed.
+    data::EncodeFullChunks(chunk_, series_);
+    sink_->Chunk(key_, data::TakeForSending(chunk_));
     rows_ = 0;
   }
   std::string key_;

@@ -65,18 +65,12 @@ void Recorder::Reserve(std::size_t i) {
 }
 
 data::TrajectoryChunk Recorder::TakeChunk() {
-  // Encoded series travel as their compressed block; their raw buffers (emptied by
-  // EncodeFullChunks, capacity kept) stay here for the next chunk, so full-rate recording does not
-  // allocate and fault in fresh pages for every chunk. The rest travel raw and are replaced.
-  data::TrajectoryChunk out;
-  out.data.resize(series_.size());
-  out.encoded = std::move(chunk_.encoded);
-  chunk_.encoded.clear();
-  for (std::size_t i = 0; i < series_.size(); ++i) {
-    if (i < out.encoded.size() && out.encoded[i].rows > 0) continue;
-    std::swap(out.data[i], chunk_.data[i]);
-    Reserve(i);
-  }
+  // Encoded series travel as their compressed block and keep their raw buffers here, so
+  // full-rate recording does not allocate and fault in fresh pages for every chunk; the buffers
+  // of the series that travel raw are replaced.
+  data::TrajectoryChunk out = data::TakeForSending(chunk_);
+  for (std::size_t i = 0; i < series_.size(); ++i)
+    if (chunk_.data[i].capacity() == 0) Reserve(i);
   snaps_in_chunk_ = 0;
   return out;
 }

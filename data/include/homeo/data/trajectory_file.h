@@ -56,6 +56,10 @@ struct TrajectoryChunk {
 /// parallel. An encoded series' raw buffer is left empty with its capacity, for the producer to
 /// refill.
 void EncodeFullChunks(TrajectoryChunk& chunk, const std::vector<SeriesSpec>& series);
+/// What a producer sends after EncodeFullChunks: the encoded blocks and the raw rows of the series
+/// that were not encoded, moved out of `chunk`. The raw buffers of the encoded series stay in
+/// `chunk`, empty with their capacity, so the producer refills them without allocating.
+TrajectoryChunk TakeForSending(TrajectoryChunk& chunk);
 
 /// Writer of one trajectory file. Not thread-safe: used by the single writer thread.
 class TrajectoryFile {
