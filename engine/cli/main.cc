@@ -5,6 +5,7 @@
 // nothing.
 
 #include <boost/program_options.hpp>
+#include <malloc.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -437,6 +438,12 @@ int CheckCommand(const std::string& dir, const std::string& spec_file, const std
 int main(int argc, char** argv) {
   // A write past a file-size limit fails with EFBIG (a clean storage error) instead of killing us.
   std::signal(SIGXFSZ, SIG_IGN);
+  // Keep freed memory for reuse instead of returning it to the system at once: the writer opens a
+  // file per trial, and HDF5 allocates and zero-fills a 0.5 MiB metadata cache for each; returned
+  // and faulted back in every time, that was a third of the writer's time (docs/performance.md
+  // "Recording"). Blocks of 4 MiB and more are still mapped and unmapped on their own.
+  mallopt(M_MMAP_THRESHOLD, 4 << 20);
+  mallopt(M_TRIM_THRESHOLD, 128 << 20);
   if (argc < 2) {
     std::cerr << kUsage;
     return kExitBadInput;
