@@ -203,14 +203,25 @@ int RunBench(double seconds, const std::string& filter) {
   for (const auto& kind : RobotKinds()) {
     const std::string k = kind->name, spec = BenchSpec(k);
     const double tref = ref(trial_reference, k);
+    // Recording's cost, from the rows with and without it measured one after the other.
+    double bare_rate = 0, recorded_rate = 0;
+    auto cost = [&] {
+      if (bare_rate > 0 && recorded_rate > 0)
+        std::printf("%-44s %13.1f%%\n", "  recording cost, this run", 100.0 * (1.0 - recorded_rate / bare_rate));
+      bare_rate = recorded_rate = 0;
+    };
     row(
-        "trial " + k + ", 1 thread", [&] { return TrialRate(spec, 1, seconds, false); }, tref);
+        "trial " + k + ", 1 thread", [&] { return bare_rate = TrialRate(spec, 1, seconds, false); }, tref);
     row(
-        "trial " + k + " + HDF5 every step, 1 thread", [&] { return TrialRate(spec, 1, seconds, true); }, tref);
+        "trial " + k + " + HDF5 every step, 1 thread",
+        [&] { return recorded_rate = TrialRate(spec, 1, seconds, true); }, tref);
+    cost();
     row(
-        "trial " + k + ", " + all, [&] { return TrialRate(spec, cores, seconds, false); }, 0);
+        "trial " + k + ", " + all, [&] { return bare_rate = TrialRate(spec, cores, seconds, false); }, 0);
     row(
-        "trial " + k + " + HDF5 every step, " + all, [&] { return TrialRate(spec, cores, seconds, true); }, 0);
+        "trial " + k + " + HDF5 every step, " + all,
+        [&] { return recorded_rate = TrialRate(spec, cores, seconds, true); }, 0);
+    cost();
     if (k == "rover" || k == "hexapod") {
       for (const auto& model : ModelKinds())
         if (model->name != "linear")
