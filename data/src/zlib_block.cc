@@ -309,9 +309,10 @@ std::size_t EncodeShuffledDoubles(const double* values, std::size_t n, std::vect
     for (std::size_t k = 0; k < 8; ++k) planes[k * n + e] = static_cast<unsigned char>(v >> (8 * k));
   }
   const std::size_t low = 6 * n, high = total - low;
-  // Worst case: stored low planes, then the larger of the two encodings of the high planes
-  // (a fixed-Huffman literal takes at most 9 bits), plus header and checksum.
-  const std::size_t bound = 2 + StoredSize(low) + std::max(StoredSize(high), high * 15 / 8 + 512) + 4;
+  // Worst case: stored low planes, then the larger of the two encodings of the high planes (a
+  // literal takes at most 15 bits, a match at most 21 for 3 or more bytes; the code-length
+  // header at most 17 + 19·3 + 287·14 bits < 520 bytes), plus the zlib header and checksum.
+  const std::size_t bound = 2 + StoredSize(low) + std::max(StoredSize(high), high * 15 / 8 + 1024) + 4;
   if (out.size() < bound) out.resize(bound);  // grown only: no zero-fill of kept space
   unsigned char* p = out.data();
   *p++ = 0x78;  // CMF: deflate, 32 KiB window

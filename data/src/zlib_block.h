@@ -9,11 +9,11 @@ namespace homeo::data::detail {
 
 /// Writes into `out[0..returned size)` one zlib stream (RFC 1950) of the HDF5-shuffled
 /// bytes of `values[0..n)`: byte plane k of every little-endian double, for k = 0..7. The six
-/// low-order planes (mantissa bits, incompressible in measured doubles) go into stored blocks; the
-/// two high-order planes (sign, exponent and the top mantissa bits) into one fixed-Huffman block
-/// of literals and runs (matches at distance 1), or stored blocks where that would be larger.
-/// `shuffled` and `out` are scratch space, kept by the caller between calls: they only grow, so
-/// nothing is reallocated or zero-filled once they are large enough.
+/// low-order planes (mantissa bits; they did not compress in the rows measured, docs/storage.md) go into stored blocks;
+/// the two high-order planes (sign, exponent and the top mantissa bits) into one dynamic-Huffman block of literals and
+/// runs (matches at distance 1), or stored blocks where that would be larger. `shuffled` and `out` are scratch space,
+/// kept by the caller between calls: they only grow, so nothing is reallocated or zero-filled once they are large
+/// enough.
 std::size_t EncodeShuffledDoubles(const double* values, std::size_t n, std::vector<unsigned char>& shuffled,
                                   std::vector<unsigned char>& out);
 
