@@ -474,14 +474,23 @@ int main(int argc, char** argv) {
           "with --scratch: seconds between publications while the run goes on");
       if (!resume)
         d.add_options()("shard", po::value<std::string>(),
-                        "run only shard I of N (I/N, 0 <= I < N) of the trials, split by estimated cost");
+                        "run only shard I of N (I/N, 0 <= I < N) of the trials, split by estimated cost (at the "
+                        "nominal rates unless --rates is given)")(
+            "rates", po::value(&o.rates_file),
+            "with --shard: split by the rate table in FILE (homeo bench --calibrate's file, measured at this "
+            "model version); every shard must be given the same. The shard's directory keeps a copy, and a "
+            "resume without --rates uses it");
       pos.add(resume ? "dir" : "spec", 1);
       if (!Parse(args, d, pos, vm,
-                 resume ? "homeo resume DIR [--threads N]" : "homeo run SPEC [--threads N] [--out DIR]", code))
+                 resume ? "homeo resume DIR [--threads N]"
+                        : "homeo run SPEC [--threads N] [--out DIR] [--shard I/N [--rates FILE]]",
+                 code))
         return code;
       if (o.threads < 0) return Usage("--threads must be >= 0");
       if (!(o.grace_seconds >= 0)) return Usage("--grace must be >= 0");
       if (!(o.publish_every > 0)) return Usage("--publish-every must be > 0");
+      if (vm.count("rates") && !vm.count("shard"))
+        return Usage("--rates FILE sets the rates of the shard split: it goes with --shard I/N");
       if (vm.count("shard")) {
         try {
           o.shard = ParseShard(vm["shard"].as<std::string>());

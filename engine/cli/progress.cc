@@ -32,6 +32,8 @@ void ProgressPrinter::Started(const engine::RunStart& s) {
   if (!quiet_)
     std::cerr << "homeo: study \"" << s.study << "\": " << s.total << " trials, " << s.already << " already finished, "
               << s.todo << " to run on " << s.threads << " thread(s) -> " << s.dir.string() << "\n";
+  if (s.shard && !quiet_)
+    std::cerr << "homeo: shard " << s.shard->Text() << ", split by " << engine::SplitRatesText(s.split) << "\n";
   last_ = std::chrono::steady_clock::now();
 }
 

@@ -4,10 +4,14 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
+#include <optional>
 #include <set>
 
 #include "homeo/cluster/slurm.h"
+#include "homeo/core/build_info.h"
+#include "homeo/run/rates.h"
 #include "homeo/run/filesystem.h"
 #include "homeo/run/shard.h"
 #include "homeo/run/study.h"
@@ -78,11 +82,73 @@ std::vector<Rows> Tables(const fs::path& dir) {
   return out;
 }
 
+/// Sets an environment variable (the homeo processes started inherit it) and restores it.
 struct ScopedEnv {
-  ScopedEnv(const char* name, const std::string& value) : name_(name) { setenv(name, value.c_str(), 1); }
-  ~ScopedEnv() { unsetenv(name_); }
+  ScopedEnv(const char* name, const std::string& value) : name_(name) {
+    if (const char* v = std::getenv(name)) old_ = v;
+    setenv(name, value.c_str(), 1);
+  }
+  ~ScopedEnv() {
+    if (old_)
+      setenv(name_, old_->c_str(), 1);
+    else
+      unsetenv(name_);
+  }
   const char* name_;
+  std::optional<std::string> old_;
 };
+
+/// A calibration of this model version in which toy1d is slow: its ratios to the pendulum and
+/// the rover are not the nominal ones, so it splits kSpec's plan otherwise.
+eng::RateTable SlowToy(double toy_rate = 1.0e3) {
+  eng::RateTable t = eng::NominalRates();
+  t.measured = "2026-02-03T04:05:06Z";
+  t.host = "calhost";
+  t.model_version = homeo::ModelVersion();
+  t.rates["toy1d/homeokinetic/linear"] = toy_rate;
+  return t;
+}
+
+/// A directory with kSpec as s.toml, its plan, and two calibrations of it: cal.toml (SlowToy)
+/// and other.toml (another toy rate).
+struct Calibrated {
+  explicit Calibrated(const std::string& name) : d(TempDir(name)), spec((d / "s.toml").string()) {
+    Write(spec, kSpec);
+    plan = eng::PlanStudy(spec, 1000);
+    eng::SaveRates(SlowToy(), d / "cal.toml");
+    eng::SaveRates(SlowToy(2.0e3), d / "other.toml");
+    cal = eng::LoadSplitRates(d / "cal.toml");
+  }
+  ~Calibrated() { fs::remove_all(d); }
+  fs::path d;
+  std::string spec;
+  eng::Plan plan;
+  eng::SplitRates cal;
+};
+
+/// The largest and smallest load of a split, in `rates`' costs, and its costliest trial.
+struct Loads {
+  double spread = 0, biggest = 0;
+};
+Loads LoadsOf(const eng::Plan& plan, const std::vector<int>& of, int n, const eng::RateTable& rates) {
+  std::vector<double> load(static_cast<std::size_t>(n), 0.0);
+  Loads l;
+  for (std::size_t i = 0; i < plan.trials.size(); ++i) {
+    const double c = eng::EstimatedCost(plan.trials[i], plan.spec.study, rates);
+    load[static_cast<std::size_t>(of[i])] += c;
+    l.biggest = std::max(l.biggest, c);
+  }
+  const auto [lo, hi] = std::minmax_element(load.begin(), load.end());
+  l.spread = *hi - *lo;
+  return l;
+}
+
+/// The trial keys of a run directory.
+std::set<std::string> Keys(const fs::path& dir) {
+  std::set<std::string> out;
+  for (const auto& r : Sql(dir / "results.sqlite", "SELECT key FROM trials")) out.insert(r[0]);
+  return out;
+}
 
 }  // namespace
 
@@ -488,4 +554,195 @@ TEST(Slurm, ResubmissionSendsTheShardsWithWorkLeftAndHeedsTheQueue) {
   ASSERT_EQ(Homeo("pareto " + c.string() + " --min pred_error --max mean_abs_x").code, 0);
   EXPECT_EQ(Sql(c / "results.sqlite", "PRAGMA journal_mode"), (Rows{{"delete"}}));
   EXPECT_FALSE(fs::exists(c.string() + "/results.sqlite-wal"));
+}
+
+// A calibrated split (homeo run --shard I/N --rates FILE, docs/cluster.md "Shards").
+TEST(ShardRates, ACalibratedSplitFollowsItsRatiosAndStaysBalancedInItsCosts) {
+  const Calibrated c("shard_rates_split");
+  const fs::path& d = c.d;
+  const eng::Plan& plan = c.plan;
+  const eng::SplitRates& cal = c.cal;
+  ASSERT_EQ(plan.trials.size(), 12u);
+  ASSERT_FALSE(cal.Nominal());
+  EXPECT_EQ(cal.fingerprint, eng::RatesFingerprint(SlowToy()));
+  EXPECT_EQ(cal.text, ReadAll(d / "cal.toml"));
+  for (int n : {1, 2, 3, 5, 12}) {
+    SCOPED_TRACE(std::to_string(n) + " shards");
+    const auto of = eng::AssignShards(plan.trials, plan.spec.study, n, cal.table);
+    // Read from the same file again (another task): the same split.
+    EXPECT_EQ(of, eng::AssignShards(plan.trials, plan.spec.study, n, eng::LoadSplitRates(d / "cal.toml").table));
+    // Balanced in the table's own costs: no shard more than another plus one trial.
+    const Loads mine = LoadsOf(plan, of, n, cal.table);
+    EXPECT_LE(mine.spread, mine.biggest * (1 + 1e-12));
+    // KeepShard at the table: each shard's trials, together all of them once.
+    std::multiset<std::string> all;
+    for (int i = 0; i < n; ++i) {
+      std::vector<eng::Trial> kept = plan.trials;
+      eng::KeepShard(kept, plan.spec.study, {i, n}, cal.table);
+      std::set<std::string> want, got;
+      for (const auto& t : kept) got.insert(t.key);
+      for (std::size_t k = 0; k < plan.trials.size(); ++k)
+        if (of[k] == i) want.insert(plan.trials[k].key);
+      EXPECT_EQ(got, want);
+      all.insert(got.begin(), got.end());
+    }
+    EXPECT_EQ(all.size(), 12u);
+    EXPECT_EQ(std::set<std::string>(all.begin(), all.end()).size(), 12u);
+  }
+  // The toy trials cost most here and least nominally. With 3 shards the nominal split gives
+  // shard 0 two rovers and no toy trial; this one gives it two toy trials: they differ, and in the
+  // table's costs this split is the more even one.
+  const auto nominal = eng::AssignShards(plan.trials, plan.spec.study, 3);
+  const auto of = eng::AssignShards(plan.trials, plan.spec.study, 3, cal.table);
+  EXPECT_NE(of, nominal);
+  auto toys_in_0 = [&](const std::vector<int>& split) {
+    int n = 0;
+    for (std::size_t i = 0; i < plan.trials.size(); ++i)
+      n += split[i] == 0 && plan.trials[i].config.robot_kind->name == "toy1d";
+    return n;
+  };
+  EXPECT_EQ(toys_in_0(nominal), 0);
+  EXPECT_EQ(toys_in_0(of), 2);
+  EXPECT_LT(LoadsOf(plan, of, 3, cal.table).spread, LoadsOf(plan, nominal, 3, cal.table).spread);
+  // Only ratios matter: a machine twice as fast in every kind splits as the nominal table does.
+  eng::RateTable twice = eng::NominalRates();
+  twice.source = "test";
+  for (auto& [k, v] : twice.rates) v *= 2;
+  EXPECT_EQ(eng::AssignShards(plan.trials, plan.spec.study, 3, twice),
+            eng::AssignShards(plan.trials, plan.spec.study, 3));
+  // Fingerprints: of the rates alone.
+  EXPECT_EQ(eng::RatesFingerprint(eng::NominalRates()), "nominal");
+  EXPECT_NE(eng::RatesFingerprint(twice), "nominal");
+  eng::RateTable moved = SlowToy();
+  moved.host = "elsewhere";
+  EXPECT_EQ(eng::RatesFingerprint(moved), cal.fingerprint);
+  moved.rates["rover/homeokinetic/linear"] = 7.6e4;
+  EXPECT_NE(eng::RatesFingerprint(moved), cal.fingerprint);
+}
+
+TEST(ShardRates, BadRatesFilesAndRatesWithoutAShardAreRefusedBeforeAnythingIsMade) {
+  const fs::path d = TempDir("shard_rates_bad");
+  Write(d / "s.toml", kSpec);
+  const std::string run = "run " + (d / "s.toml").string() + " --out " + (d / "x").string();
+  eng::RateTable old = SlowToy();
+  old.model_version = "homeo-model-0";
+  eng::SaveRates(old, d / "old.toml");
+  Write(d / "neg.toml", "[calibration]\n[rates]\n\"toy1d/homeokinetic/linear\" = -5.0\n");
+  Write(d / "broken.toml", "[calibration\n");
+  eng::SaveRates(SlowToy(), d / "cal.toml");
+  for (const auto& [args, why] : std::vector<std::pair<std::string, std::string>>{
+           {" --shard 0/2 --rates " + (d / "missing.toml").string(), "missing.toml does not exist"},
+           {" --shard 0/2 --rates " + d.string(), "is not a file"},
+           {" --shard 0/2 --rates " + (d / "neg.toml").string(), "must be a positive number"},
+           {" --shard 0/2 --rates " + (d / "broken.toml").string(), "rates file " + (d / "broken.toml").string()},
+           {" --shard 0/2 --rates " + (d / "old.toml").string(),
+            "measured at model version homeo-model-0, this homeo is " + std::string(homeo::ModelVersion())},
+           {" --rates " + (d / "cal.toml").string(), "it goes with --shard I/N"}}) {
+    const auto r = Homeo(run + args);
+    EXPECT_EQ(r.code, 2) << args << "\n" << r.output;
+    EXPECT_NE(r.output.find(why), std::string::npos) << args << "\n" << r.output;
+    EXPECT_FALSE(fs::exists(d / "x")) << args;
+  }
+  EXPECT_THROW(eng::LoadSplitRates(d / "old.toml"), eng::BadInput);
+  EXPECT_NO_THROW(eng::LoadRates(d / "old.toml"));  // as a plain calibration it reads (and is ignored as stale)
+  fs::remove_all(d);
+}
+
+TEST(ShardRates, AShardKeepsItsTableAcrossResumesAndTheShardsMergeIntoTheSingleRun) {
+  const Calibrated c("shard_rates_run");
+  const fs::path& d = c.d;
+  const std::string& spec = c.spec;
+  const eng::SplitRates& cal = c.cal;
+  ASSERT_EQ(Homeo("run " + spec + " --out " + (d / "single").string() + " -q").code, 0);
+  // Three shards from one file; shard 2 works in scratch and publishes into a "network" directory.
+  fs::create_directories(d / "net");
+  fs::create_directories(d / "scratch");
+  ScopedEnv env("HOMEO_ASSUME_FSTYPE", "nfs:" + (d / "net").string());
+  const std::vector<fs::path> dirs = {d / "s0", d / "s1", d / "net" / "s2"};
+  std::set<std::string> all;
+  std::size_t planned = 0;
+  bool moved = false;
+  for (int i = 0; i < 3; ++i) {
+    const auto r = Homeo("run " + spec + " --shard " + std::to_string(i) + "/3 --rates " + (d / "cal.toml").string() +
+                         " --threads 1 --out " + dirs[i].string() + (i == 2 ? " --scratch auto" : ""));
+    ASSERT_EQ(r.code, 0) << r.output;
+    EXPECT_NE(r.output.find("split by the rates measured 2026-02-03T04:05:06Z on calhost"), std::string::npos)
+        << r.output;
+    EXPECT_EQ(Sql(dirs[i] / "results.sqlite", "SELECT value FROM meta WHERE name = 'shard_rates'"),
+              (Rows{{cal.fingerprint}}));
+    EXPECT_EQ(ReadAll(dirs[i] / "rates.toml"), cal.text);
+    // The shard holds the trials the table assigns it.
+    std::vector<eng::Trial> mine = c.plan.trials, nominal = c.plan.trials;
+    eng::KeepShard(mine, c.plan.spec.study, {i, 3}, cal.table);
+    eng::KeepShard(nominal, c.plan.spec.study, {i, 3});
+    std::set<std::string> want;
+    for (const auto& t : mine) want.insert(t.key);
+    const std::set<std::string> got = Keys(dirs[i]);
+    EXPECT_EQ(got, want);
+    moved = moved || mine.size() != nominal.size() ||
+            !std::equal(mine.begin(), mine.end(), nominal.begin(),
+                        [](const auto& a, const auto& b) { return a.key == b.key; });
+    planned += got.size();
+    all.insert(got.begin(), got.end());
+  }
+  EXPECT_TRUE(moved);  // the calibrated split is not the nominal one
+  EXPECT_EQ(planned, 12u);
+  EXPECT_EQ(all.size(), 12u);
+  // Resumes keep the split: without --rates the recorded copy (also from a published directory
+  // and by `homeo resume`), with the same table, but not with another.
+  auto r = Homeo("run " + spec + " --shard 1/3 --out " + dirs[1].string());
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("0 to run"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("split by the rates measured"), std::string::npos) << r.output;
+  r = Homeo("run " + spec + " --shard 2/3 --out " + dirs[2].string() + " --scratch auto");
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("0 to run"), std::string::npos) << r.output;
+  r = Homeo("resume " + dirs[0].string());
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("0 to run"), std::string::npos) << r.output;
+  r = Homeo("run " + spec + " --shard 0/3 --rates " + (d / "cal.toml").string() + " --out " + dirs[0].string());
+  EXPECT_EQ(r.code, 0) << r.output;
+  const auto before = Tables(dirs[0]);
+  r = Homeo("run " + spec + " --shard 0/3 --rates " + (d / "other.toml").string() + " --out " + dirs[0].string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("holds shard 0/3 split by the rate table of fingerprint " + cal.fingerprint),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("the split would change and trials would move between shards"), std::string::npos)
+      << r.output;
+  EXPECT_EQ(Tables(dirs[0]), before);
+  EXPECT_EQ(ReadAll(dirs[0] / "rates.toml"), cal.text);
+  // The copy lost: a resume without --rates cannot know the split and says so; with it, the copy
+  // is restored.
+  fs::remove(dirs[0] / "rates.toml");
+  r = Homeo("resume " + dirs[0].string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("is missing: give the table it was split by with --rates FILE"), std::string::npos)
+      << r.output;
+  r = Homeo("run " + spec + " --shard 0/3 --rates " + (d / "cal.toml").string() + " --out " + dirs[0].string());
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(ReadAll(dirs[0] / "rates.toml"), cal.text);
+  // A nominal shard records "nominal" and refuses a table; a shard of before rates were
+  // recorded (no shard_rates) counts as nominal and resumes as ever.
+  ASSERT_EQ(Homeo("run " + spec + " --shard 0/2 --out " + (d / "n0").string() + " -q").code, 0);
+  EXPECT_EQ(Sql(d / "n0" / "results.sqlite", "SELECT value FROM meta WHERE name = 'shard_rates'"), (Rows{{"nominal"}}));
+  EXPECT_FALSE(fs::exists(d / "n0" / "rates.toml"));
+  r = Homeo("run " + spec + " --shard 0/2 --rates " + (d / "cal.toml").string() + " --out " + (d / "n0").string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("holds shard 0/2 split by the nominal rates, not by the rates measured"), std::string::npos)
+      << r.output;
+  {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open((d / "n0" / "results.sqlite").c_str(), &db), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(db, "DELETE FROM meta WHERE name = 'shard_rates'", nullptr, nullptr, nullptr), SQLITE_OK);
+    sqlite3_close(db);
+  }
+  r = Homeo("run " + spec + " --shard 0/2 --out " + (d / "n0").string());
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("0 to run"), std::string::npos) << r.output;
+  // The calibrated shards merge into the single machine's run, bit for bit.
+  r = Homeo("merge " + (d / "merged").string() + " " + dirs[0].string() + " " + dirs[1].string() + " " +
+            dirs[2].string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  ExpectSameRun(d / "single", d / "merged", 12);
 }

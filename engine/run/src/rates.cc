@@ -7,9 +7,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <fstream>
 #include <sstream>
 
 #include "homeo/core/build_info.h"
+#include "homeo/core/number_text.h"
 #include "homeo/robots/physics.h"
 #include "homeo/run/filesystem.h"
 
@@ -76,17 +78,30 @@ std::filesystem::path DefaultRatesPath() {
   return "homeo-rates.toml";
 }
 
-RateTable LoadRates(const std::filesystem::path& path) {
+std::string ReadRatesFile(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) throw BadInput("rates file " + path.string() + " does not exist");
+  if (!std::filesystem::is_regular_file(path, ec)) throw BadInput("rates file " + path.string() + " is not a file");
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (!in) throw BadInput("rates file " + path.string() + " cannot be read");
+  return text.str();
+}
+
+RateTable LoadRates(const std::filesystem::path& path) { return ParseRates(ReadRatesFile(path), path.string()); }
+
+RateTable ParseRates(const std::string& text, const std::string& source) {
   toml::table t;
   try {
-    t = toml::parse_file(path.string());
+    t = toml::parse(text, source);
   } catch (const toml::parse_error& e) {
-    throw BadInput("rates file " + path.string() + ": " + std::string(e.description()));
+    throw BadInput("rates file " + source + ": " + std::string(e.description()));
   }
   RateTable r;
-  r.source = path.string();
+  r.source = source;
   const auto* cal = t["calibration"].as_table();
-  if (cal == nullptr) throw BadInput("rates file " + path.string() + " has no [calibration] table");
+  if (cal == nullptr) throw BadInput("rates file " + source + " has no [calibration] table");
   r.measured = (*cal)["measured"].value_or(std::string());
   r.host = (*cal)["host"].value_or(std::string());
   r.homeo = (*cal)["homeo"].value_or(std::string());
@@ -94,13 +109,13 @@ RateTable LoadRates(const std::filesystem::path& path) {
   r.cores = static_cast<int>((*cal)["cores"].value_or(std::int64_t{0}));
   r.parallel_efficiency = (*cal)["parallel_efficiency"].value_or(0.9);
   if (!(r.parallel_efficiency > 0 && r.parallel_efficiency <= 1.5))
-    throw BadInput("rates file " + path.string() + ": parallel_efficiency must be in (0, 1.5]");
+    throw BadInput("rates file " + source + ": parallel_efficiency must be in (0, 1.5]");
   const auto* rates = t["rates"].as_table();
-  if (rates == nullptr) throw BadInput("rates file " + path.string() + " has no [rates] table");
+  if (rates == nullptr) throw BadInput("rates file " + source + " has no [rates] table");
   for (const auto& [k, v] : *rates) {
     const auto d = v.value<double>();
     if (!d || !(*d > 0) || !std::isfinite(*d))
-      throw BadInput("rates file " + path.string() + ": rate \"" + std::string(k.str()) +
+      throw BadInput("rates file " + source + ": rate \"" + std::string(k.str()) +
                      "\" must be a positive number of steps per second");
     r.rates[std::string(k.str())] = *d;
   }
@@ -114,6 +129,35 @@ RateTable LocalRates() {
   RateTable r = LoadRates(p);
   if (r.model_version != ModelVersion()) return NominalRates();  // measured on other code: stale
   return r;
+}
+
+SplitRates LoadSplitRates(const std::filesystem::path& path) {
+  SplitRates s;
+  s.text = ReadRatesFile(path);
+  s.table = ParseRates(s.text, path.string());
+  const RateTable& r = s.table;
+  if (r.model_version != ModelVersion())
+    throw BadInput("rates file " + path.string() + " was measured at model version " +
+                   (r.model_version.empty() ? std::string("(none)") : r.model_version) + ", this homeo is " +
+                   ModelVersion() +
+                   ": its rates describe other code; measure them again with `homeo bench --calibrate`");
+  if (r.rates.empty()) throw BadInput("rates file " + path.string() + " has no rates");
+  s.fingerprint = RatesFingerprint(r);
+  return s;
+}
+
+std::string SplitRatesText(const SplitRates& s) {
+  if (s.Nominal()) return "the nominal rates";
+  const RateTable& t = s.table;
+  return "the rates measured " + (t.measured.empty() ? std::string("(when unknown)") : t.measured) +
+         (t.host.empty() ? std::string() : " on " + t.host) + " (" + t.source + ", fingerprint " + s.fingerprint + ")";
+}
+
+std::string RatesFingerprint(const RateTable& t) {
+  if (t.rates == NominalRates().rates) return "nominal";
+  std::string canon;
+  for (const auto& [k, v] : t.rates) canon += k + "=" + ShortestText(v) + "\n";
+  return HashHex(canon);
 }
 
 void SaveRates(const RateTable& t, const std::filesystem::path& path) {

@@ -23,8 +23,9 @@ constexpr const char* kResults = "results.sqlite";
 constexpr const char* kSpec = "study.toml";
 constexpr const char* kTrajectories = "trajectories";
 constexpr const char* kLock = ".lock";
-constexpr const char* kSlurm = "slurm";    // a cluster run's scripts and manifest (docs/cluster.md)
-constexpr const char* kShards = "shards";  // a cluster run's shard directories
+constexpr const char* kRates = "rates.toml";  // the rate table a shard was split by
+constexpr const char* kSlurm = "slurm";       // a cluster run's scripts and manifest (docs/cluster.md)
+constexpr const char* kShards = "shards";     // a cluster run's shard directories
 
 std::vector<data::PlannedTrial> ToPlanned(const std::vector<Trial>& trials) {
   std::vector<data::PlannedTrial> out;
@@ -126,6 +127,8 @@ void RefuseForeign(const fs::path& dir) {
                                                kLock,
                                                kSpec,
                                                std::string(kSpec) + ".tmp",
+                                               kRates,
+                                               std::string(kRates) + ".tmp",
                                                std::string(kResults) + "-journal",
                                                std::string(kResults) + "-wal",
                                                std::string(kResults) + "-shm",
@@ -140,6 +143,11 @@ void RefuseForeign(const fs::path& dir) {
       if (!ours.count(e.path().filename().string()))
         throw RunDirError(dir.string() + " is not empty and is not a homeo run directory (no " + kResults + ")");
   }
+}
+
+/// "the nominal rates" / "the rate table of fingerprint F".
+std::string FingerprintText(const std::string& fingerprint) {
+  return fingerprint == "nominal" ? std::string("the nominal rates") : "the rate table of fingerprint " + fingerprint;
 }
 
 }  // namespace
@@ -178,6 +186,7 @@ bool RunDir::Unlocked() const { return lock_ && lock_->unlocked(); }
 
 fs::path RunDir::Results() const { return dir_ / kResults; }
 fs::path RunDir::SpecFile() const { return dir_ / kSpec; }
+fs::path RunDir::RatesFile() const { return dir_ / kRates; }
 fs::path RunDir::Trajectories() const { return dir_ / kTrajectories; }
 fs::path RunDir::Trajectory(const std::string& key) const { return dir_ / TrajectoryName(key); }
 std::string RunDir::TrajectoryName(const std::string& key) { return std::string(kTrajectories) + "/" + key + ".h5"; }
@@ -201,7 +210,27 @@ bool RunDir::SoundTrajectory(const fs::path& dir, const std::string& trajectory,
   return data::IsReadableTrajectory((dir / trajectory).string(), expected_rows);
 }
 
-Reconciliation RunDir::Reconcile(const Spec& spec, const std::vector<Trial>& plan, const std::optional<Shard>& shard) {
+std::optional<SplitRates> RunDir::RecordedSplitRates(const Shard& shard) {
+  data::ResultsDb& d = db();
+  if (d.Meta("shard") != shard.Text()) return std::nullopt;
+  SplitRates s;
+  s.fingerprint = d.Meta("shard_rates").value_or("nominal");  // recorded before rates were: nominal
+  if (s.Nominal()) return s;
+  const fs::path copy = RatesFile();
+  if (!fs::exists(copy))
+    throw RunDirError(dir_.string() + " holds shard " + shard.Text() + " split by a rate table of fingerprint " +
+                      s.fingerprint + ", but its copy " + copy.string() +
+                      " is missing: give the table it was split by with --rates FILE");
+  s.text = ReadRatesFile(copy);
+  s.table = ParseRates(s.text, copy.string());
+  if (RatesFingerprint(s.table) != s.fingerprint)
+    throw RunDirError(copy.string() + " has fingerprint " + RatesFingerprint(s.table) + ", not " + s.fingerprint +
+                      ", the table shard " + shard.Text() + " was split by: give that table with --rates FILE");
+  return s;
+}
+
+Reconciliation RunDir::Reconcile(const Spec& spec, const std::vector<Trial>& plan, const std::optional<Shard>& shard,
+                                 const SplitRates& split) {
   data::ResultsDb& d = db();
   Reconciliation rc;
   // A shard's directory holds that shard only; a whole run's directory no shard.
@@ -219,7 +248,21 @@ Reconciliation RunDir::Reconcile(const Spec& spec, const std::vector<Trial>& pla
     if (!held && shard && has_trials)
       throw RunDirError(dir_.string() + " holds a whole run, not shard " + mine +
                         ": give every shard its own directory");
-    if (shard && !held) d.SetMeta("shard", mine);
+    // A shard keeps to its split: the table it was dealt with is recorded, and another refused.
+    if (shard && held) {
+      const std::string recorded = d.Meta("shard_rates").value_or("nominal");
+      if (recorded != split.fingerprint)
+        throw RunDirError(dir_.string() + " holds shard " + mine + " split by " + FingerprintText(recorded) +
+                          ", not by " + SplitRatesText(split) +
+                          ": the split would change and trials would move between shards. Run it with the table it "
+                          "was split by (without --rates it uses its own copy), or give it another directory");
+    }
+    if (shard && !split.Nominal()) WriteFileAtomic(RatesFile(), split.text);
+    if (shard && !held) {
+      if (split.Nominal()) fs::remove(RatesFile());  // of an attempt that never recorded its shard
+      d.SetMeta("shard_rates", split.fingerprint);
+      d.SetMeta("shard", mine);
+    }
     d.SetMeta("model_version", ModelVersion());
   }
   // Metric columns: those of every robot kind in the plan, kinds in name order.

@@ -33,13 +33,14 @@ Shard ParseShard(const std::string& text) {
   return s;
 }
 
-double EstimatedCost(const Trial& trial, const StudySettings& study) {
-  return EstimatedSeconds(trial, study, NominalRates());
+double EstimatedCost(const Trial& trial, const StudySettings& study, const RateTable& rates) {
+  return EstimatedSeconds(trial, study, rates);
 }
 
-std::vector<int> AssignShards(const std::vector<Trial>& trials, const StudySettings& study, int count) {
+std::vector<int> AssignShards(const std::vector<Trial>& trials, const StudySettings& study, int count,
+                              const RateTable& rates) {
   std::vector<double> cost(trials.size());
-  for (std::size_t i = 0; i < trials.size(); ++i) cost[i] = EstimatedCost(trials[i], study);
+  for (std::size_t i = 0; i < trials.size(); ++i) cost[i] = EstimatedCost(trials[i], study, rates);
   std::vector<std::size_t> order(trials.size());
   std::iota(order.begin(), order.end(), std::size_t{0});
   std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
@@ -56,8 +57,8 @@ std::vector<int> AssignShards(const std::vector<Trial>& trials, const StudySetti
   return shard;
 }
 
-void KeepShard(std::vector<Trial>& trials, const StudySettings& study, const Shard& shard) {
-  const std::vector<int> of = AssignShards(trials, study, shard.count);
+void KeepShard(std::vector<Trial>& trials, const StudySettings& study, const Shard& shard, const RateTable& rates) {
+  const std::vector<int> of = AssignShards(trials, study, shard.count, rates);
   std::vector<Trial> kept;
   for (std::size_t i = 0; i < trials.size(); ++i)
     if (of[i] == shard.index) kept.push_back(std::move(trials[i]));

@@ -78,6 +78,8 @@ void Publish(const fs::path& stage, RunDir& out) {
   for (const auto& t : EndedTrajectories(snap))
     if (fs::exists(stage / t) && Lacks(stage / t, out.path() / t)) PlaceFile(stage / t, out.path() / t, false);
   PlaceFile(from.SpecFile(), out.SpecFile(), false);
+  if (fs::exists(from.RatesFile()))
+    PlaceFile(from.RatesFile(), out.RatesFile(), false);  // before the database records it
   // A -wal beside the database renamed in would be replayed into it: only homeo's published
   // files may be there (a writer of ours never opens them in WAL mode, docs/cluster.md).
   if (fs::exists(out.Results().string() + "-wal"))

@@ -40,7 +40,7 @@ RunSummary RunIn(const fs::path& where, const Plan& plan, const RunRequest& req,
   RunDir dir = RunDir::OpenForWriting(where, spec);
 
   // 2. Register the plan and bring the directory in line with it.
-  start.reconciliation = dir.Reconcile(spec, trials, req.shard);
+  start.reconciliation = dir.Reconcile(spec, trials, req.shard, start.split);
   const Reconciliation& rc = start.reconciliation;
   std::vector<const Trial*> todo;
   for (const auto& t : trials) {
@@ -202,16 +202,37 @@ class Publishing final : public RunObserver {
   std::chrono::steady_clock::time_point last_;
 };
 
+/// The table a shard is split by: --rates FILE, else the one its directory recorded (a resume
+/// keeps its split), else the nominal rates. A --rates table the directory did not record is
+/// refused by RunDir::Reconcile.
+SplitRates SplitRatesFor(const RunRequest& req, const fs::path& out) {
+  if (!req.rates_file.empty()) return LoadSplitRates(req.rates_file);
+  std::optional<RunDir> there;
+  try {
+    there.emplace(RunDir::OpenReadOnly(out));
+  } catch (const RunDirError&) {
+    return {};  // not a run directory yet: a new shard, nominal
+  }
+  return there->RecordedSplitRates(*req.shard).value_or(SplitRates{});
+}
+
 }  // namespace
 
 RunSummary RunStudy(const RunRequest& req, RunObserver& observer, StopToken stop) {
   // 1. Everything that can be wrong with the input is found before anything is created.
   Plan plan = PlanStudy(req.spec_path, req.max_trials);
-  if (req.shard) KeepShard(plan.trials, plan.spec.study, *req.shard);
+  if (!req.rates_file.empty() && !req.shard)
+    throw BadInput("--rates " + req.rates_file +
+                   " sets the rates a shard split is dealt with: it goes with --shard I/N (a whole run's ETA "
+                   "uses this machine's calibration)");
   const fs::path out = req.out_dir.empty() ? RunDir::DefaultFor(plan.spec) : fs::path(req.out_dir);
-  const fs::path scratch = ResolveScratch(req.scratch, out);
   RunStart start;
   start.shard = req.shard;
+  if (req.shard) {
+    start.split = SplitRatesFor(req, out);
+    KeepShard(plan.trials, plan.spec.study, *req.shard, start.split.table);
+  }
+  const fs::path scratch = ResolveScratch(req.scratch, out);
   if (scratch.empty()) return RunIn(out, plan, req, start, observer, stop);
 
   // In scratch: the live directory is the stage; `out` receives whole files only.

@@ -39,13 +39,36 @@ const RateTable& NominalRates();
 /// ~/.config/homeo/rates.toml.
 std::filesystem::path DefaultRatesPath();
 
-/// Reads a rates file (BadInput when it is malformed).
+/// The text of a rates file (BadInput when it is missing or unreadable).
+std::string ReadRatesFile(const std::filesystem::path& path);
+/// Reads a rates file (BadInput when it is missing or malformed).
 RateTable LoadRates(const std::filesystem::path& path);
+/// Parses the text of a rates file; `source` names it in errors and becomes the table's source.
+RateTable ParseRates(const std::string& text, const std::string& source);
 /// This machine's rates: the calibration at DefaultRatesPath() when there is one (and it was
 /// measured at this model version), else NominalRates().
 RateTable LocalRates();
+/// What of `t` a cost ratio depends on: "nominal" for rates equal to the built-in ones, else a
+/// hash of its rates (16 hex digits). Tables with one fingerprint split a plan alike.
+std::string RatesFingerprint(const RateTable& t);
 /// Writes `t` to `path` (atomically, creating the directory).
 void SaveRates(const RateTable& t, const std::filesystem::path& path);
+
+/// The table the shards of a plan are dealt with (shard.h, docs/cluster.md "Shards"): the
+/// built-in nominal rates, or a rates file's, kept with its text so a shard's directory and a
+/// cluster submission can hold a copy of it.
+struct SplitRates {
+  RateTable table = NominalRates();
+  std::string fingerprint = "nominal";  ///< RatesFingerprint(table)
+  std::string text;                     ///< the rates file as read; empty for the nominal rates
+  bool Nominal() const { return fingerprint == "nominal"; }
+};
+/// A rates file to split shards by (`homeo run --shard I/N --rates FILE`, `homeo slurm`):
+/// BadInput when it is missing or malformed, was measured at another model version than this
+/// homeo's (its ratios describe other code), or holds no rates.
+SplitRates LoadSplitRates(const std::filesystem::path& path);
+/// For messages: "the nominal rates", or "the rates measured WHEN on HOST (FILE, fingerprint F)".
+std::string SplitRatesText(const SplitRates& s);
 
 /// The trial's kind as a rate key "robot/controller/model".
 std::string RateKey(const Trial& trial);

@@ -6,6 +6,7 @@
 //   DIR/results.sqlite        trials, parameters, metrics, events, pareto (docs/schema.md)
 //   DIR/trajectories/KEY.h5   one HDF5 file per trial, written as KEY.h5.tmp then renamed
 //   DIR/.lock                 flock held by the writing homeo process, holding its PID
+//   DIR/rates.toml            a shard split by a calibration: a copy of its rate table
 //   DIR/slurm/, DIR/shards/   a study run on a cluster: scripts, manifest, logs; its shards
 //                             (docs/cluster.md)
 
@@ -68,6 +69,7 @@ class RunDir {
   bool Unlocked() const;
   std::filesystem::path Results() const;                           ///< DIR/results.sqlite
   std::filesystem::path SpecFile() const;                          ///< DIR/study.toml
+  std::filesystem::path RatesFile() const;                         ///< DIR/rates.toml
   std::filesystem::path Trajectories() const;                      ///< DIR/trajectories
   std::filesystem::path Trajectory(const std::string& key) const;  ///< DIR/trajectories/KEY.h5
   /// A trial's trajectory file relative to the run directory (as stored in the trials table).
@@ -84,9 +86,16 @@ class RunDir {
   /// Registers `plan` (its spec and trials) and brings the directory in line with it: deletes
   /// leftover temporaries, marks done trials with a broken trajectory pending, and says what is
   /// done, what failed before and what changed since the previous plan.
-  /// `shard`: the plan is that shard's trials; the directory records it (meta `shard`) and a
-  /// directory of another shard, or of a whole run, is refused (RunDirError).
-  Reconciliation Reconcile(const Spec& spec, const std::vector<Trial>& plan, const std::optional<Shard>& shard = {});
+  /// `shard`: the plan is that shard's trials, split at `split`; the directory records both
+  /// (meta `shard`, meta `shard_rates` = the table's fingerprint, a calibration's copy in
+  /// RatesFile()). A directory of another shard, of a whole run, or of this shard split by
+  /// another table is refused (RunDirError).
+  Reconciliation Reconcile(const Spec& spec, const std::vector<Trial>& plan, const std::optional<Shard>& shard = {},
+                           const SplitRates& split = {});
+  /// The table the split of `shard` was dealt with here, if the directory holds that shard: its
+  /// copy in RatesFile(), or the nominal rates (also for a shard recorded before rates were).
+  /// RunDirError when the copy is missing or is not the table recorded.
+  std::optional<SplitRates> RecordedSplitRates(const Shard& shard);
 
   /// Whether a done trial's trajectory (relative to `dir`) opens as HDF5 and, when
   /// `expected_rows` >= 0, has that many rows; true for a trial without a trajectory.

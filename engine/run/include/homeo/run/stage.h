@@ -23,7 +23,7 @@ void SeedStage(RunDir& out, const std::filesystem::path& stage);
 
 /// Publishes the committed state of the run directory `stage` into `out`: a snapshot of the
 /// database (rollback-journal mode, one file), the trajectories of its ended trials that `out`
-/// lacks (or holds with another size), the spec; every file copied to a temporary name and
+/// lacks (or holds with another size), the spec, a shard's rate table; every file copied to a temporary name and
 /// renamed, the database last, so `out` is consistent at every moment.
 void Publish(const std::filesystem::path& stage, RunDir& out);
 

@@ -23,6 +23,9 @@ struct RunRequest {
   bool retry_failed = false;
   double grace_seconds = 10.0;  ///< after a stop request, running trials get this long
   std::optional<Shard> shard;   ///< run only this shard's trials (docs/cluster.md)
+  /// With `shard`: split by the rate table in this file (LoadSplitRates). Empty: by the table the
+  /// shard's directory recorded, else by the nominal rates. Refused without `shard`.
+  std::string rates_file;
   /// Work in scratch and publish into the output directory (ResolveScratch: "", "none",
   /// "auto" or a directory).
   std::string scratch;
@@ -39,6 +42,7 @@ struct RunStart {
   int threads = 0;
   Reconciliation reconciliation;
   std::optional<Shard> shard;
+  SplitRates split;             ///< the table the shard was split by (nominal without a shard)
   std::filesystem::path stage;  ///< the scratch directory the run works in (empty: in `dir`)
 };
 
