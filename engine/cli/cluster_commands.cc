@@ -89,7 +89,11 @@ and publishing its results back every --publish-every seconds and at the end), m
 logs/ (%A_%a.out). Prints the job ids. Watch with `homeo status DIR` and squeue.
 --resubmit: after failures, time-outs or pre-emption, submits only the shards with trials not
 done, and a new merge job; earlier jobs of DIR must have left the queue. Options not given on
-the command line are those of the previous submission (--retry-failed: this one only).)";
+the command line are those of the previous submission (--retry-failed: this one only).
+The shards are split by estimated cost: at this machine's calibration (homeo bench --calibrate)
+when it has one, or at the table of --rates FILE, copied to DIR/slurm/rates.toml and given to
+every task with --rates; else at the nominal rates. A resubmission keeps the first submission's
+table, as it keeps the shard count.)";
 
 int SlurmCommand(const SlurmRequest& req) {
   try {
@@ -102,7 +106,10 @@ int SlurmCommand(const SlurmRequest& req) {
               << (r.core_hours >= 1 ? r.core_hours : r.core_hours * 60)
               << (r.core_hours >= 1 ? " core-hours" : " core-minutes")
               << " estimated (docs/performance.md \"Cost estimates\")\n"
-              << std::defaultfloat;
+              << std::defaultfloat << "shards split by " << SplitRatesText(r.split)
+              << (r.rates_copy.empty() ? std::string()
+                                       : "; every task is given its copy " + r.rates_copy.string() + " (--rates)")
+              << "\n";
     if (r.submission.shards.empty()) {
       std::cout << "every shard's trials have ended: nothing to submit; merge with: homeo merge " << r.dir.string()
                 << "\n";
@@ -195,6 +202,9 @@ int SlurmMain(const std::vector<std::string>& args) {
       "time", po::value(&r.time), "time limit of each task (sbatch --time; default: the partition's)")(
       "partition", po::value(&r.partition), "sbatch --partition")("account", po::value(&r.account), "sbatch --account")(
       "extra-sbatch", po::value(&r.extra_sbatch), "more sbatch options, e.g. '--mem=4G --qos=long'")(
+      "rates", po::value(&r.rates_file),
+      "split the shards by the rate table in FILE (default: this machine's calibration, if any, else the "
+      "nominal rates); a resubmission keeps the first submission's")(
       "scratch", po::value(&r.scratch)->default_value("auto"),
       "where tasks work: auto (node-local scratch when DIR is on a network filesystem), none, or a directory")(
       "signal-seconds", po::value(&r.signal_seconds)->default_value(300),

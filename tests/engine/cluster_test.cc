@@ -746,3 +746,107 @@ TEST(ShardRates, AShardKeepsItsTableAcrossResumesAndTheShardsMergeIntoTheSingleR
   ASSERT_EQ(r.code, 0) << r.output;
   ExpectSameRun(d / "single", d / "merged", 12);
 }
+
+// homeo slurm splits by this machine's calibration (or --rates FILE), gives every task its copy,
+// and a resubmission keeps the first submission's table.
+TEST(ShardRates, SlurmPassesTheCalibrationToEveryTaskAndAResubmissionKeepsIt) {
+  const Calibrated cr("shard_rates_slurm");
+  const fs::path& d = cr.d;
+  const std::string& spec = cr.spec;
+  const eng::SplitRates& cal = cr.cal;
+  // No calibration: nominal, no --rates in the script.
+  ScopedEnv none("HOMEO_RATES", (d / "none.toml").string());
+  auto r = Homeo("slurm " + spec + " --out " + (d / "n").string() + " --tasks 3 --dry-run");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("shards split by the nominal rates"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("--rates"), std::string::npos) << r.output;
+  // This machine's calibration: the dry run shows it and passes its copy to every task.
+  const std::string copy = (d / "c" / "slurm" / "rates.toml").string();
+  {
+    ScopedEnv local("HOMEO_RATES", (d / "cal.toml").string());
+    r = Homeo("slurm " + spec + " --out " + (d / "c").string() + " --tasks 2 --dry-run");
+    ASSERT_EQ(r.code, 0) << r.output;
+    EXPECT_NE(r.output.find("shards split by the rates measured 2026-02-03T04:05:06Z on calhost (" +
+                            (d / "cal.toml").string() + ", fingerprint " + cal.fingerprint + ")"),
+              std::string::npos)
+        << r.output;
+    EXPECT_NE(r.output.find("--shard \"$SLURM_ARRAY_TASK_ID/2\" --rates '" + copy + "' --out "), std::string::npos)
+        << r.output;
+    EXPECT_FALSE(fs::exists(d / "c"));
+  }
+  // An explicit --rates FILE (here with no calibration of this machine) is the same; a bad one is refused.
+  r = Homeo("slurm " + spec + " --out " + (d / "c").string() + " --tasks 2 --dry-run --rates " +
+            (d / "cal.toml").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("--rates '" + copy + "'"), std::string::npos) << r.output;
+  r = Homeo("slurm " + spec + " --out " + (d / "c").string() + " --dry-run --rates " + (d / "missing.toml").string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("does not exist"), std::string::npos) << r.output;
+
+  // Submitted (stand-in sbatch and squeue): the copy, the manifest's record, the trial counts of
+  // the calibrated split.
+  Write(d / "sbatch", "#!/bin/sh\necho \"$@\" >> " + (d / "sbatch.log").string() + "\necho 4$(wc -l < " +
+                          (d / "sbatch.log").string() + ")\n");
+  Write(d / "squeue", "#!/bin/sh\nexit 0\n");
+  fs::permissions(d / "sbatch", fs::perms::owner_all);
+  fs::permissions(d / "squeue", fs::perms::owner_all);
+  const std::string tools = " --sbatch " + (d / "sbatch").string() + " --squeue " + (d / "squeue").string();
+  const fs::path c = d / "c";
+  {
+    ScopedEnv local("HOMEO_RATES", (d / "cal.toml").string());
+    r = Homeo("slurm " + spec + " --out " + c.string() + " --tasks 2" + tools);
+    ASSERT_EQ(r.code, 0) << r.output;
+  }
+  EXPECT_EQ(ReadAll(copy), cal.text);
+  const auto manifest = eng::ReadSlurmManifest(c);
+  ASSERT_TRUE(manifest);
+  EXPECT_EQ(manifest->rates_fingerprint, cal.fingerprint);
+  EXPECT_EQ(manifest->rates_source, (d / "cal.toml").string());
+  EXPECT_EQ(manifest->rates_measured, "2026-02-03T04:05:06Z");
+  EXPECT_EQ(manifest->rates_host, "calhost");
+  const auto of = eng::AssignShards(cr.plan.trials, cr.plan.spec.study, 2, cal.table);
+  const std::vector<std::int64_t> counts = {std::count(of.begin(), of.end(), 0), std::count(of.begin(), of.end(), 1)};
+  EXPECT_EQ(manifest->trials, counts);
+  const std::string script = ReadAll(c / "slurm" / "array.sbatch");
+  EXPECT_NE(script.find("--rates '" + copy + "'"), std::string::npos) << script;
+  // The tasks, by hand, as the script runs them; the merge completes.
+  for (int i = 0; i < 2; ++i)
+    ASSERT_EQ(Homeo("run " + (c / "slurm" / "study.toml").string() + " --shard " + std::to_string(i) + "/2 --rates " +
+                    copy + " --out " + (c / "shards" / std::to_string(i)).string() + " -q")
+                  .code,
+              0);
+  EXPECT_EQ(Count(c / "shards" / "0" / "results.sqlite", "SELECT count(*) FROM trials"), counts[0]);
+  // A resubmission (shard 1 lost a trajectory) keeps the first table, whatever this machine's
+  // calibration is now; another --rates is refused.
+  const Rows one = Sql(c / "shards" / "1" / "results.sqlite", "SELECT trajectory FROM trials LIMIT 1");
+  fs::remove(c / "shards" / "1" / one[0][0]);
+  {
+    ScopedEnv local("HOMEO_RATES", (d / "other.toml").string());
+    r = Homeo("slurm --out " + c.string() + " --resubmit --rates " + (d / "other.toml").string() + tools);
+    EXPECT_EQ(r.code, 2) << r.output;
+    EXPECT_NE(r.output.find("a resubmission keeps the first table"), std::string::npos) << r.output;
+    r = Homeo("slurm --out " + c.string() + " --resubmit --dry-run" + tools);
+    ASSERT_EQ(r.code, 0) << r.output;
+    EXPECT_NE(r.output.find("fingerprint " + cal.fingerprint), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("--array=1\n"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("--rates '" + copy + "'"), std::string::npos) << r.output;
+  }
+  EXPECT_EQ(ReadAll(copy), cal.text);
+  // The shard reruns its trial (by hand), and the merge completes.
+  ASSERT_EQ(Homeo("resume " + (c / "shards" / "1").string() + " -q").code, 0);
+  r = Homeo("merge " + c.string());
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find(": 12 done, 0 failed, 0 pending"), std::string::npos) << r.output;
+  // A nominal cluster run stays nominal on resubmission even where a calibration has appeared.
+  r = Homeo("slurm " + spec + " --out " + (d / "n").string() + " --tasks 2" + tools);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(eng::ReadSlurmManifest(d / "n")->rates_fingerprint, "nominal");
+  EXPECT_FALSE(fs::exists(d / "n" / "slurm" / "rates.toml"));
+  {
+    ScopedEnv local("HOMEO_RATES", (d / "cal.toml").string());
+    r = Homeo("slurm --out " + (d / "n").string() + " --resubmit --dry-run" + tools);
+    ASSERT_EQ(r.code, 0) << r.output;
+    EXPECT_NE(r.output.find("shards split by the nominal rates"), std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find("--rates"), std::string::npos) << r.output;
+  }
+}

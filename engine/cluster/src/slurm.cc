@@ -40,7 +40,8 @@ constexpr const char* kSpec = "study.toml";
 constexpr const char* kArrayScript = "array.sbatch";
 constexpr const char* kMergeScript = "merge.sbatch";
 constexpr const char* kLogs = "logs";
-constexpr std::int64_t kMaxPlan = 1000000;  // trials a cluster run may have (homeo run's default is 100,000)
+constexpr const char* kRates = "rates.toml";  // the calibration the shards are split by
+constexpr std::int64_t kMaxPlan = 1000000;    // trials a cluster run may have (homeo run's default is 100,000)
 
 /// 'text' for sh, single quotes escaped.
 std::string ShQuote(const std::string& s) {
@@ -243,7 +244,9 @@ std::string ManifestText(const SlurmManifest& m) {
     << "# homeo merge and homeo status; not meant to be edited.\n"
     << "study = " << TomlString(m.study) << "\nspec_hash = " << TomlString(m.spec_hash)
     << "\nmodel_version = " << TomlString(m.model_version) << "\ntasks = " << m.tasks
-    << "\ntrials = " << TomlArray(m.trials) << "\n\n[options]\nparallel = " << o.parallel
+    << "\ntrials = " << TomlArray(m.trials) << "\n\n[rates]\nfingerprint = " << TomlString(m.rates_fingerprint)
+    << "\nsource = " << TomlString(m.rates_source) << "\nmeasured = " << TomlString(m.rates_measured)
+    << "\nhost = " << TomlString(m.rates_host) << "\n\n[options]\nparallel = " << o.parallel
     << "\ncpus_per_task = " << o.cpus_per_task << "\ntime = " << TomlString(o.time)
     << "\npartition = " << TomlString(o.partition) << "\naccount = " << TomlString(o.account)
     << "\nextra_sbatch = " << TomlString(o.extra_sbatch) << "\nscratch = " << TomlString(o.scratch)
@@ -278,13 +281,42 @@ std::set<std::string> EndedKeys(const fs::path& dir, bool retry_failed) {
   return out;
 }
 
+/// The table a first submission splits its shards by: --rates FILE, else this machine's
+/// calibration when there is one, else the nominal rates.
+SplitRates FirstSplitRates(const std::string& rates_file) {
+  if (!rates_file.empty()) return LoadSplitRates(fs::absolute(rates_file));
+  const RateTable local = LocalRates();  // measured at this model version, or nominal
+  if (!local.Calibrated() || local.rates.empty()) return {};
+  return LoadSplitRates(local.source);
+}
+
+/// A resubmission's table: the first submission's (its copy `copy`); a --rates FILE given again
+/// must be that table.
+SplitRates KeptSplitRates(const SlurmManifest& old, const fs::path& copy, const std::string& rates_file) {
+  SplitRates kept;
+  if (old.rates_fingerprint != "nominal") {
+    kept = LoadSplitRates(copy);
+    if (kept.fingerprint != old.rates_fingerprint)
+      throw BadInput(copy.string() + " has fingerprint " + kept.fingerprint + ", but the cluster run's shards were " +
+                     "split by the table of fingerprint " + old.rates_fingerprint + " (manifest.toml): restore it");
+  }
+  if (!rates_file.empty()) {
+    const SplitRates given = LoadSplitRates(rates_file);
+    if (given.fingerprint != kept.fingerprint)
+      throw BadInput("the cluster run's shards were split by " + SplitRatesText(kept) + "; --rates " + rates_file +
+                     " is another table (fingerprint " + given.fingerprint +
+                     "): with it trials would move between shards, so a resubmission keeps the first table");
+  }
+  return kept;
+}
+
 }  // namespace
 
 fs::path ShardDir(const fs::path& dir, int index) { return dir / "shards" / std::to_string(index); }
 
-int ChooseTaskCount(const std::vector<Trial>& trials, const StudySettings& study, const SlurmRequest& r) {
+int ChooseTaskCount(const std::vector<Trial>& trials, const StudySettings& study, const SlurmRequest& r,
+                    const RateTable& rates) {
   double total = 0;
-  const RateTable rates = LocalRates();  // this machine's calibration, else nominal
   for (const auto& t : trials) total += EstimatedSeconds(t, study, rates);
   const double per_task = TimeLimitSeconds(r.time).value_or(7200.0) * 0.5 * std::max(1, r.cpus_per_task);
   const double want = std::ceil(total / per_task);
@@ -292,7 +324,8 @@ int ChooseTaskCount(const std::vector<Trial>& trials, const StudySettings& study
   return static_cast<int>(std::max(1.0, std::min(want, cap)));
 }
 
-std::string ArrayScript(const SlurmRequest& r, const std::string& study, int tasks, const std::vector<int>& shards) {
+std::string ArrayScript(const SlurmRequest& r, const std::string& study, int tasks, const std::vector<int>& shards,
+                        const fs::path& rates_file) {
   const fs::path dir = fs::absolute(r.out);
   std::ostringstream s;
   s << "#!/bin/sh\n"
@@ -309,7 +342,9 @@ std::string ArrayScript(const SlurmRequest& r, const std::string& study, int tas
     << "# SIGTERM (the time limit near, scancel, pre-emption): homeo starts no new trial, gives the\n"
     << "# running ones --grace seconds, publishes what is done and exits; the shard resumes later.\n"
     << "exec " << ShQuote(r.homeo) << " run " << ShQuote((dir / kSlurmDir / kSpec).string())
-    << " --shard \"$SLURM_ARRAY_TASK_ID/" << tasks << "\" --out " << ShQuote((dir / "shards").string() + "/")
+    << " --shard \"$SLURM_ARRAY_TASK_ID/" << tasks << "\""
+    << (rates_file.empty() ? std::string() : " --rates " + ShQuote(rates_file.string())) << " --out "
+    << ShQuote((dir / "shards").string() + "/")
     << "\"$SLURM_ARRAY_TASK_ID\" --threads \"${SLURM_CPUS_PER_TASK:-1}\" --scratch " << ShQuote(r.scratch)
     << " --grace " << r.grace_seconds << " --publish-every " << r.publish_every << " --max-trials " << kMaxPlan
     << (r.retry_failed ? " --retry-failed" : "") << "\n";
@@ -343,6 +378,11 @@ std::optional<SlurmManifest> ReadSlurmManifest(const fs::path& dir) {
   m.spec_hash = t["spec_hash"].value_or(std::string());
   m.model_version = t["model_version"].value_or(std::string());
   m.tasks = static_cast<int>(t["tasks"].value_or(std::int64_t{0}));
+  auto rates = t["rates"];  // absent in a manifest of before rates were recorded: nominal
+  m.rates_fingerprint = rates["fingerprint"].value_or(std::string("nominal"));
+  m.rates_source = rates["source"].value_or(std::string());
+  m.rates_measured = rates["measured"].value_or(std::string());
+  m.rates_host = rates["host"].value_or(std::string());
   if (auto a = t["trials"].as_array())
     for (const auto& v : *a) m.trials.push_back(v.value_or(std::int64_t{0}));
   if (m.tasks < 1 || static_cast<int>(m.trials.size()) != m.tasks)
@@ -464,20 +504,31 @@ SlurmResult SubmitSlurm(const SlurmRequest& req) {
     if (m.model_version != ModelVersion())
       throw BadInput("the cluster run was submitted by a homeo of model version " + m.model_version + "; this is " +
                      ModelVersion() + ": its trials would differ, so it cannot be continued with this homeo");
+    res.split = KeptSplitRates(*old, sdir / kRates, req.rates_file);
   } else {
+    res.split = FirstSplitRates(req.rates_file);
+  }
+  // The printed core-hours and the default task count: the split's calibration, else this machine's.
+  const RateTable estimate = res.split.Nominal() ? LocalRates() : res.split.table;
+  if (!old) {
     m.study = plan.spec.study.name;
     m.spec_hash = plan.spec.hash;
     m.model_version = ModelVersion();
+    m.rates_fingerprint = res.split.fingerprint;
+    if (!res.split.Nominal()) {
+      m.rates_source = res.split.table.source;
+      m.rates_measured = res.split.table.measured;
+      m.rates_host = res.split.table.host;
+    }
     r.tasks = r.tasks > 0 ? std::min<int>(r.tasks, static_cast<int>(plan.trials.size()))
-                          : ChooseTaskCount(plan.trials, plan.spec.study, r);
+                          : ChooseTaskCount(plan.trials, plan.spec.study, r, estimate);
     m.tasks = r.tasks;
   }
-  const std::vector<int> of = AssignShards(plan.trials, plan.spec.study, r.tasks);
+  const std::vector<int> of = AssignShards(plan.trials, plan.spec.study, r.tasks, res.split.table);
   std::vector<std::vector<std::string>> keys(static_cast<std::size_t>(r.tasks));
-  const RateTable rates = LocalRates();
   for (std::size_t i = 0; i < plan.trials.size(); ++i) {
     keys[static_cast<std::size_t>(of[i])].push_back(plan.trials[i].key);
-    res.core_hours += EstimatedSeconds(plan.trials[i], plan.spec.study, rates) / 3600.0;
+    res.core_hours += EstimatedSeconds(plan.trials[i], plan.spec.study, estimate) / 3600.0;
   }
   m.trials.clear();
   for (const auto& k : keys) m.trials.push_back(static_cast<std::int64_t>(k.size()));
@@ -500,7 +551,8 @@ SlurmResult SubmitSlurm(const SlurmRequest& req) {
     }
   }
   res.submission.shards = todo;
-  res.array_script = ArrayScript(r, m.study, r.tasks, todo.empty() ? std::vector<int>{0} : todo);
+  if (!res.split.Nominal()) res.rates_copy = sdir / kRates;
+  res.array_script = ArrayScript(r, m.study, r.tasks, todo.empty() ? std::vector<int>{0} : todo, res.rates_copy);
   res.merge_script = MergeScript(r, m.study);
   const std::vector<std::string> array_cmd = {r.sbatch, "--parsable", "--array=" + ArraySpec(r, todo),
                                               (sdir / kArrayScript).string()};
@@ -536,6 +588,7 @@ SlurmResult SubmitSlurm(const SlurmRequest& req) {
   fs::create_directories(sdir / kLogs);
   fs::create_directories(r.out / "shards");
   if (!old) WriteFileAtomic(sdir / kSpec, plan.spec.text);
+  if (!old && !res.split.Nominal()) WriteFileAtomic(sdir / kRates, res.split.text);
   WriteFileAtomic(sdir / kArrayScript, res.array_script, true);
   WriteFileAtomic(sdir / kMergeScript, res.merge_script, true);
   res.submission.at = UtcNow();

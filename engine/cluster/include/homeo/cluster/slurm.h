@@ -3,7 +3,9 @@
 // of N (`homeo run --shard I/N` in node-local scratch), and a merge job that runs after all
 // tasks. Everything homeo keeps of it is in DIR/slurm/: the frozen spec, the two sbatch
 // scripts, the manifest (what was submitted), and the tasks' logs. No daemon of ours: Slurm
-// schedules, homeo only writes scripts and calls sbatch and squeue.
+// schedules, homeo only writes scripts and calls sbatch and squeue. The shards are split by this
+// machine's calibration when it has one (copied to DIR/slurm/rates.toml and given to every task
+// with --rates), else by the nominal rates.
 
 #include <filesystem>
 #include <optional>
@@ -28,8 +30,11 @@ struct SlurmRequest {
   int cpus_per_task = 1;
   std::string time;  ///< sbatch --time (empty: the partition's default)
   std::string partition, account;
-  std::string extra_sbatch;       ///< more sbatch options, white-space separated
-  std::string scratch = "auto";   ///< homeo run --scratch of every task
+  std::string extra_sbatch;      ///< more sbatch options, white-space separated
+  std::string scratch = "auto";  ///< homeo run --scratch of every task
+  /// Split the shards by the rate table in this file (empty: this machine's calibration when
+  /// there is one, else the nominal rates). A resubmission keeps the first submission's table.
+  std::string rates_file;
   int signal_seconds = 300;       ///< SIGTERM this long before the time limit
   double grace_seconds = 20;      ///< homeo run --grace of every task (below Slurm's KillWait, 30 s)
   double publish_every = 300;     ///< homeo run --publish-every of every task
@@ -53,7 +58,10 @@ struct SlurmManifest {
   std::string study, spec_hash, model_version;
   int tasks = 0;
   std::vector<std::int64_t> trials;  ///< per shard
-  SlurmRequest options;              ///< the sbatch options used (spec_path, out unused)
+  /// The table the shards are split by: "nominal", or the fingerprint of the calibration copied
+  /// to DIR/slurm/rates.toml; where it was read from, when and where it was measured.
+  std::string rates_fingerprint = "nominal", rates_source, rates_measured, rates_host;
+  SlurmRequest options;  ///< the sbatch options used (spec_path, out unused)
   std::vector<SlurmSubmission> submissions;
 };
 
@@ -64,7 +72,9 @@ struct SlurmResult {
   SlurmSubmission submission;  ///< empty shards: nothing to submit (resubmit found every shard complete)
   std::string array_script, merge_script;
   std::string array_command, merge_command;  ///< the sbatch command lines
-  double core_hours = 0;                     ///< estimated (nominal rates, docs/cluster.md)
+  double core_hours = 0;                     ///< estimated (the split's calibration, else this machine's, else nominal)
+  SplitRates split;                          ///< the table the shards are split by
+  std::filesystem::path rates_copy;          ///< DIR/slurm/rates.toml that every task is given (empty: nominal)
 };
 
 /// Writes DIR/slurm/ and submits (or, with dry_run, only builds the scripts). Throws BadInput for
@@ -94,12 +104,14 @@ struct ShardProgress {
 std::vector<ShardProgress> ReadShardProgress(const std::filesystem::path& dir, const SlurmManifest& manifest);
 
 /// The default shard count: enough tasks that each has about an hour of work (half the time
-/// limit when one is given) on its CPUs, at most one per trial and kMaxArrayTasks.
-int ChooseTaskCount(const std::vector<Trial>& trials, const StudySettings& study, const SlurmRequest& request);
+/// limit when one is given) on its CPUs at `rates`, at most one per trial and kMaxArrayTasks.
+int ChooseTaskCount(const std::vector<Trial>& trials, const StudySettings& study, const SlurmRequest& request,
+                    const RateTable& rates = LocalRates());
 
-/// The text of the sbatch scripts (exposed for tests).
+/// The text of the sbatch scripts (exposed for tests). `rates_file`: given to every task with
+/// --rates (empty: none, the nominal split).
 std::string ArrayScript(const SlurmRequest& request, const std::string& study, int tasks,
-                        const std::vector<int>& shards);
+                        const std::vector<int>& shards, const std::filesystem::path& rates_file = {});
 std::string MergeScript(const SlurmRequest& request, const std::string& study);
 
 }  // namespace homeo::engine
