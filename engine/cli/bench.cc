@@ -5,12 +5,14 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <ctime>
 #include <filesystem>
 #include <cstdio>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <thread>
 
 #include "homeo/core/build_info.h"
@@ -106,6 +108,26 @@ double TrialRate(const std::string& spec_text, int threads, double seconds, bool
   return rate;
 }
 
+/// Whole-trial rates without and with recording, measured in alternation: four rounds of
+/// TrialRate without recording, then with it, each for half of `seconds`; each rate is the steps
+/// of its rounds over their time. Drift of the machine's speed (on the development VM, ±10 % and
+/// more over a minute) then falls on both alike.
+struct Paired {
+  double bare = 0, recorded = 0;
+};
+Paired PairedTrialRates(const std::string& spec_text, int threads, double seconds) {
+  double steps[2] = {0, 0}, time[2] = {0, 0};
+  for (int round = 0; round < 4; ++round)
+    for (int rec = 0; rec < 2; ++rec) {
+      const auto t0 = Clock::now();
+      const double rate = TrialRate(spec_text, threads, seconds / 2, rec == 1);
+      const double el = Elapsed(t0);
+      steps[rec] += rate * el;
+      time[rec] += el;
+    }
+  return {steps[0] / time[0], steps[1] / time[1]};
+}
+
 /// Bare physics: control periods per second of the trial's world with zero motor commands and
 /// no controller, on `threads` threads, each stepping its own world.
 double PhysicsRate(const std::string& spec_text, int threads, double seconds) {
@@ -139,8 +161,9 @@ double PhysicsRate(const std::string& spec_text, int threads, double seconds) {
 }
 
 /// A bench study of one robot kind (defaults), optionally with other sections appended.
-std::string BenchSpec(const std::string& robot, const std::string& extra = "") {
-  return "[study]\nname = \"bench\"\nduration = 100.0\n[robot]\nkind = \"" + robot + "\"\n" + extra;
+std::string BenchSpec(const std::string& robot, const std::string& extra = "", double duration = 100.0) {
+  return "[study]\nname = \"bench\"\nduration = " + std::to_string(duration) + "\n[robot]\nkind = \"" + robot + "\"\n" +
+         extra;
 }
 
 }  // namespace
@@ -203,25 +226,45 @@ int RunBench(double seconds, const std::string& filter) {
   for (const auto& kind : RobotKinds()) {
     const std::string k = kind->name, spec = BenchSpec(k);
     const double tref = ref(trial_reference, k);
-    // Recording's cost, from the rows with and without it measured one after the other.
-    double bare_rate = 0, recorded_rate = 0;
-    auto cost = [&] {
-      if (bare_rate > 0 && recorded_rate > 0)
-        std::printf("%-44s %13.1f%%\n", "  recording cost, this run", 100.0 * (1.0 - recorded_rate / bare_rate));
-      bare_rate = recorded_rate = 0;
-    };
-    row(
-        "trial " + k + ", 1 thread", [&] { return bare_rate = TrialRate(spec, 1, seconds, false); }, tref);
-    row(
-        "trial " + k + " + HDF5 every step, 1 thread",
-        [&] { return recorded_rate = TrialRate(spec, 1, seconds, true); }, tref);
-    cost();
-    row(
-        "trial " + k + ", " + all, [&] { return bare_rate = TrialRate(spec, cores, seconds, false); }, 0);
-    row(
-        "trial " + k + " + HDF5 every step, " + all,
-        [&] { return recorded_rate = TrialRate(spec, cores, seconds, true); }, 0);
-    cost();
+    // With and without recording, measured in alternation (PairedTrialRates), so that both rows
+    // and recording's cost come from the same minutes of this noisy machine.
+    for (const int threads : {1, cores}) {
+      const std::string on = threads == 1 ? std::string("1 thread") : all;
+      std::optional<Paired> pair;
+      auto paired = [&]() -> const Paired& {
+        if (!pair) pair = PairedTrialRates(spec, threads, seconds);
+        return *pair;
+      };
+      const double r = threads == 1 ? tref : 0;
+      row(
+          "trial " + k + ", " + on, [&] { return paired().bare; }, r);
+      row(
+          "trial " + k + " + HDF5 every step, " + on, [&] { return paired().recorded; }, r);
+      if (pair)
+        std::printf("%-44s %13.1f%%\n", "  recording cost (alternating runs)",
+                    100.0 * (1.0 - pair->recorded / pair->bare));
+    }
+    if (k == "sphere") {
+      // The same at the length of a Ch. 4 trial (1200 s): the 100 s trials above carry a file's
+      // creation and commit every 10,000 steps. Phases of at least 4 s, so that no thread idles
+      // long at a phase's end waiting for the others' last trial.
+      const std::string longer = BenchSpec(k, "", 1200.0);
+      for (const int threads : {1, cores}) {
+        const std::string on = threads == 1 ? std::string("1 thread") : all;
+        std::optional<Paired> pair;
+        auto paired = [&]() -> const Paired& {
+          if (!pair) pair = PairedTrialRates(longer, threads, std::max(seconds, 8.0));
+          return *pair;
+        };
+        row(
+            "trial sphere, 1200 s trials, " + on, [&] { return paired().bare; }, 0);
+        row(
+            "trial sphere + HDF5, 1200 s trials, " + on, [&] { return paired().recorded; }, 0);
+        if (pair)
+          std::printf("%-44s %13.1f%%\n", "  recording cost (alternating runs)",
+                      100.0 * (1.0 - pair->recorded / pair->bare));
+      }
+    }
     if (k == "rover" || k == "hexapod") {
       for (const auto& model : ModelKinds())
         if (model->name != "linear")
