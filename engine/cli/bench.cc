@@ -227,22 +227,27 @@ int RunBench(double seconds, const std::string& filter) {
     const std::string k = kind->name, spec = BenchSpec(k);
     const double tref = ref(trial_reference, k);
     // With and without recording, measured in alternation (PairedTrialRates), so that both rows
-    // and recording's cost come from the same minutes of this noisy machine.
-    for (const int threads : {1, cores}) {
-      const std::string on = threads == 1 ? std::string("1 thread") : all;
+    // and recording's cost come from the same minutes of this noisy machine. The two rows of a
+    // pair share one measurement; a --filter that selects only one of them still makes it.
+    auto paired_rows = [&](const std::string& bare_name, const std::string& recorded_name, const std::string& text,
+                           int threads, double secs, double reference) {
       std::optional<Paired> pair;
       auto paired = [&]() -> const Paired& {
-        if (!pair) pair = PairedTrialRates(spec, threads, seconds);
+        if (!pair) pair = PairedTrialRates(text, threads, secs);
         return *pair;
       };
-      const double r = threads == 1 ? tref : 0;
       row(
-          "trial " + k + ", " + on, [&] { return paired().bare; }, r);
+          bare_name, [&] { return paired().bare; }, reference);
       row(
-          "trial " + k + " + HDF5 every step, " + on, [&] { return paired().recorded; }, r);
+          recorded_name, [&] { return paired().recorded; }, reference);
       if (pair)
         std::printf("%-44s %13.1f%%\n", "  recording cost (alternating runs)",
                     100.0 * (1.0 - pair->recorded / pair->bare));
+    };
+    for (const int threads : {1, cores}) {
+      const std::string on = threads == 1 ? std::string("1 thread") : all;
+      paired_rows("trial " + k + ", " + on, "trial " + k + " + HDF5 every step, " + on, spec, threads, seconds,
+                  threads == 1 ? tref : 0);
     }
     if (k == "sphere") {
       // The same at the length of a Ch. 4 trial (1200 s): the 100 s trials above carry a file's
@@ -251,18 +256,8 @@ int RunBench(double seconds, const std::string& filter) {
       const std::string longer = BenchSpec(k, "", 1200.0);
       for (const int threads : {1, cores}) {
         const std::string on = threads == 1 ? std::string("1 thread") : all;
-        std::optional<Paired> pair;
-        auto paired = [&]() -> const Paired& {
-          if (!pair) pair = PairedTrialRates(longer, threads, std::max(seconds, 8.0));
-          return *pair;
-        };
-        row(
-            "trial sphere, 1200 s trials, " + on, [&] { return paired().bare; }, 0);
-        row(
-            "trial sphere + HDF5, 1200 s trials, " + on, [&] { return paired().recorded; }, 0);
-        if (pair)
-          std::printf("%-44s %13.1f%%\n", "  recording cost (alternating runs)",
-                      100.0 * (1.0 - pair->recorded / pair->bare));
+        paired_rows("trial sphere, 1200 s trials, " + on, "trial sphere + HDF5, 1200 s trials, " + on, longer, threads,
+                    std::max(seconds, 8.0), 0);
       }
     }
     if (k == "rover" || k == "hexapod") {

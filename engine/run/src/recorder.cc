@@ -102,9 +102,8 @@ void Recorder::Record(std::int64_t step, const Eigen::VectorXd& x, const Eigen::
   }
   if (rows_in_chunk_ >= chunk_rows_) {
     data::EncodeFullChunks(chunk_, series_);  // compress here, in parallel, not in the writer
-    sink_->Chunk(key_, TakeChunk());
+    sink_->Chunk(key_, TakeChunk());          // also restarts the snapshot count
     rows_in_chunk_ = 0;
-    snaps_in_chunk_ = 0;
   } else if (snaps_in_chunk_ >= chunk_rows_) {
     // Snapshots far more frequent than rows (e.g. record_every ≫ snapshot_every): send them
     // alone so memory stays bounded; the time series keep filling their aligned chunk.
