@@ -23,6 +23,8 @@ homeo_test_dir(learners homeo::learners homeo::core)
 homeo_test_dir(robots homeo::robots homeo::core)
 homeo_test_dir(analysis homeo::analysis homeo::core)
 homeo_test_dir(data homeo::data ZLIB::ZLIB)
+# encode_test.cc checks the encoder's pieces (data/src/zlib_block.h) against zlib and a plain shuffle
+target_include_directories(homeo_data_tests PRIVATE ${CMAKE_SOURCE_DIR}/data/src)
 homeo_test_dir(engine homeo::report homeo::cluster homeo::run PkgConfig::HDF5 SQLite::SQLite3)
 add_dependencies(homeo_engine_tests homeo)
 

@@ -1,6 +1,8 @@
 #include "zlib_block.h"
 
-#include <zlib.h>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include <algorithm>
 #include <array>
@@ -28,28 +30,25 @@ struct Code {
   int len = 0;
 };
 
-/// Appends `bits` (least significant first) to a byte buffer; at most 25 bits per call.
+/// Appends `bits` (least significant first) to a byte buffer; at most 56 bits per call. Every
+/// call stores eight bytes at the write position, so the buffer needs 8 bytes of room past the
+/// end of what is written.
 class BitWriter {
  public:
   explicit BitWriter(unsigned char* p) : p_(p) {}
-  void Put(std::uint32_t bits, int len) {
-    acc_ |= static_cast<std::uint64_t>(bits) << n_;
-    n_ += len;
-    if (n_ >= 32) {
-      const auto low = static_cast<std::uint32_t>(acc_);
-      std::memcpy(p_, &low, 4);  // little-endian host (asserted above)
-      p_ += 4;
-      acc_ >>= 32;
-      n_ -= 32;
-    }
+  void Put(std::uint64_t bits, int len) {
+    acc_ |= bits << n_;
+    n_ += len;                            // at most 7 + 56 = 63
+    std::memcpy(p_, &acc_, sizeof acc_);  // little-endian host (asserted above)
+    const int whole = n_ & ~7;
+    p_ += whole >> 3;
+    acc_ >>= whole;
+    n_ &= 7;
   }
   /// Writes the partial last byte; returns the end of the written bytes.
   unsigned char* Finish() {
-    while (n_ > 0) {
-      *p_++ = static_cast<unsigned char>(acc_ & 0xFFu);
-      acc_ >>= 8;
-      n_ -= 8;
-    }
+    if (n_ > 0) *p_++ = static_cast<unsigned char>(acc_ & 0xFFu);
+    acc_ = 0;
     n_ = 0;
     return p_;
   }
@@ -148,13 +147,38 @@ void CanonicalCodes(const std::vector<int>& len, std::vector<Code>& codes) {
 struct LengthCode {
   int index = 0, extra = 0, base = 0;
 };
-LengthCode LengthOf(int length) {
+struct LengthTable {
+  std::array<LengthCode, 259> of{};
+};
+constexpr LengthTable MakeLengthTable() {
   constexpr int base[29] = {3,  4,  5,  6,  7,  8,  9,  10, 11,  13,  15,  17,  19,  23, 27,
                             31, 35, 43, 51, 59, 67, 83, 99, 115, 131, 163, 195, 227, 258};
   constexpr int extra[29] = {0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3, 4, 4, 4, 4, 5, 5, 5, 5, 0};
-  int k = 28;
-  while (base[k] > length) --k;
-  return {k, extra[k], base[k]};
+  LengthTable t;
+  for (int length = 3; length <= 258; ++length) {
+    int k = 28;
+    while (base[k] > length) --k;
+    t.of[static_cast<std::size_t>(length)] = {k, extra[k], base[k]};
+  }
+  return t;
+}
+constexpr LengthTable kLengths = MakeLengthTable();
+LengthCode LengthOf(int length) { return kLengths.of[static_cast<std::size_t>(length)]; }
+
+/// The end of the run of `b` that starts at bytes[i] (bytes[i] == b): the first j > i with
+/// bytes[j] != b, or n. Past the first byte, eight bytes per comparison.
+std::size_t RunEnd(const unsigned char* bytes, std::size_t i, std::size_t n, unsigned char b) {
+  std::size_t j = i + 1;
+  if (j >= n || bytes[j] != b) return j;  // the common case in a changing plane: no run
+  const std::uint64_t pattern = 0x0101010101010101ull * b;
+  for (; j + 8 <= n; j += 8) {
+    std::uint64_t w;
+    std::memcpy(&w, bytes + j, sizeof w);
+    if (const std::uint64_t d = w ^ pattern; d != 0)
+      return j + static_cast<std::size_t>(std::countr_zero(d)) / 8;  // little-endian (asserted)
+  }
+  while (j < n && bytes[j] == b) ++j;
+  return j;
 }
 
 /// One final dynamic-Huffman block (RFC 1951 3.2.7) of `bytes[0..n)`, n > 0: literals, and each
@@ -165,22 +189,38 @@ unsigned char* DynamicRuns(const unsigned char* bytes, std::size_t n, std::vecto
   // token per byte; the buffer only grows.
   if (tokens.size() < n) tokens.resize(n);
   std::uint16_t* tok = tokens.data();
+  // Every byte counted as a literal first, in four tables (no chain of increments of one
+  // counter through memory); the bytes that matches cover are taken off below.
   std::vector<std::uint32_t> freq(286, 0);
+  {
+    std::uint32_t count[4][256] = {};
+    std::size_t k = 0;
+    for (; k + 4 <= n; k += 4) {
+      ++count[0][bytes[k]];
+      ++count[1][bytes[k + 1]];
+      ++count[2][bytes[k + 2]];
+      ++count[3][bytes[k + 3]];
+    }
+    for (; k < n; ++k) ++count[0][bytes[k]];
+    for (std::size_t c = 0; c < 256; ++c) freq[c] = count[0][c] + count[1][c] + count[2][c] + count[3][c];
+  }
   std::size_t i = 0;
   while (i < n) {
     const unsigned char b = bytes[i];
     *tok++ = b;
-    ++freq[b];
-    std::size_t j = i + 1;
-    while (j < n && bytes[j] == b) ++j;
+    const std::size_t j = RunEnd(bytes, i, n, b);
     std::size_t run = j - i - 1;
-    while (run >= 3) {
-      const auto len = static_cast<int>(std::min<std::size_t>(run, 258));
-      *tok++ = static_cast<std::uint16_t>(256 + len);
-      ++freq[static_cast<std::size_t>(257 + LengthOf(len).index)];
-      run -= static_cast<std::size_t>(len);
+    if (run >= 3) {
+      std::size_t covered = 0;
+      while (run >= 3) {
+        const auto len = static_cast<int>(std::min<std::size_t>(run, 258));
+        *tok++ = static_cast<std::uint16_t>(256 + len);
+        ++freq[static_cast<std::size_t>(257 + LengthOf(len).index)];
+        run -= static_cast<std::size_t>(len);
+        covered += static_cast<std::size_t>(len);
+      }
+      freq[b] -= static_cast<std::uint32_t>(covered);
     }
-    freq[b] += static_cast<std::uint32_t>(run);
     for (; run > 0; --run) *tok++ = b;
     i = j;
   }
@@ -263,24 +303,52 @@ unsigned char* DynamicRuns(const unsigned char* bytes, std::size_t n, std::vecto
     code[static_cast<std::size_t>(256 + len)] = {c.bits | (static_cast<std::uint32_t>(len - lc.base) << c.len),
                                                  c.len + lc.extra + 1};
   }
-  for (std::size_t k = 0; k < ntokens; ++k) {
-    const Code& c = code[tokens[k]];
-    w.Put(c.bits, c.len);
+  // Two tokens per write (at most 2 × 21 bits): half as long a chain of dependent shifts.
+  std::size_t k = 0;
+  for (; k + 2 <= ntokens; k += 2) {
+    const Code& a = code[tokens[k]];
+    const Code& b = code[tokens[k + 1]];
+    w.Put(a.bits | (static_cast<std::uint64_t>(b.bits) << a.len), a.len + b.len);
   }
+  for (; k < ntokens; ++k) w.Put(code[tokens[k]].bits, code[tokens[k]].len);
   w.Put(lit[256].bits, lit[256].len);
   return w.Finish();
 }
 
 }  // namespace
 
-std::size_t EncodeShuffledDoubles(const double* values, std::size_t n, std::vector<unsigned char>& shuffled,
-                                  std::vector<unsigned char>& out) {
-  const std::size_t total = n * sizeof(double);
-  if (shuffled.size() < total) shuffled.resize(total);
-  unsigned char* planes = shuffled.data();
+void ShuffleDoubles(const double* values, std::size_t n, unsigned char* planes) {
+  std::size_t e = 0;
+#if defined(__SSE2__)
+  // Sixteen elements (128 bytes, 8 registers) at a time, by four rounds of byte interleaves. Name
+  // a byte by its element e = e3e2e1e0 and its byte k = k2k1k0: at the start, register
+  // e3e2e1 holds it at position e0k2k1k0. An interleave of registers i and i | 2^b (low halves
+  // into i, high halves into i | 2^b) moves each byte's position up one bit, bringing in the
+  // register bit b at the bottom, and puts the position's old top bit into register bit b. With b =
+  // 2, 1, 0, 2 the positions end as e3e2e1e0 and the register numbers as k0k2k1: one 16-byte
+  // store per plane.
+  const auto interleave = [](__m128i& a, __m128i& b) {
+    const __m128i lo = _mm_unpacklo_epi8(a, b), hi = _mm_unpackhi_epi8(a, b);
+    a = lo;
+    b = hi;
+  };
+  for (; e + 16 <= n; e += 16) {
+    const auto* in = reinterpret_cast<const __m128i*>(values + e);
+    __m128i v0 = _mm_loadu_si128(in), v1 = _mm_loadu_si128(in + 1), v2 = _mm_loadu_si128(in + 2),
+            v3 = _mm_loadu_si128(in + 3), v4 = _mm_loadu_si128(in + 4), v5 = _mm_loadu_si128(in + 5),
+            v6 = _mm_loadu_si128(in + 6), v7 = _mm_loadu_si128(in + 7);
+    // Named registers, not an array: the compiler keeps them all in registers.
+    interleave(v0, v4), interleave(v1, v5), interleave(v2, v6), interleave(v3, v7);  // b = 2
+    interleave(v0, v2), interleave(v1, v3), interleave(v4, v6), interleave(v5, v7);  // b = 1
+    interleave(v0, v1), interleave(v2, v3), interleave(v4, v5), interleave(v6, v7);  // b = 0
+    interleave(v0, v4), interleave(v1, v5), interleave(v2, v6), interleave(v3, v7);  // b = 2
+    // Plane k is in register k0k2k1.
+    const __m128i plane[8] = {v0, v4, v1, v5, v2, v6, v3, v7};
+    for (std::size_t k = 0; k < 8; ++k) _mm_storeu_si128(reinterpret_cast<__m128i*>(planes + k * n + e), plane[k]);
+  }
+#endif
   // Eight elements at a time: a byte transpose of eight words, then one 8-byte store per plane.
   // (Single-byte stores to the eight planes, 4 KiB-multiples apart, alias in the cache.)
-  std::size_t e = 0;
   for (; e + 8 <= n; e += 8) {
     std::uint64_t v[8];
     std::memcpy(v, values + e, sizeof v);
@@ -308,6 +376,63 @@ std::size_t EncodeShuffledDoubles(const double* values, std::size_t n, std::vect
     std::memcpy(&v, values + e, sizeof v);
     for (std::size_t k = 0; k < 8; ++k) planes[k * n + e] = static_cast<unsigned char>(v >> (8 * k));
   }
+}
+
+std::uint32_t Adler32(std::uint32_t adler, const unsigned char* bytes, std::size_t n) {
+  constexpr std::uint32_t kBase = 65521;  // the largest prime below 2^16
+  // Bytes per stretch between reductions: the most for which the sums cannot leave 32 bits
+  // (RFC 1950's NMAX, 5552), rounded down to whole 16-byte blocks (it is one: 347 × 16).
+  constexpr std::size_t kStretch = 5552;
+  std::uint64_t s1 = adler & 0xFFFFu, s2 = adler >> 16;
+  while (n > 0) {
+    std::size_t len = std::min(n, kStretch);
+    n -= len;
+#if defined(__SSE2__)
+    // Over a stretch of B blocks of 16 bytes: s1 grows by the sum of its bytes, and s2 by
+    // 16·B·s1 (s1 as the stretch began), 16 times the sum over blocks of the bytes before each
+    // block in the stretch, and each block's bytes weighted 16, 15, ..., 1.
+    const std::size_t blocks = len / 16;
+    if (blocks > 0) {
+      const __m128i zero = _mm_setzero_si128();
+      const __m128i w_first = _mm_setr_epi16(16, 15, 14, 13, 12, 11, 10, 9);
+      const __m128i w_last = _mm_setr_epi16(8, 7, 6, 5, 4, 3, 2, 1);
+      __m128i sum = zero, before = zero, weighted = zero;
+      for (std::size_t b = 0; b < blocks; ++b) {
+        const __m128i x = _mm_loadu_si128(reinterpret_cast<const __m128i*>(bytes + 16 * b));
+        before = _mm_add_epi32(before, sum);
+        sum = _mm_add_epi32(sum, _mm_sad_epu8(x, zero));  // two 64-bit lanes, each < 2^32 here
+        weighted = _mm_add_epi32(weighted, _mm_madd_epi16(_mm_unpacklo_epi8(x, zero), w_first));
+        weighted = _mm_add_epi32(weighted, _mm_madd_epi16(_mm_unpackhi_epi8(x, zero), w_last));
+      }
+      alignas(16) std::uint32_t a[4], p[4], w[4];
+      _mm_store_si128(reinterpret_cast<__m128i*>(a), sum);
+      _mm_store_si128(reinterpret_cast<__m128i*>(p), before);
+      _mm_store_si128(reinterpret_cast<__m128i*>(w), weighted);
+      const std::uint64_t bytes_sum = std::uint64_t{a[0]} + a[2];
+      const std::uint64_t before_sum = std::uint64_t{p[0]} + p[2];
+      const std::uint64_t weighted_sum = std::uint64_t{w[0]} + w[1] + w[2] + w[3];
+      s2 += 16 * blocks * s1 + 16 * before_sum + weighted_sum;
+      s1 += bytes_sum;
+      bytes += 16 * blocks;
+      len -= 16 * blocks;
+    }
+#endif
+    for (; len > 0; --len) {
+      s1 += *bytes++;
+      s2 += s1;
+    }
+    s1 %= kBase;
+    s2 %= kBase;
+  }
+  return static_cast<std::uint32_t>((s2 << 16) | s1);
+}
+
+std::size_t EncodeShuffledDoubles(const double* values, std::size_t n, std::vector<unsigned char>& shuffled,
+                                  std::vector<unsigned char>& out) {
+  const std::size_t total = n * sizeof(double);
+  if (shuffled.size() < total) shuffled.resize(total);
+  unsigned char* planes = shuffled.data();
+  ShuffleDoubles(values, n, planes);
   const std::size_t low = 6 * n, high = total - low;
   // Worst case: stored low planes, then the larger of the two encodings of the high planes (a
   // literal takes at most 15 bits, a match at most 21 for 3 or more bytes; the code-length
@@ -326,7 +451,7 @@ std::size_t EncodeShuffledDoubles(const double* values, std::size_t n, std::vect
     p = DynamicRuns(planes + low, high, tokens, top);
     if (static_cast<std::size_t>(p - top) > StoredSize(high)) p = Stored(planes + low, high, true, top);
   }
-  const auto adler = static_cast<std::uint32_t>(adler32_z(1, planes, total));
+  const std::uint32_t adler = Adler32(1, planes, total);
   *p++ = static_cast<unsigned char>(adler >> 24);
   *p++ = static_cast<unsigned char>(adler >> 16);
   *p++ = static_cast<unsigned char>(adler >> 8);

@@ -3,6 +3,7 @@
 // workers"): the bytes of HDF5's shuffle filter followed by its deflate filter, written directly.
 
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 namespace homeo::data::detail {
@@ -16,5 +17,14 @@ namespace homeo::data::detail {
 /// enough.
 std::size_t EncodeShuffledDoubles(const double* values, std::size_t n, std::vector<unsigned char>& shuffled,
                                   std::vector<unsigned char>& out);
+
+/// HDF5's shuffle of `values[0..n)` into `planes[0..8n)`: byte k of element e goes to
+/// planes[k·n + e] (little-endian doubles). SSE2 where the compiler targets it, else scalar.
+void ShuffleDoubles(const double* values, std::size_t n, unsigned char* planes);
+
+/// The Adler-32 checksum (RFC 1950 8.2) of `bytes[0..n)` continued from `adler` (1 for a new
+/// stream): the same value as zlib's adler32_z, computed 16 bytes at a time with SSE2 where the
+/// compiler targets it.
+std::uint32_t Adler32(std::uint32_t adler, const unsigned char* bytes, std::size_t n);
 
 }  // namespace homeo::data::detail

@@ -15,6 +15,7 @@
 
 #include "homeo/core/rng.h"
 #include "homeo/data/trajectory_file.h"
+#include "zlib_block.h"
 
 namespace homeo::data {
 namespace {
@@ -138,6 +139,37 @@ TEST(EncodeFullChunks, CompressibleRowsComeOutSmaller) {
   const double r = Check(noisy, 1, 4096, "noise");
   EXPECT_GT(r, 0.75);
   EXPECT_LT(r, 1.01);
+}
+
+TEST(EncodePieces, ShuffleMatchesThePlainShuffleAtEveryLength) {
+  Rng rng(11);
+  for (std::size_t n : std::vector<std::size_t>{0u, 1u, 7u, 8u, 9u, 15u, 16u, 17u, 31u, 32u, 33u, 100u, 4096u, 4099u}) {
+    std::vector<double> d(n);
+    for (auto& v : d) v = rng.Normal() * 1e3;
+    std::vector<unsigned char> got(n * 8 + 1, 0xAB);
+    detail::ShuffleDoubles(d.data(), n, got.data());
+    EXPECT_EQ(got[n * 8], 0xAB) << "wrote past the planes, n = " << n;
+    got.resize(n * 8);
+    EXPECT_TRUE(got == Shuffled(d)) << "n = " << n;
+  }
+}
+
+TEST(EncodePieces, Adler32EqualsZlibsOnEveryKindOfInput) {
+  Rng rng(12);
+  std::vector<unsigned char> bytes(200000);
+  for (auto& b : bytes) b = static_cast<unsigned char>(rng.Uniform(0.0, 256.0));
+  std::vector<unsigned char> ones(200000, 0xFF);  // the largest sums (the reduction's bound)
+  for (const std::vector<unsigned char>* src : {&bytes, &ones})
+    for (std::size_t n :
+         std::vector<std::size_t>{0u, 1u, 15u, 16u, 17u, 5551u, 5552u, 5553u, 5552u * 3 + 7, 65536u, 200000u}) {
+      const auto want = static_cast<std::uint32_t>(adler32_z(1, src->data(), n));
+      EXPECT_EQ(detail::Adler32(1, src->data(), n), want) << "n = " << n;
+      // Continued from a checksum other than 1, starting at an unaligned byte.
+      if (n > 3) {
+        const auto head = static_cast<std::uint32_t>(adler32_z(1, src->data(), 3));
+        EXPECT_EQ(detail::Adler32(head, src->data() + 3, n - 3), want) << "continued, n = " << n;
+      }
+    }
 }
 
 }  // namespace
