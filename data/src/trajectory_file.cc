@@ -237,14 +237,7 @@ TrajectoryFile::TrajectoryFile(const std::string& final_path, const std::vector<
     dims[1] = maxdims[1] = static_cast<hsize_t>(snapshot ? s.rows : s.columns);
     dims[2] = maxdims[2] = static_cast<hsize_t>(s.columns);
     maxdims[0] = H5S_UNLIMITED;
-    // Producer-chosen chunk rows for time series, else ~32 KiB chunks along time, and never more
-    // rows than the producer expects to write.
-    const hsize_t row_bytes = out.row_size * sizeof(double);
-    chunk[0] = (!snapshot && s.chunk_rows > 0)
-                   ? static_cast<hsize_t>(s.chunk_rows)
-                   : std::max<hsize_t>(1, std::min<hsize_t>(4096, 32768 / std::max<hsize_t>(1, row_bytes)));
-    if (s.expected_rows > 0 && !(!snapshot && s.chunk_rows > 0))
-      chunk[0] = std::min<hsize_t>(chunk[0], static_cast<hsize_t>(s.expected_rows));
+    chunk[0] = static_cast<hsize_t>(ChunkRows(s));
     chunk[1] = dims[1];
     chunk[2] = dims[2];
     Hid space(H5Screate_simple(rank, dims, maxdims), H5Sclose, "H5Screate_simple");
@@ -260,6 +253,16 @@ TrajectoryFile::TrajectoryFile(const std::string& final_path, const std::vector<
     impl_->series.push_back(std::move(out));
   }
   // Not flushed here: the file is flushed once, at Commit (docs/storage.md "Write protocol").
+}
+
+int ChunkRows(const SeriesSpec& s) {
+  if (s.chunk_rows > 0) return s.chunk_rows;  // the producer's choice
+  // ~32 KiB chunks along time, and never more rows than the producer expects to write.
+  const std::size_t row_bytes =
+      static_cast<std::size_t>(std::max(1, s.rows > 0 ? s.rows * s.columns : s.columns)) * sizeof(double);
+  int rows = static_cast<int>(std::max<std::size_t>(1, std::min<std::size_t>(4096, 32768 / row_bytes)));
+  if (s.expected_rows > 0) rows = std::min(rows, s.expected_rows);
+  return rows;
 }
 
 TrajectoryFile::~TrajectoryFile() {
@@ -286,11 +289,13 @@ void TrajectoryFile::Append(const TrajectoryChunk& chunk) {
       const EncodedBlock& e = chunk.encoded[i];
       const auto cr = static_cast<std::uint64_t>(s.spec.chunk_rows);
       if (!impl_->deflated) throw StorageError("encoded block for " + s.spec.name + " in a file without deflate");
-      if (s.spec.rows > 0 || cr == 0 || e.rows > cr || s.count % cr != 0)
+      if (cr == 0 || e.rows > cr || s.count % cr != 0)
         throw StorageError("encoded block for " + s.spec.name + " is not one aligned chunk");
-      hsize_t new_dims[2] = {s.count + e.rows, static_cast<hsize_t>(s.spec.columns)};
+      const bool snapshot = s.spec.rows > 0;
+      hsize_t new_dims[3] = {s.count + e.rows, static_cast<hsize_t>(snapshot ? s.spec.rows : s.spec.columns),
+                             static_cast<hsize_t>(s.spec.columns)};
       Check(H5Dset_extent(s.dataset.get(), new_dims), "H5Dset_extent");
-      hsize_t offset[2] = {s.count, 0};
+      hsize_t offset[3] = {s.count, 0, 0};
       Check(H5Dwrite_chunk(s.dataset.get(), H5P_DEFAULT, 0, offset, e.bytes.size(), e.bytes.data()),
             ("write chunk of " + s.spec.name).c_str());
       s.count += e.rows;
@@ -331,7 +336,7 @@ void TrajectoryFile::Commit() {
   impl_->committed = true;
 }
 
-void EncodeFullChunks(TrajectoryChunk& chunk, const std::vector<SeriesSpec>& series) {
+void EncodeFullChunks(TrajectoryChunk& chunk, const std::vector<SeriesSpec>& series, bool last) {
   chunk.encoded.resize(series.size());
   // Per producer thread: scratch space that only grows (a fresh zero-filled buffer of the raw
   // size per block, and page faults on it, cost more than the encoding itself).
@@ -339,11 +344,12 @@ void EncodeFullChunks(TrajectoryChunk& chunk, const std::vector<SeriesSpec>& ser
   for (std::size_t i = 0; i < series.size() && i < chunk.data.size(); ++i) {
     const SeriesSpec& s = series[i];
     auto& d = chunk.data[i];
-    const std::size_t full = static_cast<std::size_t>(s.chunk_rows) * static_cast<std::size_t>(s.columns);
-    if (s.rows > 0 || s.chunk_rows <= 0 || d.empty() || d.size() > full ||
-        d.size() % static_cast<std::size_t>(s.columns) != 0)
+    const auto row = static_cast<std::size_t>(s.rows > 0 ? s.rows * s.columns : s.columns);
+    const std::size_t full = static_cast<std::size_t>(s.chunk_rows) * row;
+    if (s.chunk_rows <= 0 || row == 0 || d.empty() || d.size() > full || (!last && d.size() != full) ||
+        d.size() % row != 0)
       continue;
-    const std::uint64_t rows = d.size() / static_cast<std::size_t>(s.columns);
+    const std::uint64_t rows = d.size() / row;
     d.resize(full, 0.0);  // a last, partial chunk is stored full-size; HDF5 ignores the excess
     const std::size_t len = detail::EncodeShuffledDoubles(d.data(), d.size(), shuffled, stream);
     EncodedBlock& out = chunk.encoded[i];

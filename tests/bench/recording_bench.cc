@@ -84,7 +84,7 @@ void BM_EncodeSphereChunk(benchmark::State& state) {
     for (std::size_t i = 0; i < chunk.data.size(); ++i)
       chunk.data[i].assign(rows.chunk.data[i].begin(), rows.chunk.data[i].end());
     state.ResumeTiming();
-    homeo::data::EncodeFullChunks(chunk, rows.series);
+    homeo::data::EncodeFullChunks(chunk, rows.series, false);
     benchmark::DoNotOptimize(chunk.encoded.data());
     encoded = 0;
     for (const auto& e : chunk.encoded) encoded += e.bytes.size();

@@ -45,7 +45,7 @@ double Check(const std::vector<double>& data, int columns, int chunk_rows, const
   std::vector<SeriesSpec> series = {{"s", 0, columns, "", {}, chunk_rows}};
   TrajectoryChunk chunk;
   chunk.data = {data};
-  EncodeFullChunks(chunk, series);
+  EncodeFullChunks(chunk, series, true);
   EXPECT_EQ(chunk.encoded.size(), 1u);
   const EncodedBlock& e = chunk.encoded.at(0);
   EXPECT_EQ(e.rows, data.size() / static_cast<std::size_t>(columns));

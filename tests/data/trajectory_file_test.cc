@@ -133,7 +133,7 @@ TEST(TrajectoryFile, ProducerEncodedChunksReadBackExactly) {
       ch.data[2] = {1.0 * block, 2.0 * block};
       all_t.insert(all_t.end(), ch.data[0].begin(), ch.data[0].end());
       all_x.insert(all_x.end(), ch.data[1].begin(), ch.data[1].end());
-      EncodeFullChunks(ch, layout);
+      EncodeFullChunks(ch, layout, true);
       ASSERT_EQ(ch.encoded.size(), 3u);
       EXPECT_EQ(ch.encoded[0].rows, static_cast<std::uint64_t>(n));
       EXPECT_EQ(ch.encoded[1].rows, static_cast<std::uint64_t>(n));
@@ -149,6 +149,45 @@ TEST(TrajectoryFile, ProducerEncodedChunksReadBackExactly) {
   EXPECT_EQ(ReadDataset(path, "x", &dims), all_x);
   EXPECT_EQ(dims, (std::vector<std::uint64_t>{3 * 64 + 17, 3}));
   EXPECT_EQ(ReadDataset(path, "controller/C", &dims).back(), 6.0);
+}
+
+// Snapshot series with a producer-chosen chunk are encoded by the producer too: a full chunk of
+// snapshots, and a partial one only when the producer says it is its last (padded, and the
+// padding not read back). The matrices read back exactly, in the file's K×rows×cols shape.
+TEST(TrajectoryFile, ProducerEncodedSnapshotsReadBackExactly) {
+  const fs::path d = Tmp("encoded-snapshots");
+  const std::string path = (d / "s.h5").string();
+  std::vector<SeriesSpec> layout = {
+      {"snapshot_t", 0, 1, "s", {}, 4, 4}, {"model/A", 2, 3, "", {}, 4, 4}, {"controller/C", 3, 3, "", {}, 8, 8}};
+  std::vector<double> t, a, c;
+  for (int k = 0; k < 4; ++k) {
+    t.push_back(0.5 * k);
+    for (int e = 0; e < 6; ++e) a.push_back(std::sin(1.0 + k * 6 + e));
+  }
+  for (int e = 0; e < 3 * 9; ++e) c.push_back(std::cos(0.1 * e) * 1e-3);  // 3 of its 8 snapshots
+  {
+    TrajectoryFile f(path, layout, {"s", 1, "s", "{}", "", ""});
+    TrajectoryChunk ch;
+    ch.data = {t, a, c};
+    TrajectoryChunk not_last = ch;
+    EncodeFullChunks(not_last, layout, false);
+    ASSERT_EQ(not_last.encoded.size(), 3u);
+    EXPECT_EQ(not_last.encoded[1].rows, 4u);  // full: encoded
+    EXPECT_EQ(not_last.encoded[2].rows, 0u);  // partial and not the last chunk: left raw
+    EXPECT_EQ(not_last.data[2], c);
+    EncodeFullChunks(ch, layout, true);
+    EXPECT_EQ(ch.encoded[0].rows, 4u);
+    EXPECT_EQ(ch.encoded[1].rows, 4u);
+    EXPECT_EQ(ch.encoded[2].rows, 3u);
+    f.Append(ch);
+    f.Commit();
+  }
+  std::vector<std::uint64_t> dims;
+  EXPECT_EQ(ReadDataset(path, "snapshot_t", &dims), t);
+  EXPECT_EQ(ReadDataset(path, "model/A", &dims), a);
+  EXPECT_EQ(dims, (std::vector<std::uint64_t>{4, 2, 3}));
+  EXPECT_EQ(ReadDataset(path, "controller/C", &dims), c);
+  EXPECT_EQ(dims, (std::vector<std::uint64_t>{3, 3, 3}));
 }
 
 // Identical trials give byte-identical files, whenever they are written: no object (root group,

@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include <cstring>
 #include <string>
 
@@ -59,6 +61,25 @@ TEST(Chunking, AHomeokineticTrialStoresTheSameRowsWhateverItsChunks) {
                  "sphere");
   // 1,999 rows: the last chunk is one row short and is padded on the worker.
   ExpectSameData("[study]\nname = \"c\"\nduration = 19.99\n[robot]\nkind = \"rover\"\n", 300, "rover");
+}
+
+// Snapshots every step: 2,000 of them (rows in chunks of at most 300), in chunks of their own (455 snapshots of a 3×3
+// matrix, 1,365 of a 3×1 vector, 2,000 times), each encoded on the worker when full and the last ones padded at the
+// end. snapshot_t must come out as the rows' t, and every matrix series as long.
+TEST(Chunking, SnapshotsInSeveralChunksComeOutWholeAndInOrder) {
+  const fs::path d = TempDir("chunking-snapshots");
+  const auto data =
+      Recorded("[study]\nname = \"c\"\nduration = 20.0\nsnapshot_every = 1\n[robot]\nkind = \"sphere\"\n", 300, d);
+  ASSERT_TRUE(data.count("t") && data.count("snapshot_t") && data.count("controller/C") && data.count("model/b"));
+  EXPECT_EQ(data.at("t").size(), 2000u);
+  EXPECT_TRUE(SameBits(data.at("snapshot_t"), data.at("t")));
+  EXPECT_EQ(data.at("controller/C").size(), 2000u * 9);
+  EXPECT_EQ(data.at("model/b").size(), 2000u * 3);
+  for (double v : data.at("controller/C")) ASSERT_TRUE(std::isfinite(v));
+  // The controller adapts: consecutive snapshots differ (a chunk written twice or out of order
+  // would repeat or jump; the first one, C₀, is followed by learning steps).
+  const auto& c = data.at("controller/C");
+  EXPECT_NE(c[0], c[9 * 1999]);
 }
 
 TEST(Chunking, ALearningRunStoresTheSameRowsWhateverItsChunks) {

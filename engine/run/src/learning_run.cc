@@ -136,7 +136,7 @@ class LearningRecorder {
     // Full chunks are encoded here, on the worker, as a trial's are (Recorder::Record). The last,
     // partial chunk of a run whose length is not known in advance is left to the writer's filters:
     // encoded here it would be padded to a full chunk whose padding is stored, not compressed.
-    data::EncodeFullChunks(chunk_, series_);
+    data::EncodeFullChunks(chunk_, series_, false);
     sink_->Chunk(key_, data::TakeForSending(chunk_));
     rows_ = 0;
   }

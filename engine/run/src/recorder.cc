@@ -47,6 +47,11 @@ Recorder::Recorder(const Trial& trial, const StudySettings& study, const robots:
     series_.push_back(
         {nm.name, static_cast<int>(nm.value->rows()), static_cast<int>(nm.value->cols()), "", {}, 0, expected_snaps});
 
+  // Snapshot series get the chunks the file would choose (about 32 KiB along time, at most 4096
+  // snapshots, and no more than the trial makes); the worker keeps each one's snapshots until its
+  // chunk is full, then encodes and sends it (docs/storage.md "Encoding on the workers").
+  for (std::size_t i = snap_t_index_; i < series_.size(); ++i) series_[i].chunk_rows = data::ChunkRows(series_[i]);
+
   data::TrajectoryAttributes attrs{trial.key,        trial.seed,           study.name, ParamsJson(trial.params),
                                    homeo::Version(), homeo::ModelVersion()};
   chunk_.data.resize(series_.size());
@@ -61,7 +66,7 @@ void Recorder::Reserve() {
 void Recorder::Reserve(std::size_t i) {
   const auto row =
       static_cast<std::size_t>(series_[i].rows > 0 ? series_[i].rows * series_[i].columns : series_[i].columns);
-  chunk_.data[i].reserve(row * (i < snap_t_index_ ? chunk_rows_ : chunk_rows_ / 16 + 1));
+  chunk_.data[i].reserve(row * (i < snap_t_index_ ? chunk_rows_ : static_cast<std::size_t>(series_[i].chunk_rows)));
 }
 
 data::TrajectoryChunk Recorder::TakeChunk() {
@@ -69,10 +74,31 @@ data::TrajectoryChunk Recorder::TakeChunk() {
   // full-rate recording does not allocate and fault in fresh pages for every chunk; the buffers
   // of the series that travel raw are replaced.
   data::TrajectoryChunk out = data::TakeForSending(chunk_);
+  // The snapshots stay: they go, encoded, when their own chunks are full (SendFullSnapshots).
+  for (std::size_t i = snap_t_index_; i < series_.size(); ++i) std::swap(out.data[i], chunk_.data[i]);
   for (std::size_t i = 0; i < series_.size(); ++i)
     if (chunk_.data[i].capacity() == 0) Reserve(i);
-  snaps_in_chunk_ = 0;
   return out;
+}
+
+void Recorder::SendFullSnapshots() {
+  data::TrajectoryChunk snaps;
+  snaps.data.resize(series_.size());
+  bool any = false;
+  for (std::size_t i = snap_t_index_; i < series_.size(); ++i) {
+    const auto& s = series_[i];
+    const auto full =
+        static_cast<std::size_t>(s.chunk_rows) * static_cast<std::size_t>(std::max(1, s.rows) * s.columns);
+    if (chunk_.data[i].size() != full) continue;
+    std::swap(snaps.data[i], chunk_.data[i]);
+    any = true;
+  }
+  if (!any) return;
+  data::EncodeFullChunks(snaps, series_, false);
+  // Each encoded series' buffer comes back empty with its capacity, for the next chunk.
+  for (std::size_t i = snap_t_index_; i < series_.size(); ++i)
+    if (i < snaps.encoded.size() && snaps.encoded[i].rows > 0) std::swap(snaps.data[i], chunk_.data[i]);
+  sink_->Chunk(key_, std::move(snaps));
 }
 
 void Recorder::Record(std::int64_t step, const Eigen::VectorXd& x, const Eigen::VectorXd& y,
@@ -91,7 +117,6 @@ void Recorder::Record(std::int64_t step, const Eigen::VectorXd& x, const Eigen::
     ++rows_in_chunk_;
   }
   if (step % study_.snapshot_every == 0) {
-    ++snaps_in_chunk_;
     d[snap_t_index_].push_back(static_cast<double>(step) * robots::kControlPeriod);
     for (std::size_t i = 0; i < params_.size(); ++i) {
       const Eigen::MatrixXd& mat = *params_[i].value;
@@ -99,25 +124,18 @@ void Recorder::Record(std::int64_t step, const Eigen::VectorXd& x, const Eigen::
       for (Eigen::Index r = 0; r < mat.rows(); ++r)
         for (Eigen::Index c = 0; c < mat.cols(); ++c) out.push_back(mat(r, c));  // row-major
     }
+    SendFullSnapshots();
   }
   if (rows_in_chunk_ >= chunk_rows_) {
-    data::EncodeFullChunks(chunk_, series_);  // compress here, in parallel, not in the writer
-    sink_->Chunk(key_, TakeChunk());          // also restarts the snapshot count
+    data::EncodeFullChunks(chunk_, series_, false);  // compress here, in parallel, not in the writer
+    sink_->Chunk(key_, TakeChunk());
     rows_in_chunk_ = 0;
-  } else if (snaps_in_chunk_ >= chunk_rows_) {
-    // Snapshots far more frequent than rows (e.g. record_every ≫ snapshot_every): send them
-    // alone so memory stays bounded; the time series keep filling their aligned chunk.
-    data::TrajectoryChunk snaps;
-    snaps.data.resize(series_.size());
-    for (std::size_t i = snap_t_index_; i < series_.size(); ++i) std::swap(snaps.data[i], chunk_.data[i]);
-    sink_->Chunk(key_, std::move(snaps));
-    snaps_in_chunk_ = 0;
   }
 }
 
 void Recorder::Finish(data::TrialRecord&& record) {
   if (!sink_) return;
-  data::EncodeFullChunks(chunk_, series_);
+  data::EncodeFullChunks(chunk_, series_, true);  // the last rows and snapshots, padded
   sink_->Finish(key_, std::move(chunk_), std::move(record));
   sink_ = nullptr;
 }

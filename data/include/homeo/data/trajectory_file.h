@@ -17,13 +17,18 @@ struct SeriesSpec {
   int columns = 1;
   std::string unit;                       ///< attribute "unit"
   std::vector<std::string> column_names;  ///< attribute "columns" (comma separated), optional
-  /// Rows per HDF5 chunk of a time series (0: chosen here). A producer that sends exactly this
-  /// many rows per TrajectoryChunk can encode them itself (EncodeFullChunks).
+  /// Rows (of a time series) or snapshots (of a snapshot series) per HDF5 chunk; 0: chosen by
+  /// ChunkRows. A producer that sends exactly this many per TrajectoryChunk can encode them
+  /// itself (EncodeFullChunks).
   int chunk_rows = 0;
   /// Rows the producer expects to write (0: unknown). A snapshot series' chunks are no longer
   /// than this, so a short trial's file is not padded to a long one's chunk size.
   int expected_rows = 0;
 };
+
+/// The rows (or snapshots) per HDF5 chunk of `s` in its file: `s.chunk_rows` when set, else
+/// chunks of about 32 KiB along time (at most 4096 rows) and never more than `s.expected_rows`.
+int ChunkRows(const SeriesSpec& s);
 
 /// Root attributes of a trajectory file.
 struct TrajectoryAttributes {
@@ -47,15 +52,15 @@ struct TrajectoryChunk {
   std::vector<EncodedBlock> encoded;      ///< encoded[i].rows > 0: series i comes encoded instead
 };
 
-/// Encodes, in the calling (producer) thread, every time series of `chunk` that holds at most
-/// its `chunk_rows` rows (fewer only in a trial's last chunk, padded to full size): HDF5's byte
-/// shuffle, then one zlib stream whose six low-order byte planes are stored blocks and whose two
-/// sign/exponent planes are one fixed-Huffman block of literals and runs (docs/storage.md
-/// "Encoding on the workers"). Any HDF5 reader decodes it with the dataset's standard shuffle +
-/// deflate filters. The writer stores the bytes as they are, so encoding runs on the workers in
-/// parallel. An encoded series' raw buffer is left empty with its capacity, for the producer to
-/// refill.
-void EncodeFullChunks(TrajectoryChunk& chunk, const std::vector<SeriesSpec>& series);
+/// Encodes, in the calling (producer) thread, every series of `chunk` with a `chunk_rows` that
+/// holds exactly that many rows or snapshots, and, when `last` (the producer's last chunk), also
+/// every such series that holds fewer, padded to full size: HDF5's byte shuffle, then one zlib
+/// stream whose six low-order byte planes are stored blocks and whose two sign/exponent planes
+/// are one dynamic-Huffman block of literals and runs (docs/storage.md "Encoding on the
+/// workers"). Any HDF5 reader decodes it with the dataset's standard shuffle + deflate filters.
+/// The writer stores the bytes as they are, so encoding runs on the workers in parallel. An
+/// encoded series' raw buffer is left empty with its capacity, for the producer to refill.
+void EncodeFullChunks(TrajectoryChunk& chunk, const std::vector<SeriesSpec>& series, bool last);
 /// What a producer sends after EncodeFullChunks: the encoded blocks and the raw rows of the series
 /// that were not encoded, moved out of `chunk`. The raw buffers of the encoded series stay in
 /// `chunk`, empty with their capacity, so the producer refills them without allocating.

@@ -53,6 +53,8 @@ class Recorder {
   void Reserve(std::size_t series);
   /// The chunk to send; keeps the raw buffers of the series that travel encoded.
   data::TrajectoryChunk TakeChunk();
+  /// Encodes and sends the snapshot series whose chunk is full.
+  void SendFullSnapshots();
   std::string key_;
   const StudySettings& study_;
   TrajectorySink* sink_;
@@ -63,7 +65,7 @@ class Recorder {
   std::vector<std::size_t> group_columns_;  ///< columns of each state group, in order
   std::size_t signal_index_ = 0, snap_t_index_ = 0;
   data::TrajectoryChunk chunk_;
-  std::size_t rows_in_chunk_ = 0, snaps_in_chunk_ = 0;
+  std::size_t rows_in_chunk_ = 0;
 };
 
 }  // namespace homeo::engine
