@@ -487,16 +487,20 @@ int main(int argc, char** argv) {
             "with --shard: split by the rate table in FILE (homeo bench --calibrate's file, measured at this "
             "model version); every shard must be given the same. The shard's directory keeps a copy, and a "
             "resume without --rates uses it");
+      else
+        d.add_options()("rates", po::value(&o.rates_file),
+                        "a shard's directory only: the rate table it was split by, where its copy (DIR/rates.toml) "
+                        "is lost; another table is refused");
       pos.add(resume ? "dir" : "spec", 1);
       if (!Parse(args, d, pos, vm,
-                 resume ? "homeo resume DIR [--threads N]"
+                 resume ? "homeo resume DIR [--threads N] [--rates FILE]"
                         : "homeo run SPEC [--threads N] [--out DIR] [--shard I/N [--rates FILE]]",
                  code))
         return code;
       if (o.threads < 0) return Usage("--threads must be >= 0");
       if (!(o.grace_seconds >= 0)) return Usage("--grace must be >= 0");
       if (!(o.publish_every > 0)) return Usage("--publish-every must be > 0");
-      if (vm.count("rates") && !vm.count("shard"))
+      if (!resume && vm.count("rates") && !vm.count("shard"))
         return Usage("--rates FILE sets the rates of the shard split: it goes with --shard I/N");
       if (vm.count("shard")) {
         try {
@@ -513,6 +517,9 @@ int main(int argc, char** argv) {
         } catch (...) {
           return Fail();
         }
+        if (vm.count("rates") && !o.shard)
+          return Usage("--rates FILE is the table a shard was split by: " + o.out_dir +
+                       " holds a whole run, not a shard");
       }
       return RunCommand(o, argv[0], quiet);
     }

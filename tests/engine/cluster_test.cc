@@ -712,16 +712,38 @@ TEST(ShardRates, AShardKeepsItsTableAcrossResumesAndTheShardsMergeIntoTheSingleR
       << r.output;
   EXPECT_EQ(Tables(dirs[0]), before);
   EXPECT_EQ(ReadAll(dirs[0] / "rates.toml"), cal.text);
-  // The copy lost: a resume without --rates cannot know the split and says so; with it, the copy
-  // is restored.
+  // The same refusal for a shard published from scratch, before any stage is made: nothing is
+  // left in the scratch directory, and the published directory is as it was.
+  const auto before2 = Tables(dirs[2]);
+  r = Homeo("run " + spec + " --shard 2/3 --rates " + (d / "other.toml").string() + " --out " + dirs[2].string() +
+            " --scratch " + (d / "scratch").string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("the split would change and trials would move between shards"), std::string::npos)
+      << r.output;
+  EXPECT_TRUE(fs::is_empty(d / "scratch"));
+  EXPECT_EQ(Tables(dirs[2]), before2);
+  // The copy lost: a resume without --rates cannot know the split and says so; with it (run or
+  // resume), the copy is restored; with another table, refused.
   fs::remove(dirs[0] / "rates.toml");
   r = Homeo("resume " + dirs[0].string());
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("is missing: give the table it was split by with --rates FILE"), std::string::npos)
       << r.output;
+  r = Homeo("resume " + dirs[0].string() + " --rates " + (d / "other.toml").string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("the split would change"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dirs[0] / "rates.toml"));
+  r = Homeo("resume " + dirs[0].string() + " --rates " + (d / "cal.toml").string());
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(ReadAll(dirs[0] / "rates.toml"), cal.text);
+  fs::remove(dirs[0] / "rates.toml");
   r = Homeo("run " + spec + " --shard 0/3 --rates " + (d / "cal.toml").string() + " --out " + dirs[0].string());
   EXPECT_EQ(r.code, 0) << r.output;
   EXPECT_EQ(ReadAll(dirs[0] / "rates.toml"), cal.text);
+  // A whole run's directory has no split to give a table for.
+  r = Homeo("resume " + (d / "single").string() + " --rates " + (d / "cal.toml").string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("holds a whole run, not a shard"), std::string::npos) << r.output;
   // A nominal shard records "nominal" and refuses a table; a shard of before rates were
   // recorded (no shard_rates) counts as nominal and resumes as ever.
   ASSERT_EQ(Homeo("run " + spec + " --shard 0/2 --out " + (d / "n0").string() + " -q").code, 0);

@@ -229,6 +229,17 @@ std::optional<SplitRates> RunDir::RecordedSplitRates(const Shard& shard) {
   return s;
 }
 
+void RunDir::CheckSplit(const Shard& shard, const SplitRates& split) {
+  data::ResultsDb& d = db();
+  if (d.Meta("shard") != shard.Text()) return;
+  const std::string recorded = d.Meta("shard_rates").value_or("nominal");
+  if (recorded != split.fingerprint)
+    throw RunDirError(dir_.string() + " holds shard " + shard.Text() + " split by " + FingerprintText(recorded) +
+                      ", not by " + SplitRatesText(split) +
+                      ": the split would change and trials would move between shards. Run it with the table it "
+                      "was split by (without --rates it uses its own copy), or give it another directory");
+}
+
 Reconciliation RunDir::Reconcile(const Spec& spec, const std::vector<Trial>& plan, const std::optional<Shard>& shard,
                                  const SplitRates& split) {
   data::ResultsDb& d = db();
@@ -249,14 +260,7 @@ Reconciliation RunDir::Reconcile(const Spec& spec, const std::vector<Trial>& pla
       throw RunDirError(dir_.string() + " holds a whole run, not shard " + mine +
                         ": give every shard its own directory");
     // A shard keeps to its split: the table it was dealt with is recorded, and another refused.
-    if (shard && held) {
-      const std::string recorded = d.Meta("shard_rates").value_or("nominal");
-      if (recorded != split.fingerprint)
-        throw RunDirError(dir_.string() + " holds shard " + mine + " split by " + FingerprintText(recorded) +
-                          ", not by " + SplitRatesText(split) +
-                          ": the split would change and trials would move between shards. Run it with the table it "
-                          "was split by (without --rates it uses its own copy), or give it another directory");
-    }
+    if (shard) CheckSplit(*shard, split);
     if (shard && !split.Nominal()) WriteFileAtomic(RatesFile(), split.text);
     if (shard && !held) {
       if (split.Nominal()) fs::remove(RatesFile());  // of an attempt that never recorded its shard

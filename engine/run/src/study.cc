@@ -234,6 +234,15 @@ RunSummary RunStudy(const RunRequest& req, RunObserver& observer, StopToken stop
   }
   const fs::path scratch = ResolveScratch(req.scratch, out);
   if (scratch.empty()) return RunIn(out, plan, req, start, observer, stop);
+  // A shard directory split by another table is refused here, before a stage is made and
+  // published back (RunIn would refuse it too, in the stage).
+  if (req.shard) {
+    std::optional<RunDir> there;
+    try {
+      there.emplace(RunDir::OpenReadOnly(out));
+    } catch (const RunDirError&) {}  // not a run directory yet
+    if (there) there->CheckSplit(*req.shard, start.split);
+  }
 
   // In scratch: the live directory is the stage; `out` receives whole files only.
   RunDir target = RunDir::OpenAsTarget(out);

@@ -96,6 +96,8 @@ class RunDir {
   /// copy in RatesFile(), or the nominal rates (also for a shard recorded before rates were).
   /// RunDirError when the copy is missing or is not the table recorded.
   std::optional<SplitRates> RecordedSplitRates(const Shard& shard);
+  /// RunDirError when this directory holds `shard` split by a table other than `split`.
+  void CheckSplit(const Shard& shard, const SplitRates& split);
 
   /// Whether a done trial's trajectory (relative to `dir`) opens as HDF5 and, when
   /// `expected_rows` >= 0, has that many rows; true for a trial without a trajectory.
