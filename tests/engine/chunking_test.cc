@@ -63,9 +63,10 @@ TEST(Chunking, AHomeokineticTrialStoresTheSameRowsWhateverItsChunks) {
   ExpectSameData("[study]\nname = \"c\"\nduration = 19.99\n[robot]\nkind = \"rover\"\n", 300, "rover");
 }
 
-// Snapshots every step: 2,000 of them (rows in chunks of at most 300), in chunks of their own (455 snapshots of a 3×3
-// matrix, 1,365 of a 3×1 vector, 2,000 times), each encoded on the worker when full and the last ones padded at the
-// end. snapshot_t must come out as the rows' t, and every matrix series as long.
+// Snapshots every step: 2,000 of them (rows in chunks of at most 300), in chunks of their own of
+// equal length (five of 400 for a 3×3 matrix, at most 455; two of 1,000 for a 3×1 vector, at
+// most 1,365), each encoded on the worker when full. snapshot_t must come out as the rows' t,
+// and every matrix series as long.
 TEST(Chunking, SnapshotsInSeveralChunksComeOutWholeAndInOrder) {
   const fs::path d = TempDir("chunking-snapshots");
   const auto data =

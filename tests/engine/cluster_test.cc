@@ -703,6 +703,7 @@ TEST(ShardRates, AShardKeepsItsTableAcrossResumesAndTheShardsMergeIntoTheSingleR
   r = Homeo("run " + spec + " --shard 0/3 --rates " + (d / "cal.toml").string() + " --out " + dirs[0].string());
   EXPECT_EQ(r.code, 0) << r.output;
   const auto before = Tables(dirs[0]);
+  const auto spec_written = fs::last_write_time(dirs[0] / "study.toml");
   r = Homeo("run " + spec + " --shard 0/3 --rates " + (d / "other.toml").string() + " --out " + dirs[0].string());
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("holds shard 0/3 split by the rate table of fingerprint " + cal.fingerprint),
@@ -711,6 +712,7 @@ TEST(ShardRates, AShardKeepsItsTableAcrossResumesAndTheShardsMergeIntoTheSingleR
   EXPECT_NE(r.output.find("the split would change and trials would move between shards"), std::string::npos)
       << r.output;
   EXPECT_EQ(Tables(dirs[0]), before);
+  EXPECT_EQ(fs::last_write_time(dirs[0] / "study.toml"), spec_written) << "refused after writing to the directory";
   EXPECT_EQ(ReadAll(dirs[0] / "rates.toml"), cal.text);
   // The same refusal for a shard published from scratch, before any stage is made: nothing is
   // left in the scratch directory, and the published directory is as it was.

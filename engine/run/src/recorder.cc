@@ -47,10 +47,15 @@ Recorder::Recorder(const Trial& trial, const StudySettings& study, const robots:
     series_.push_back(
         {nm.name, static_cast<int>(nm.value->rows()), static_cast<int>(nm.value->cols()), "", {}, 0, expected_snaps});
 
-  // Snapshot series get the chunks the file would choose (about 32 KiB along time, at most 4096
-  // snapshots, and no more than the trial makes); the worker keeps each one's snapshots until its
-  // chunk is full, then encodes and sends it (docs/storage.md "Encoding on the workers").
-  for (std::size_t i = snap_t_index_; i < series_.size(); ++i) series_[i].chunk_rows = data::ChunkRows(series_[i]);
+  // Snapshot series get chunks of at most what the file would choose (about 32 KiB along time,
+  // at most 4096 snapshots, no more than the trial makes), of equal length like the rows', so a
+  // whole trial's last chunk is full; the worker keeps each series' snapshots until its chunk is
+  // full, then encodes and sends it (docs/storage.md "Encoding on the workers").
+  for (std::size_t i = snap_t_index_; i < series_.size(); ++i) {
+    const std::int64_t cap = data::ChunkRows(series_[i]);
+    const std::int64_t parts = (expected_snaps + cap - 1) / cap;
+    series_[i].chunk_rows = static_cast<int>((expected_snaps + parts - 1) / parts);
+  }
 
   data::TrajectoryAttributes attrs{trial.key,        trial.seed,           study.name, ParamsJson(trial.params),
                                    homeo::Version(), homeo::ModelVersion()};
@@ -81,19 +86,24 @@ data::TrajectoryChunk Recorder::TakeChunk() {
   return out;
 }
 
+std::size_t Recorder::SnapshotChunkSize(std::size_t i) const {
+  const auto& s = series_[i];
+  return static_cast<std::size_t>(s.chunk_rows) * static_cast<std::size_t>(std::max(1, s.rows) * s.columns);
+}
+
 void Recorder::SendFullSnapshots() {
-  data::TrajectoryChunk snaps;
-  snaps.data.resize(series_.size());
   bool any = false;
-  for (std::size_t i = snap_t_index_; i < series_.size(); ++i) {
-    const auto& s = series_[i];
-    const auto full =
-        static_cast<std::size_t>(s.chunk_rows) * static_cast<std::size_t>(std::max(1, s.rows) * s.columns);
-    if (chunk_.data[i].size() != full) continue;
-    std::swap(snaps.data[i], chunk_.data[i]);
-    any = true;
+  for (std::size_t i = snap_t_index_; i < series_.size() && !any; ++i) {
+    const std::size_t full = SnapshotChunkSize(i);
+    any = full > 0 && chunk_.data[i].size() == full;
   }
   if (!any) return;
+  data::TrajectoryChunk snaps;
+  snaps.data.resize(series_.size());
+  for (std::size_t i = snap_t_index_; i < series_.size(); ++i) {
+    const std::size_t full = SnapshotChunkSize(i);
+    if (full > 0 && chunk_.data[i].size() == full) std::swap(snaps.data[i], chunk_.data[i]);
+  }
   data::EncodeFullChunks(snaps, series_, false);
   // Each encoded series' buffer comes back empty with its capacity, for the next chunk.
   for (std::size_t i = snap_t_index_; i < series_.size(); ++i)
@@ -135,7 +145,15 @@ void Recorder::Record(std::int64_t step, const Eigen::VectorXd& x, const Eigen::
 
 void Recorder::Finish(data::TrialRecord&& record) {
   if (!sink_) return;
-  data::EncodeFullChunks(chunk_, series_, true);  // the last rows and snapshots, padded
+  // The last rows (padded to a full chunk when the trial ended early). A snapshot series' last
+  // chunk is full when the trial ran its course; one left partial by an early end goes raw, to
+  // the writer's filters, rather than padded (its padding would be stored).
+  std::vector<std::vector<double>> partial(series_.size());
+  for (std::size_t i = snap_t_index_; i < series_.size(); ++i)
+    if (chunk_.data[i].size() != SnapshotChunkSize(i)) std::swap(partial[i], chunk_.data[i]);
+  data::EncodeFullChunks(chunk_, series_, true);
+  for (std::size_t i = snap_t_index_; i < series_.size(); ++i)
+    if (!partial[i].empty()) std::swap(partial[i], chunk_.data[i]);
   sink_->Finish(key_, std::move(chunk_), std::move(record));
   sink_ = nullptr;
 }

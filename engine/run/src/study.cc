@@ -232,10 +232,8 @@ RunSummary RunStudy(const RunRequest& req, RunObserver& observer, StopToken stop
     start.split = SplitRatesFor(req, out);
     KeepShard(plan.trials, plan.spec.study, *req.shard, start.split.table);
   }
-  const fs::path scratch = ResolveScratch(req.scratch, out);
-  if (scratch.empty()) return RunIn(out, plan, req, start, observer, stop);
-  // A shard directory split by another table is refused here, before a stage is made and
-  // published back (RunIn would refuse it too, in the stage).
+  // A shard directory split by another table is refused here, before anything is written to it
+  // and before a scratch stage is made and published back (RunIn would refuse it too, later).
   if (req.shard) {
     std::optional<RunDir> there;
     try {
@@ -243,6 +241,8 @@ RunSummary RunStudy(const RunRequest& req, RunObserver& observer, StopToken stop
     } catch (const RunDirError&) {}  // not a run directory yet
     if (there) there->CheckSplit(*req.shard, start.split);
   }
+  const fs::path scratch = ResolveScratch(req.scratch, out);
+  if (scratch.empty()) return RunIn(out, plan, req, start, observer, stop);
 
   // In scratch: the live directory is the stage; `out` receives whole files only.
   RunDir target = RunDir::OpenAsTarget(out);

@@ -55,6 +55,8 @@ class Recorder {
   data::TrajectoryChunk TakeChunk();
   /// Encodes and sends the snapshot series whose chunk is full.
   void SendFullSnapshots();
+  /// Values in a full chunk of snapshot series `i`.
+  std::size_t SnapshotChunkSize(std::size_t i) const;
   std::string key_;
   const StudySettings& study_;
   TrajectorySink* sink_;
