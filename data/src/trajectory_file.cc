@@ -258,8 +258,7 @@ TrajectoryFile::TrajectoryFile(const std::string& final_path, const std::vector<
 int ChunkRows(const SeriesSpec& s) {
   if (s.chunk_rows > 0) return s.chunk_rows;  // the producer's choice
   // ~32 KiB chunks along time, and never more rows than the producer expects to write.
-  const std::size_t row_bytes =
-      static_cast<std::size_t>(std::max(1, s.rows > 0 ? s.rows * s.columns : s.columns)) * sizeof(double);
+  const std::size_t row_bytes = std::max<std::size_t>(1, ValuesPerRow(s)) * sizeof(double);
   int rows = static_cast<int>(std::max<std::size_t>(1, std::min<std::size_t>(4096, 32768 / row_bytes)));
   if (s.expected_rows > 0) rows = std::min(rows, s.expected_rows);
   return rows;
@@ -344,7 +343,7 @@ void EncodeFullChunks(TrajectoryChunk& chunk, const std::vector<SeriesSpec>& ser
   for (std::size_t i = 0; i < series.size() && i < chunk.data.size(); ++i) {
     const SeriesSpec& s = series[i];
     auto& d = chunk.data[i];
-    const auto row = static_cast<std::size_t>(s.rows > 0 ? s.rows * s.columns : s.columns);
+    const std::size_t row = ValuesPerRow(s);
     const std::size_t full = static_cast<std::size_t>(s.chunk_rows) * row;
     if (s.chunk_rows <= 0 || row == 0 || d.empty() || d.size() > full || (!last && d.size() != full) ||
         d.size() % row != 0)

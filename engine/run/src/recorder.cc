@@ -69,9 +69,8 @@ void Recorder::Reserve() {
 }
 
 void Recorder::Reserve(std::size_t i) {
-  const auto row =
-      static_cast<std::size_t>(series_[i].rows > 0 ? series_[i].rows * series_[i].columns : series_[i].columns);
-  chunk_.data[i].reserve(row * (i < snap_t_index_ ? chunk_rows_ : static_cast<std::size_t>(series_[i].chunk_rows)));
+  chunk_.data[i].reserve(data::ValuesPerRow(series_[i]) *
+                         (i < snap_t_index_ ? chunk_rows_ : static_cast<std::size_t>(series_[i].chunk_rows)));
 }
 
 data::TrajectoryChunk Recorder::TakeChunk() {
@@ -87,8 +86,7 @@ data::TrajectoryChunk Recorder::TakeChunk() {
 }
 
 std::size_t Recorder::SnapshotChunkSize(std::size_t i) const {
-  const auto& s = series_[i];
-  return static_cast<std::size_t>(s.chunk_rows) * static_cast<std::size_t>(std::max(1, s.rows) * s.columns);
+  return static_cast<std::size_t>(series_[i].chunk_rows) * data::ValuesPerRow(series_[i]);
 }
 
 void Recorder::SendFullSnapshots() {
@@ -145,15 +143,9 @@ void Recorder::Record(std::int64_t step, const Eigen::VectorXd& x, const Eigen::
 
 void Recorder::Finish(data::TrialRecord&& record) {
   if (!sink_) return;
-  // The last rows (padded to a full chunk when the trial ended early). A snapshot series' last
-  // chunk is full when the trial ran its course; one left partial by an early end goes raw, to
-  // the writer's filters, rather than padded (its padding would be stored).
-  std::vector<std::vector<double>> partial(series_.size());
-  for (std::size_t i = snap_t_index_; i < series_.size(); ++i)
-    if (chunk_.data[i].size() != SnapshotChunkSize(i)) std::swap(partial[i], chunk_.data[i]);
+  // Every series' last chunk, rows and snapshots alike, padded to full size: with chunks of equal
+  // length the padding is a few rows at most, unless the trial ended early.
   data::EncodeFullChunks(chunk_, series_, true);
-  for (std::size_t i = snap_t_index_; i < series_.size(); ++i)
-    if (!partial[i].empty()) std::swap(partial[i], chunk_.data[i]);
   sink_->Finish(key_, std::move(chunk_), std::move(record));
   sink_ = nullptr;
 }

@@ -204,16 +204,19 @@ class Publishing final : public RunObserver {
 
 /// The table a shard is split by: --rates FILE, else the one its directory recorded (a resume
 /// keeps its split), else the nominal rates. A --rates table the directory did not record is
-/// refused by RunDir::Reconcile.
+/// refused (RunDir::CheckSplit).
 SplitRates SplitRatesFor(const RunRequest& req, const fs::path& out) {
-  if (!req.rates_file.empty()) return LoadSplitRates(req.rates_file);
   std::optional<RunDir> there;
   try {
     there.emplace(RunDir::OpenReadOnly(out));
-  } catch (const RunDirError&) {
-    return {};  // not a run directory yet: a new shard, nominal
-  }
-  return there->RecordedSplitRates(*req.shard).value_or(SplitRates{});
+  } catch (const RunDirError&) {}  // not a run directory yet: a new shard
+  if (req.rates_file.empty())
+    return there ? there->RecordedSplitRates(*req.shard).value_or(SplitRates{}) : SplitRates{};
+  SplitRates split = LoadSplitRates(req.rates_file);
+  // Another table than the directory's is refused here, before anything is written to it or a
+  // scratch stage is made and published back (RunIn would refuse it too, later).
+  if (there) there->CheckSplit(*req.shard, split);
+  return split;
 }
 
 }  // namespace
@@ -231,15 +234,6 @@ RunSummary RunStudy(const RunRequest& req, RunObserver& observer, StopToken stop
   if (req.shard) {
     start.split = SplitRatesFor(req, out);
     KeepShard(plan.trials, plan.spec.study, *req.shard, start.split.table);
-  }
-  // A shard directory split by another table is refused here, before anything is written to it
-  // and before a scratch stage is made and published back (RunIn would refuse it too, later).
-  if (req.shard) {
-    std::optional<RunDir> there;
-    try {
-      there.emplace(RunDir::OpenReadOnly(out));
-    } catch (const RunDirError&) {}  // not a run directory yet
-    if (there) there->CheckSplit(*req.shard, start.split);
   }
   const fs::path scratch = ResolveScratch(req.scratch, out);
   if (scratch.empty()) return RunIn(out, plan, req, start, observer, stop);

@@ -26,6 +26,11 @@ struct SeriesSpec {
   int expected_rows = 0;
 };
 
+/// The values in one row of `s` (a time series' columns, a snapshot's rows × columns).
+inline std::size_t ValuesPerRow(const SeriesSpec& s) {
+  return static_cast<std::size_t>(s.rows > 0 ? s.rows * s.columns : s.columns);
+}
+
 /// The rows (or snapshots) per HDF5 chunk of `s` in its file: `s.chunk_rows` when set, else
 /// chunks of about 32 KiB along time (at most 4096 rows) and never more than `s.expected_rows`.
 int ChunkRows(const SeriesSpec& s);
