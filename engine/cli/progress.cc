@@ -32,6 +32,10 @@ void ProgressPrinter::Started(const engine::RunStart& s) {
   if (!quiet_)
     std::cerr << "homeo: study \"" << s.study << "\": " << s.total << " trials, " << s.already << " already finished, "
               << s.todo << " to run on " << s.threads << " thread(s) -> " << s.dir.string() << "\n";
+  if (s.key_version != engine::kKeyVersion && !quiet_)
+    std::cerr << "note: " << s.dir.string() << " holds trial keys of version " << s.key_version
+              << " (every default in the key); its trials keep them. A new run directory gets version "
+              << engine::kKeyVersion << " keys, which leave defaults out (docs/storage.md \"Trial keys\")\n";
   if (s.shard && !quiet_)
     std::cerr << "homeo: shard " << s.shard->Text() << ", split by " << engine::SplitRatesText(s.split) << "\n";
   last_ = std::chrono::steady_clock::now();

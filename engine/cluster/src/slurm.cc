@@ -243,15 +243,15 @@ std::string ManifestText(const SlurmManifest& m) {
   s << "# A study submitted to Slurm by homeo slurm (docs/cluster.md). Read by homeo slurm --resubmit,\n"
     << "# homeo merge and homeo status; not meant to be edited.\n"
     << "study = " << TomlString(m.study) << "\nspec_hash = " << TomlString(m.spec_hash)
-    << "\nmodel_version = " << TomlString(m.model_version) << "\ntasks = " << m.tasks
-    << "\ntrials = " << TomlArray(m.trials) << "\n\n[rates]\nfingerprint = " << TomlString(m.rates_fingerprint)
-    << "\nsource = " << TomlString(m.rates_source) << "\nmeasured = " << TomlString(m.rates_measured)
-    << "\nhost = " << TomlString(m.rates_host) << "\n\n[options]\nparallel = " << o.parallel
-    << "\ncpus_per_task = " << o.cpus_per_task << "\ntime = " << TomlString(o.time)
-    << "\npartition = " << TomlString(o.partition) << "\naccount = " << TomlString(o.account)
-    << "\nextra_sbatch = " << TomlString(o.extra_sbatch) << "\nscratch = " << TomlString(o.scratch)
-    << "\nsignal_seconds = " << o.signal_seconds << "\ngrace_seconds = " << o.grace_seconds
-    << "\npublish_every = " << o.publish_every << "\n";
+    << "\nmodel_version = " << TomlString(m.model_version) << "\nkey_version = " << m.key_version
+    << "\ntasks = " << m.tasks << "\ntrials = " << TomlArray(m.trials)
+    << "\n\n[rates]\nfingerprint = " << TomlString(m.rates_fingerprint) << "\nsource = " << TomlString(m.rates_source)
+    << "\nmeasured = " << TomlString(m.rates_measured) << "\nhost = " << TomlString(m.rates_host)
+    << "\n\n[options]\nparallel = " << o.parallel << "\ncpus_per_task = " << o.cpus_per_task
+    << "\ntime = " << TomlString(o.time) << "\npartition = " << TomlString(o.partition)
+    << "\naccount = " << TomlString(o.account) << "\nextra_sbatch = " << TomlString(o.extra_sbatch)
+    << "\nscratch = " << TomlString(o.scratch) << "\nsignal_seconds = " << o.signal_seconds
+    << "\ngrace_seconds = " << o.grace_seconds << "\npublish_every = " << o.publish_every << "\n";
   for (const auto& sub : m.submissions)
     s << "\n[[submission]]\nat = " << TomlString(sub.at) << "\narray_job = " << TomlString(sub.array_job)
       << "\nmerge_job = " << TomlString(sub.merge_job) << "\nshards = " << TomlArray(sub.shards) << "\n";
@@ -377,6 +377,7 @@ std::optional<SlurmManifest> ReadSlurmManifest(const fs::path& dir) {
   m.study = t["study"].value_or(std::string());
   m.spec_hash = t["spec_hash"].value_or(std::string());
   m.model_version = t["model_version"].value_or(std::string());
+  m.key_version = static_cast<int>(t["key_version"].value_or(std::int64_t{1}));
   m.tasks = static_cast<int>(t["tasks"].value_or(std::int64_t{0}));
   auto rates = t["rates"];  // absent in a manifest of before rates were recorded: nominal
   m.rates_fingerprint = rates["fingerprint"].value_or(std::string("nominal"));
@@ -504,6 +505,11 @@ SlurmResult SubmitSlurm(const SlurmRequest& req) {
     if (m.model_version != ModelVersion())
       throw BadInput("the cluster run was submitted by a homeo of model version " + m.model_version + "; this is " +
                      ModelVersion() + ": its trials would differ, so it cannot be continued with this homeo");
+    if (m.key_version != kKeyVersion)
+      throw BadInput("the cluster run was submitted by a homeo of version-" + std::to_string(m.key_version) +
+                     " trial keys; this one makes version-" + std::to_string(kKeyVersion) +
+                     " keys, and its shards would be split by them: merge what finished (homeo merge " +
+                     r.out.string() + ") and submit the spec again into another --out");
     res.split = KeptSplitRates(*old, sdir / kRates, req.rates_file);
   } else {
     res.split = FirstSplitRates(req.rates_file);
@@ -514,6 +520,7 @@ SlurmResult SubmitSlurm(const SlurmRequest& req) {
     m.study = plan.spec.study.name;
     m.spec_hash = plan.spec.hash;
     m.model_version = ModelVersion();
+    m.key_version = kKeyVersion;
     m.rates_fingerprint = res.split.fingerprint;
     if (!res.split.Nominal()) {
       m.rates_source = res.split.table.source;

@@ -1055,7 +1055,7 @@ ReportSummary WriteReport(const ReportOptions& opt, ReportObserver& observer) {
     std::set<std::string> swept;
     std::vector<Trial> expanded;
     try {
-      expanded = Expand(spec, std::numeric_limits<std::int64_t>::max());
+      expanded = Expand(spec, std::numeric_limits<std::int64_t>::max(), run.KeyVersion());
     } catch (const SpecError& e) {
       throw std::runtime_error(e.what());  // the stored spec no longer expands: not the user's input now
     }

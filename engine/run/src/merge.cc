@@ -18,11 +18,15 @@ struct Source {
   RunDir dir;
   std::string study, spec_hash, model;
   std::optional<Shard> shard;
+  int keys = kKeyVersion;  ///< the version of its trial keys
+  bool empty = true;       ///< no trials yet (then its key version is only this homeo's)
 };
 
 Source Describe(RunDir dir) {
   Source s{std::move(dir), "", "", "", std::nullopt};
   data::ResultsDb& db = s.dir.db();
+  s.keys = s.dir.KeyVersion();
+  s.empty = db.Query("SELECT 1 FROM trials LIMIT 1").rows.empty();
   s.study = db.StudyName().value_or("");
   s.spec_hash = s.study.empty() ? "" : db.SpecHash(s.study).value_or("");
   s.model = db.Meta("model_version").value_or("");
@@ -48,6 +52,11 @@ void RequireSame(const Source& s, const Source& ref) {
   if (!s.model.empty() && !ref.model.empty() && s.model != ref.model)
     throw RunDirError(Name(s) + " was run by a homeo of model version " + s.model + ", " + Name(ref) + " by " +
                       ref.model + ": their trials differ and are not merged");
+  if (!s.empty && !ref.empty && s.keys != ref.keys)
+    throw RunDirError(Name(s) + " holds trial keys of version " + std::to_string(s.keys) + ", " + Name(ref) +
+                      " of version " + std::to_string(ref.keys) +
+                      ": the same trial has another key in each, so they are not merged (run the older one's "
+                      "spec again into a new directory, or merge them with the homeo that made the older)");
 }
 
 }  // namespace
@@ -65,6 +74,13 @@ MergeReport MergeShards(const fs::path& dest, const std::vector<fs::path>& shard
     shards.push_back(Describe(RunDir::OpenAsTarget(d)));
     RequireSame(shards.back(), shards.front());
   }
+  // Key versions are compared among the directories that hold trials (an empty one has none).
+  const Source* keyed = nullptr;
+  for (const auto& s : shards) {
+    if (s.empty) continue;
+    if (keyed) RequireSame(s, *keyed);
+    if (!keyed) keyed = &s;
+  }
   RunDir target = RunDir::OpenAsTarget(dest);
   const bool had = fs::exists(target.Results());
   if (had) {
@@ -72,7 +88,7 @@ MergeReport MergeShards(const fs::path& dest, const std::vector<fs::path>& shard
     if (existing.shard)
       throw RunDirError(dest.string() + " holds shard " + existing.shard->Text() +
                         ": merge into a run directory of its own (e.g. the one `homeo slurm --out` named)");
-    if (!existing.spec_hash.empty()) RequireSame(shards.front(), existing);
+    if (!existing.spec_hash.empty()) RequireSame(keyed ? *keyed : shards.front(), existing);
   }
 
   // 2. The merged database is built in a work file: beside the old one, or in local temporary
@@ -121,6 +137,11 @@ MergeReport MergeShards(const fs::path& dest, const std::vector<fs::path>& shard
       report.shards.push_back(std::move(m));
     }
     if (!shards.front().model.empty()) w.SetMeta("model_version", shards.front().model);
+    for (const auto& s : shards)
+      if (!s.empty) {
+        w.SetMeta("key_version", std::to_string(s.keys));
+        break;
+      }
     w.UseRollbackJournal();
   } catch (...) {
     for (const char* suffix : {"", "-wal", "-shm", "-journal"}) fs::remove(work.string() + suffix, ec);

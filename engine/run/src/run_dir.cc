@@ -1,5 +1,7 @@
 #include "homeo/run/run_dir.h"
 
+#include <charconv>
+
 #include <fcntl.h>
 #include <sys/file.h>
 #include <unistd.h>
@@ -240,10 +242,35 @@ void RunDir::CheckSplit(const Shard& shard, const SplitRates& split) {
                       "was split by (without --rates it uses its own copy), or give it another directory");
 }
 
+int RunDir::KeyVersion() {
+  data::ResultsDb& d = db();
+  const auto recorded = d.Meta("key_version");
+  if (!recorded) return d.Query("SELECT 1 FROM trials LIMIT 1").rows.empty() ? kKeyVersion : 1;
+  int v = 0;
+  const auto [end, ec] = std::from_chars(recorded->data(), recorded->data() + recorded->size(), v);
+  if (ec != std::errc() || end != recorded->data() + recorded->size() || v < 1)
+    throw RunDirError(dir_.string() + " records trial keys of version \"" + *recorded + "\", which is not a version");
+  if (v > kKeyVersion)
+    throw RunDirError(dir_.string() + " holds trial keys of version " + std::to_string(v) +
+                      ", made by a newer homeo (this one knows versions 1 to " + std::to_string(kKeyVersion) +
+                      "): use that homeo or a newer one");
+  return v;
+}
+
+int RunDir::KeyVersionAt(const fs::path& dir) {
+  if (!fs::exists(dir / kResults)) return kKeyVersion;
+  return OpenReadOnly(dir).KeyVersion();
+}
+
 Reconciliation RunDir::Reconcile(const Spec& spec, const std::vector<Trial>& plan, const std::optional<Shard>& shard,
-                                 const SplitRates& split) {
+                                 const SplitRates& split, int key_version) {
   data::ResultsDb& d = db();
   Reconciliation rc;
+  // An empty directory takes the plan's key version; one with trials must be of it (RunStudy expands
+  // the plan with the directory's own).
+  if (!d.Query("SELECT 1 FROM trials LIMIT 1").rows.empty() && KeyVersion() != key_version)
+    throw std::logic_error("a plan of version-" + std::to_string(key_version) + " keys reconciled with " +
+                           dir_.string() + " of version " + std::to_string(KeyVersion()));
   // A shard's directory holds that shard only; a whole run's directory no shard.
   {
     const auto held = d.Meta("shard");
@@ -268,6 +295,7 @@ Reconciliation RunDir::Reconcile(const Spec& spec, const std::vector<Trial>& pla
       d.SetMeta("shard", mine);
     }
     d.SetMeta("model_version", ModelVersion());
+    d.SetMeta("key_version", std::to_string(key_version));
   }
   // Metric columns: those of every robot kind in the plan, kinds in name order.
   std::map<std::string, const RobotKind*> kinds;

@@ -40,7 +40,8 @@ RunSummary RunIn(const fs::path& where, const Plan& plan, const RunRequest& req,
   RunDir dir = RunDir::OpenForWriting(where, spec);
 
   // 2. Register the plan and bring the directory in line with it.
-  start.reconciliation = dir.Reconcile(spec, trials, req.shard, start.split);
+  start.reconciliation = dir.Reconcile(spec, trials, req.shard, start.split, plan.key_version);
+  start.key_version = plan.key_version;
   const Reconciliation& rc = start.reconciliation;
   std::vector<const Trial*> todo;
   for (const auto& t : trials) {
@@ -229,6 +230,12 @@ RunSummary RunStudy(const RunRequest& req, RunObserver& observer, StopToken stop
                    " sets the rates a shard split is dealt with: it goes with --shard I/N (a whole run's ETA "
                    "uses this machine's calibration)");
   const fs::path out = req.out_dir.empty() ? RunDir::DefaultFor(plan.spec) : fs::path(req.out_dir);
+  // A directory made with version-1 keys keeps them: its trials resume as they were keyed and seeded.
+  const int keys = RunDir::KeyVersionAt(out);
+  if (keys != plan.key_version) {
+    plan.trials = Expand(plan.spec, req.max_trials, keys);
+    plan.key_version = keys;
+  }
   RunStart start;
   start.shard = req.shard;
   if (req.shard) {

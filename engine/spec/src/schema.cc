@@ -221,10 +221,12 @@ top-level and the variant's `grid` axes (in the order written, the last axis fas
 the rows of the `zip` lists. Each point is run `study.repetitions` times. Values in a list must
 be distinct. Two points that resolve to the same parameters are run once.
 
-A trial's **key** is a hash of its canonical resolved parameters (every key of its kinds, with
-defaults filled in), the `study` settings seed, duration, warmup, record_every and
-snapshot_every, its repetition index and the model version; its **seed** derives from the
-study seed and the key. Editing a study never changes the numbers of a trial whose key stays.
+A trial's **key** is a hash of what makes it different: the kinds and parameters that are not
+at their defaults, the `study` settings seed, duration, warmup, record_every and
+snapshot_every that are not at theirs, its repetition index and the model version; its
+**seed** derives from the study seed and the key. A parameter added to a kind later, with a
+default that keeps today's behaviour, so changes no key and no seed. Editing a study never
+changes the numbers of a trial whose key stays.
 
 ## [report]
 

@@ -599,6 +599,52 @@ std::uint64_t Hash64(const std::string& s) {
   return SplitMix64(st);
 }
 
+/// The study settings that enter a trial key, and the model version (docs/storage.md "Trial keys").
+std::string StudyCanon(const Spec& spec, const Schema& schema, int key_version) {
+  const StudySettings& st = spec.study;
+  if (key_version == 1)
+    return "study.seed=" + std::to_string(st.seed) + "\nstudy.duration=" + ValueText(Value{st.duration}) +
+           "\nstudy.warmup=" + ValueText(Value{st.warmup}) + "\nstudy.record_every=" + std::to_string(st.record_every) +
+           "\nstudy.snapshot_every=" + std::to_string(st.snapshot_every) + "\nversion=" + homeo::ModelVersion() + "\n";
+  const std::pair<const char*, Value> settings[] = {{"study.duration", Value{st.duration}},
+                                                    {"study.record_every", Value{st.record_every}},
+                                                    {"study.seed", Value{st.seed}},
+                                                    {"study.snapshot_every", Value{st.snapshot_every}},
+                                                    {"study.warmup", Value{st.warmup}}};
+  std::string canon = "keys=2\n";
+  for (const auto& [path, value] : settings) {
+    const auto def = std::find_if(schema.study.begin(), schema.study.end(),
+                                  [&, p = path](const FieldDef& f) { return f.path == p; });
+    if (def == schema.study.end()) throw std::logic_error(std::string("no schema field ") + path);
+    const std::string text = ValueText(value);
+    if (text != ValueText(def->default_value)) canon += std::string(path) + "=" + text + "\n";
+  }
+  return canon + "version=" + homeo::ModelVersion() + "\n";
+}
+
+/// The parameters of one point that enter a trial key: version 1 every one, version 2 those not at
+/// their default (a section's kind at the section's default kind, a field at its kind's default).
+std::string ParamsCanon(const Schema& schema, const ParamSet& params, int key_version) {
+  std::string canon;
+  for (const auto& [path, value] : params) {
+    const std::string text = ValueText(value);
+    if (key_version >= 2) {
+      const std::string sec = path.substr(0, path.find('.'));
+      const SectionDef* sd = schema.Section(sec);
+      if (!sd) throw std::logic_error("no schema section for " + path);
+      if (path == sec + ".kind") {
+        if (text == ValueText(Value{sd->default_kind})) continue;
+      } else {
+        const auto kind = params.find(sec + ".kind");
+        const FieldDef* f = kind == params.end() ? nullptr : schema.Field(path, std::get<std::string>(kind->second));
+        if (!f) throw std::logic_error("no schema field for " + path);
+        if (text == ValueText(f->default_value)) continue;
+      }
+    }
+    canon += path + "=" + text + "\n";
+  }
+  return canon;
+}
 }  // namespace
 
 std::string Suggest(const std::string& word, const std::vector<std::string>& candidates) {
@@ -714,7 +760,15 @@ Spec ParseSpecFile(const std::string& path) {
   return ParseSpecText(ss.str(), path);
 }
 
-std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials) {
+std::string CanonicalPoint(const Spec& spec, const ParamSet& params) {
+  const auto schema = GetSchema();
+  return StudyCanon(spec, *schema, kKeyVersion) + ParamsCanon(*schema, params, kKeyVersion);
+}
+
+std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials, int key_version) {
+  if (key_version < 1 || key_version > kKeyVersion)
+    throw std::invalid_argument("trial keys of version " + std::to_string(key_version) +
+                                " are not known to this homeo");
   const auto schema_ref = GetSchema();
   const Schema& schema = *schema_ref;
   std::vector<Variant> variants = spec.variants;
@@ -756,12 +810,7 @@ std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials) {
   }
   const std::vector<std::string> swept(swept_set.begin(), swept_set.end());
 
-  std::string study_canon = "study.seed=" + std::to_string(spec.study.seed) +
-                            "\nstudy.duration=" + ValueText(Value{spec.study.duration}) +
-                            "\nstudy.warmup=" + ValueText(Value{spec.study.warmup}) +
-                            "\nstudy.record_every=" + std::to_string(spec.study.record_every) +
-                            "\nstudy.snapshot_every=" + std::to_string(spec.study.snapshot_every) +
-                            "\nversion=" + homeo::ModelVersion() + "\n";
+  const std::string study_canon = StudyCanon(spec, schema, key_version);
 
   std::vector<Trial> trials;
   std::set<std::string> seen_points;
@@ -843,8 +892,7 @@ std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials) {
             if (path == sec + ".kind") continue;
             params[path] = CheckValue(*schema.Field(path, kinds[sec]), a->value, a->value_loc);
           }
-          std::string canon;
-          for (const auto& [k, val] : params) canon += k + "=" + ValueText(val) + "\n";
+          const std::string canon = ParamsCanon(schema, params, key_version);
           if (seen_points.insert(canon).second) {
             // The typed configuration of this point, bound once for all its repetitions.
             TrialConfig config;

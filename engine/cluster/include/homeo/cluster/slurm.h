@@ -56,6 +56,7 @@ struct SlurmSubmission {
 /// DIR/slurm/manifest.toml: the cluster run as submitted.
 struct SlurmManifest {
   std::string study, spec_hash, model_version;
+  int key_version = 1;  ///< of the shards' trial keys (a manifest without one: 1, spec.h kKeyVersion)
   int tasks = 0;
   std::vector<std::int64_t> trials;  ///< per shard
   /// The table the shards are split by: "nominal", or the fingerprint of the calibration copied

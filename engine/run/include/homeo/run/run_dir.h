@@ -90,8 +90,16 @@ class RunDir {
   /// (meta `shard`, meta `shard_rates` = the table's fingerprint, a calibration's copy in
   /// RatesFile()). A directory of another shard, of a whole run, or of this shard split by
   /// another table is refused (RunDirError).
+  /// `key_version`: the version of the plan's trial keys, which must be this directory's
+  /// (KeyVersion(); a new directory records it, meta `key_version`).
   Reconciliation Reconcile(const Spec& spec, const std::vector<Trial>& plan, const std::optional<Shard>& shard = {},
-                           const SplitRates& split = {});
+                           const SplitRates& split = {}, int key_version = kKeyVersion);
+  /// The version of this directory's trial keys (spec.h kKeyVersion): meta `key_version`; a
+  /// directory with trials but without it was made by a homeo of version-1 keys; an empty one
+  /// takes this homeo's. RunDirError for a version this homeo does not know.
+  int KeyVersion();
+  /// KeyVersion() of `dir`, or this homeo's when `dir` is not a run directory yet.
+  static int KeyVersionAt(const std::filesystem::path& dir);
   /// The table the split of `shard` was dealt with here, if the directory holds that shard: its
   /// copy in RatesFile(), or the nominal rates (also for a shard recorded before rates were).
   /// RunDirError when the copy is missing or is not the table recorded.

@@ -42,8 +42,9 @@ struct RunStart {
   int threads = 0;
   Reconciliation reconciliation;
   std::optional<Shard> shard;
-  SplitRates split;             ///< the table the shard was split by (nominal without a shard)
-  std::filesystem::path stage;  ///< the scratch directory the run works in (empty: in `dir`)
+  SplitRates split;               ///< the table the shard was split by (nominal without a shard)
+  int key_version = kKeyVersion;  ///< of the directory's trial keys (spec.h)
+  std::filesystem::path stage;    ///< the scratch directory the run works in (empty: in `dir`)
 };
 
 /// Progress so far (trials finished by this run, simulated seconds, wall time).
@@ -95,6 +96,7 @@ RunSummary RunStudy(const RunRequest& request, RunObserver& observer, StopToken 
 struct Plan {
   Spec spec;
   std::vector<Trial> trials;
+  int key_version = kKeyVersion;  ///< of the trials' keys (a version-1 run directory keeps its own)
 };
 Plan PlanStudy(const std::string& spec_path, std::int64_t max_trials);
 

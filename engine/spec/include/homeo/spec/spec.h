@@ -153,10 +153,22 @@ Spec ParseSpecFile(const std::string& path);
 /// Parses spec text (`file` is used in messages).
 Spec ParseSpecText(const std::string& text, const std::string& file);
 
-/// Expands a spec into its trial table, resolving defaults and validating every point.
-/// Throws SpecError (with the location of the offending value) or if the table exceeds
-/// max_trials.
-std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials = 100000);
+/// How trial keys are computed (docs/storage.md "Trial keys"). Version 2 (this homeo's): a
+/// parameter or study setting at its default does not enter the key, so a key added later with a
+/// default that keeps today's behaviour changes no key and no seed. Version 1 (homeo 0.x before
+/// 2026-12-25): every resolved parameter entered, defaults included. A run directory keeps the
+/// version it was made with (meta `key_version`, absent: 1).
+inline constexpr int kKeyVersion = 2;
+
+/// Expands a spec into its trial table, resolving defaults and validating every point, with trial
+/// keys of `key_version` (1 or 2). Throws SpecError (with the location of the offending value) or
+/// if the table exceeds max_trials.
+std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials = 100000, int key_version = kKeyVersion);
+
+/// The canonical text a trial key of version 2 hashes for one parameter point (without the
+/// repetition line): the study settings and parameters that differ from their defaults, one
+/// `path=value` line each in path order, then the model version. For tests and `homeo plan`.
+std::string CanonicalPoint(const Spec& spec, const ParamSet& params);
 
 /// " (did you mean "x"?)" for the closest of `candidates` by edit distance, or "" if none is close.
 std::string Suggest(const std::string& word, const std::vector<std::string>& candidates);
