@@ -330,6 +330,24 @@ void ActorCritic::Policy(const Eigen::VectorXd& x, Eigen::VectorXd& a) const {
   a.noalias() = wa_ * scratch_;
 }
 
+void ActorCritic::VisitState(StateArchive& a) {
+  // Not visited: p_ and net_ (configuration; the network's buffers are scratch, written before every
+  // read), mask_ and part_ (fixed by the network at construction), scratch_ (Value/Policy scratch).
+  a.Tag("actor_critic");
+  a(w_);
+  a(wa_);
+  a(e_);
+  a(b_);
+  a(b_prev_);
+  a(n_);
+  a(err_);
+  a(v_);
+  a(delta_);
+  a(sigma_);
+  a(has_prev_);
+  a(rng_);
+}
+
 void ActorCritic::SetWeights(const Eigen::VectorXd& critic, const Eigen::MatrixXd& actor) {
   if (critic.size() != w_.size() || actor.rows() != wa_.rows() || actor.cols() != wa_.cols())
     throw std::invalid_argument("ActorCritic::SetWeights: wrong weight sizes");

@@ -65,6 +65,22 @@ void CorrelationEstimator::Update(const Eigen::VectorXd& x, const Eigen::VectorX
   ++steps_;
 }
 
+void CorrelationEstimator::VisitState(StateArchive& a) {
+  // Not visited: tau_w_ and alpha_ (configuration).
+  a.Tag("correlation_estimator");
+  a(steps_);
+  a(mean_x_);
+  a(mean_y_);
+  a(var_x_);
+  a(var_y_);
+  a(xt_);
+  a(yt_);
+  a(mean_r_);
+  a(var_r_);
+  a(cov_);
+  a(rcov_);
+}
+
 Eigen::MatrixXd CorrelationEstimator::Correlation() const {
   Eigen::MatrixXd w(Motors(), Sensors());
   Correlation(w);
@@ -128,6 +144,11 @@ void MatrixAverage::Update(const Eigen::MatrixXd& w_reward) {
   if (w_reward.rows() != w_.rows() || w_reward.cols() != w_.cols())
     throw std::invalid_argument("MatrixAverage::Update: the matrix must have the average's shape");
   w_ = eps_w_ * w_reward + (1.0 - eps_w_) * w_;
+}
+
+void MatrixAverage::VisitState(StateArchive& a) {
+  a.Tag("matrix_average");
+  a(w_);  // in place: Value() may be pointed to
 }
 
 double ClosedLoopGain(const Eigen::MatrixXd& w, double rho_target) {

@@ -686,6 +686,34 @@ std::vector<NamedMatrix> HomeokineticController::Parameters() const {
   return out;
 }
 
+void HomeokineticController::VisitState(StateArchive& a) {
+  // Not visited: p_ (configuration) and kernel_ (its buffers are scratch, written before they are read
+  // in every call). dC_, dh_ and yhat_ are rewritten before use in every Step; visited anyway.
+  a.Tag("homeokinetic");
+  a(C_);
+  a(h_);
+  a(S_zero_);
+  a(x_prev_);
+  a(y_prev_);
+  a(xhat_next_);
+  a(have_prev_);
+  a(steps_);
+  a(have_update_);
+  a(pred_error_);
+  a(sig_.L);
+  a(sig_.xi);
+  a(sig_.eta);
+  a(sig_.chi);
+  a(sig_.mu);
+  a(sig_.zeta);
+  a(sig_.tau);
+  a(sig_.tle);
+  a(dC_);
+  a(dh_);
+  a(yhat_);
+  model_->VisitState(a);
+}
+
 bool HomeokineticController::Finite() const {
   return C_.allFinite() && h_.allFinite() && model_->Finite() && y_prev_.allFinite() && xhat_next_.allFinite();
 }

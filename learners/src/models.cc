@@ -19,6 +19,13 @@ using Eigen::VectorXd;
 // v clipped to ±limit, limit ≤ 0: not clipped. Branch-free in v (the value std::clamp gives, NaN kept).
 double Clip(double v, double limit) { return limit > 0.0 ? std::min(std::max(v, -limit), limit) : v; }
 
+// After loading a ring buffer's position and fill: both within its window, else the blob is refused.
+void CheckRing(const StateArchive& a, int next, int count, int window, const char* who) {
+  if (a.loading() && (count < 0 || count > window || next < 0 || next >= window))
+    throw std::runtime_error(std::string(who) + ": loaded sample ring (next " + std::to_string(next) + ", count " +
+                             std::to_string(count) + ") does not fit its window of " + std::to_string(window));
+}
+
 void CheckShape(int n, int m, const char* who) {
   if (n < 1 || m < 1)
     throw std::invalid_argument(std::string(who) + ": n and m must be >= 1 (got n=" + std::to_string(n) +
@@ -77,6 +84,12 @@ class LinearModel final : public ForwardModel {
     return out;
   }
   bool Finite() const override { return A_.allFinite() && b_.allFinite() && S_.allFinite(); }
+  void VisitState(StateArchive& a) override {
+    a.Tag(p_.extended ? "linear_model/extended" : "linear_model");
+    a(A_);
+    a(b_);
+    a(S_);
+  }
 
  private:
   LinearModelParams p_;
@@ -132,6 +145,15 @@ class RlsModel final : public ForwardModel {
     return {{"model/A", &A_}, {"model/b", &b_}, {"model/P", &P_}};
   }
   bool Finite() const override { return A_.allFinite() && b_.allFinite() && P_.allFinite(); }
+  void VisitState(StateArchive& a) override {
+    a.Tag("rls_model");
+    a(A_);
+    a(b_);
+    a(P_);
+    a(phi_);  // phi_, k_, pphi_: rewritten in every Learn before they are read; visited anyway
+    a(k_);
+    a(pphi_);
+  }
 
  private:
   RlsModelParams p_;
@@ -208,6 +230,20 @@ class LwrReferenceModel final : public ForwardModel {
   }
   std::vector<NamedMatrix> Parameters() const override { return {{"model/A", &A_}, {"model/b", &b_}}; }
   bool Finite() const override { return A_.allFinite() && b_.allFinite() && My_.allFinite(); }
+  void VisitState(StateArchive& a) override {
+    // Not visited: prior_ (configuration).
+    a.Tag("lwr_reference_model");
+    a(Y_);
+    a(X_);
+    a(next_);
+    a(count_);
+    CheckRing(a, next_, count_, p_.window, "lwr reference model");
+    a(theta_);
+    a(A_);
+    a(b_);
+    a(My_);
+    a(y_lin_);
+  }
 
  private:
   // The weighted ridge fit at query y: θ ((m+1)×n) and the exact M_y (n×m).
@@ -610,6 +646,25 @@ class LwrModel final : public ForwardModel {
   }
   std::vector<NamedMatrix> Parameters() const override { return {{"model/A", &A_}, {"model/b", &b_}}; }
   bool Finite() const override { return A_.allFinite() && b_.allFinite() && My_.allFinite(); }
+  void VisitState(StateArchive& a) override {
+    // Not visited: kernels_, inv_s2_ (configuration) and the Curvature workspaces (written before they
+    // are read). The samples fill a ring of `window` columns, of which count_ are in use: the ring has
+    // the window's fixed size, the count says how much of it is data. The fit cache is not stored: it
+    // is a function of the samples and y_lin_ (Learn invalidates it), so a loaded model with a valid
+    // cache refits it, which gives the same bits.
+    a.Tag("lwr_model");
+    a(Y_);
+    a(X_);
+    a(next_);
+    a(count_);
+    CheckRing(a, next_, count_, p_.window, "lwr model");
+    a(A_);
+    a(b_);
+    a(My_);
+    a(y_lin_);
+    a(fit_.valid);
+    if (a.loading() && fit_.valid) Refit(nullptr);
+  }
 
  private:
   // The fit at the linearisation point, cached for Curvature.
@@ -750,6 +805,17 @@ class LwrSensorModel final : public ForwardModel {
   }
   std::vector<NamedMatrix> Parameters() const override { return {{"model/A", &A_}}; }
   bool Finite() const override { return A_.allFinite(); }
+  void VisitState(StateArchive& a) override {
+    // Not visited: work_ (the fit's buffers, written before they are read). S_ is fixed; visited anyway.
+    a.Tag("lwr_sensor_model");
+    a(X_);
+    a(Y_);
+    a(next_);
+    a(count_);
+    CheckRing(a, next_, count_, p_.window, "lwr model");
+    a(A_);
+    a(S_);
+  }
 
  private:
   struct Work {
@@ -922,6 +988,31 @@ class EsnModel final : public ForwardModel {
     return {{"model/Wxs", &Wxs_}, {"model/Wys", &Wys_}, {"model/Wss", &Wss_}};
   }
   const VectorXd* State() const override { return &s_; }
+  void VisitState(StateArchive& a) override {
+    // The reservoir's weights were drawn from the trial's generator at construction: visited, so that a
+    // model built from another stream is restored too. u_ and v_ are Curvature scratch (not visited).
+    a.Tag(p_.rls_readout ? "esn_model/rls" : "esn_model");
+    a(Wxs_);
+    a(Wys_);
+    a(Wss_);
+    a(Wxo_);
+    a(Wyo_);
+    a(Wso_);
+    a(b_);
+    a(P_);  // 0 × 0 without the RLS readout
+    a(phi_);
+    a(pphi_);
+    a(k_);
+    a(s_);
+    a(s_prev_);
+    a(a_);
+    a(sl_);
+    a(d1_);
+    a(d2_);
+    a(My_);
+    a(Mx_);
+    a(tmp_);
+  }
 
  private:
   EsnModelParams p_;
@@ -1032,6 +1123,28 @@ class RtrlModel final : public ForwardModel {
            h_.allFinite() && P_.allFinite();
   }
   const MatrixXd& LastGradient() const { return grad_; }
+  void VisitState(StateArchive& a) override {
+    // W_ was drawn from the trial's generator at construction: visited with the rest. u_ and v_ are
+    // Curvature scratch (not visited); Pn_ is rewritten before it is read, visited anyway.
+    a.Tag("rtrl_model");
+    a(W_);
+    a(V_);
+    a(Wxo_);
+    a(Wyo_);
+    a(b_);
+    a(h_);
+    a(z_);
+    a.Resizable(hl_);  // hl_, x_in_, y_in_: empty until the first Linearise / Predict
+    a.Resizable(x_in_);
+    a.Resizable(y_in_);
+    a(P_);
+    a(Pn_);
+    a(grad_);
+    a(d1_);
+    a(d2_);
+    a(My_);
+    a(Mx_);
+  }
 
  private:
   RtrlModelParams p_;

@@ -71,6 +71,7 @@ class Push final : public homeo::learners::EpisodicAgent {
   double LastSigma() const override { return 0; }
   std::vector<homeo::learners::NamedMatrix> Parameters() const override { return {}; }
   bool Finite() const override { return true; }
+  void VisitState(homeo::learners::StateArchive& a) override { a.Tag("push"); }  // no mutable state
 
  private:
   double c_;

@@ -38,6 +38,12 @@ class Agent final : public learners::EpisodicAgent {
     return {{"rl/critic_w", &critic_}, {"rl/actor_w", &ac_.ActorWeights()}};
   }
   bool Finite() const override { return ac_.Finite(); }
+  void VisitState(learners::StateArchive& a) override {
+    a.Tag("agent/actor_critic");
+    ac_.VisitState(a);
+    a(critic_);  // in place: Parameters() points to it
+    a(u_);
+  }
 
  private:
   // The critic's weights as a 1 × K matrix for the snapshots, refreshed at every episode end

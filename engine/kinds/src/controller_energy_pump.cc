@@ -44,6 +44,7 @@ class Pump final : public learners::EpisodicAgent {
   double LastSigma() const override { return 0.0; }
   std::vector<learners::NamedMatrix> Parameters() const override { return {}; }
   bool Finite() const override { return true; }
+  void VisitState(learners::StateArchive& a) override { a.Tag("agent/energy_pump"); }  // no mutable state
 
  private:
   void Command(const Eigen::VectorXd& s, Eigen::VectorXd& y) const {

@@ -141,6 +141,27 @@ class GaitAgent final : public learners::EpisodicAgent {
   double LastSigma() const override { return 0.0; }
   std::vector<learners::NamedMatrix> Parameters() const override { return params_; }
   bool Finite() const override { return hk_->Finite() && average_.Value().allFinite() && learned_.allFinite(); }
+  void VisitState(learners::StateArchive& a) override {
+    // Not visited: phases_, rho_, weighting_ (configuration) and params_ (pointers into the members,
+    // which are loaded in place). designed_ never changes after construction; visited anyway.
+    a.Tag("agent/gait_matrix");
+    hk_->VisitState(a);
+    a(designed_);
+    a(learned_);
+    corr_.VisitState(a);
+    reward_corr_.VisitState(a);
+    average_.VisitState(a);
+    a(w_reward_);
+    a(gains_);
+    a.Resizable(last_x_);  // empty until the first explore step
+    a.Resizable(last_y_);
+    a(episode_);
+    a(phase_);
+    if (a.loading() && (phase_ < Phase::kDesigned || phase_ > Phase::kRewardLearned))
+      throw std::runtime_error("gait_matrix agent: loaded phase " + std::to_string(static_cast<int>(phase_)) +
+                               " is not one of the four phases");
+    a(have_last_);
+  }
 
  private:
   void Learn(double r) {

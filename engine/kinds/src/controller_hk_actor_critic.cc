@@ -117,6 +117,20 @@ class HkAgent final : public learners::EpisodicAgent {
   double LastSigma() const override { return Exploring() ? 0.0 : ac_.LastSigma(); }
   std::vector<learners::NamedMatrix> Parameters() const override { return params_; }
   bool Finite() const override { return ac_.Finite() && hk_->Finite(); }
+  void VisitState(learners::StateArchive& a) override {
+    // Not visited: the mode's flags, rate_ and switch_steps_ (configuration) and params_ (pointers into
+    // the members, which are loaded in place).
+    a.Tag(pretrain_ ? "agent/hk_actor_critic/pretrain" : "agent/hk_actor_critic/dual");
+    hk_->VisitState(a);
+    ac_.VisitState(a);
+    a(y_hk_);
+    a(target_);
+    a(visits_);
+    a(critic_);
+    a(propagation_);
+    a(steps_);
+    a(switched_);
+  }
 
  private:
   bool Exploring() const { return pretrain_ && !switched_; }

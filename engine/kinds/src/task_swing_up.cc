@@ -103,6 +103,14 @@ class SwingUp final : public Task {
 
   bool Failed() const override { return failed_; }
   double GoalTime() const override { return t_up_; }
+  void VisitState(learners::StateArchive& a) override {
+    a.Tag("swing_up");
+    a(first_);
+    a(failed_);
+    a(acc_);
+    a(last_);
+    a(t_up_);
+  }
 
  private:
   SwingUpParams p_;

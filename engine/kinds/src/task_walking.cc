@@ -158,6 +158,13 @@ class SpeedReward {
     return r;
   }
   double GoalTime() const { return t_up_; }
+  void VisitState(learners::StateArchive& a) {
+    a.Tag("speed_reward");
+    a(first_);
+    a(t_up_);
+    a(va_);
+    a(vb_);
+  }
 
  private:
   enum Kind { kSpeed, kAbs, kSigned };
@@ -201,6 +208,10 @@ class VirtualLeg final : public Task {
 
   bool Failed() const override { return false; }
   double GoalTime() const override { return reward_.GoalTime(); }
+  void VisitState(learners::StateArchive& a) override {
+    a.Tag("virtual_leg");
+    reward_.VisitState(a);
+  }
   int AgentSensors(int) const override { return 2; }
   int AgentMotors(int) const override { return 2; }
   void MapSensors(const Eigen::VectorXd& robot, Eigen::VectorXd& agent) const override {
@@ -248,6 +259,10 @@ class Walk final : public Task {
   }
   bool Failed() const override { return false; }
   double GoalTime() const override { return reward_.GoalTime(); }
+  void VisitState(learners::StateArchive& a) override {
+    a.Tag(joints_ ? "walk/joints" : "walk");
+    reward_.VisitState(a);
+  }
   int AgentSensors(int n) const override { return joints_ ? kHexapodJoints : n; }
   void MapSensors(const Eigen::VectorXd& robot, Eigen::VectorXd& agent) const override {
     if (joints_)

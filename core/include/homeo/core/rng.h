@@ -67,6 +67,16 @@ class Rng {
     return r * std::cos(a);
   }
 
+  /// Lists the generator's whole state for a checkpoint archive (homeo/learners/state.h): the four
+  /// words, then the pending Box-Muller spare and whether it is pending. `v(x)` is called once per
+  /// member, for reading or for writing it.
+  template <class V>
+  void VisitState(V& v) {
+    for (auto& w : s_) v(w);
+    v(spare_);
+    v(has_spare_);
+  }
+
  private:
   static std::uint64_t Rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
   std::uint64_t s_[4];

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "homeo/core/rng.h"
+#include "homeo/learners/state.h"
 
 namespace homeo::learners {
 
@@ -178,6 +179,11 @@ class ActorCritic {
   /// Replaces the weights (sizes K and actions × K, else std::invalid_argument): for tests and
   /// for schemes that set the actor from outside (pre-training, the propagation rule).
   void SetWeights(const Eigen::VectorXd& critic, const Eigen::MatrixXd& actor);
+
+  /// Saves or loads the weights, the trace, the noise, the TD pairing, the last V, δ and σ and the
+  /// state of the generator it draws from (the one given to the constructor), homeo/learners/state.h.
+  /// The network and the parameters are configuration (the network's buffers are scratch).
+  void VisitState(StateArchive& a);
 
   /// The σ schedule alone (thesis eq 5.24).
   static double Sigma(const ActorCriticParams& p, double v);

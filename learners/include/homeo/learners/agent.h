@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "homeo/learners/controller.h"
+#include "homeo/learners/state.h"
 
 namespace homeo::learners {
 
@@ -39,6 +40,15 @@ class EpisodicAgent {
 
   /// False once any weight or trace is NaN/Inf.
   virtual bool Finite() const = 0;
+
+  /// Saves or loads (a.loading()) the agent's whole mutable state, for a checkpoint at an episode
+  /// boundary (after EndEpisode, before the next BeginEpisode): loaded into a freshly built agent of
+  /// the same configuration, the run continues bit-identically. This includes the state of the
+  /// generator the agent draws from while it runs (the learner stream it was given, which the caller
+  /// owns); generators used only at construction are not visited, but what was drawn from them is.
+  /// Pointers from Parameters() stay valid. Throws std::runtime_error for a blob of another layout
+  /// or shape (homeo/learners/state.h).
+  virtual void VisitState(StateArchive& a) = 0;
 };
 
 }  // namespace homeo::learners

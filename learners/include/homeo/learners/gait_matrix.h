@@ -14,6 +14,8 @@
 #include <array>
 #include <numbers>
 
+#include "homeo/learners/state.h"
+
 namespace homeo::learners {
 
 /// Which reading of thesis eq 5.20 RewardWeighted computes.
@@ -75,6 +77,8 @@ class CorrelationEstimator {
   double VarRewardPlus() const { return var_r_; }                    ///< ⟨r̃⁺²⟩
   const Eigen::MatrixXd& Covariance() const { return cov_; }         ///< C = ⟨ỹ x̃ᵀ⟩, m × n
   const Eigen::MatrixXd& RewardCovariance() const { return rcov_; }  ///< R = ⟨r⁺ ỹ x̃ᵀ⟩, m × n
+  /// Saves or loads the averages and the step count (τ_W is configuration), homeo/learners/state.h.
+  void VisitState(StateArchive& a);
 
  private:
   double tau_w_, alpha_;
@@ -98,6 +102,8 @@ class MatrixAverage {
   void Update(const Eigen::MatrixXd& w_reward);
   const Eigen::MatrixXd& Value() const { return w_; }  ///< W̄
   double EpsW() const { return eps_w_; }
+  /// Saves or loads W̄ in place (ε_W is configuration), homeo/learners/state.h.
+  void VisitState(StateArchive& a);
 
  private:
   double eps_w_;

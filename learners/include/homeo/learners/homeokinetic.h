@@ -111,6 +111,9 @@ class HomeokineticController final : public Controller {
   const HomeokineticSignals& signals() const { return sig_; }
   /// ηᵀη of the last update (NaN before the first).
   double TimeLoopError() const override { return have_update_ ? sig_.tle : std::numeric_limits<double>::quiet_NaN(); }
+  /// Saves or loads C, h, the previous step, the prediction, the counters, the last update's
+  /// signals and the model's state (homeo/learners/state.h). The kernel keeps nothing between steps.
+  void VisitState(StateArchive& a);
 
   /// Unclipped, unscaled controller gradient step for the given quantities:
   /// dC = ε_C (μ ηᵀ − 2 (μ ⊙ ζ ⊙ y) xᵀ), dh = −2 ε_C (μ ⊙ ζ ⊙ y), with L built from (C, h, A, S)

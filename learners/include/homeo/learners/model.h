@@ -11,6 +11,7 @@
 
 #include "homeo/core/rng.h"
 #include "homeo/learners/controller.h"
+#include "homeo/learners/state.h"
 
 namespace homeo::learners {
 
@@ -54,6 +55,10 @@ class ForwardModel {
   /// Internal state (a reservoir's activations after the last prediction); null if stateless.
   virtual const Eigen::VectorXd* State() const { return nullptr; }
   virtual bool Finite() const = 0;
+  /// Saves or loads the model's whole mutable state (learned and random parameters, internal state,
+  /// what the last linearisation left for Jacobians and curvature), homeo/learners/state.h; pointers
+  /// from Parameters() stay valid.
+  virtual void VisitState(StateArchive& a) = 0;
 };
 
 /// Linear motor-space model x̂ = A y + b (+ S x), gradient descent (thesis eqs 3.19, 3.31, 3.32

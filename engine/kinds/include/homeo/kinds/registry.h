@@ -19,6 +19,7 @@
 #include "homeo/learners/agent.h"
 #include "homeo/learners/controller.h"
 #include "homeo/learners/model.h"
+#include "homeo/learners/state.h"
 #include "homeo/robots/world.h"
 
 namespace homeo::engine {
@@ -150,6 +151,9 @@ class Task {
   virtual bool Failed() const = 0;
   /// t_up of this episode so far (s): time in the task's goal region.
   virtual double GoalTime() const = 0;
+  /// Saves or loads the task's mutable state (its episode bookkeeping) for a checkpoint at an episode
+  /// boundary, as EpisodicAgent::VisitState (homeo/learners/state.h); its configuration is not visited.
+  virtual void VisitState(learners::StateArchive& a) = 0;
 };
 
 /// A task kind's parameters, bound once.
