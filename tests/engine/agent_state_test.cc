@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <stdexcept>
@@ -40,9 +41,9 @@ struct Case {
 };
 
 // The objects of one learning run, built as RunLearningRun builds them, from `seed`.
-class Run {
+class LearningRun {
  public:
-  Run(const Case& c, std::uint64_t seed)
+  LearningRun(const Case& c, std::uint64_t seed)
       : world_rng_(std::make_unique<Rng>(seed)),
         learner_rng_(std::make_unique<Rng>(homeo::MixSeed(seed, 1))),
         task_rng_(std::make_unique<Rng>(homeo::MixSeed(seed, 2))) {
@@ -158,6 +159,11 @@ class Run {
   }
 
   homeo::learners::EpisodicAgent& agent() { return *agent_; }
+  const Eigen::MatrixXd& Param(const std::string& name) const {
+    for (const auto& nm : agent_->Parameters())
+      if (nm.name == name) return *nm.value;
+    throw std::logic_error("no parameter " + name);
+  }
 
  private:
   static void Append(std::vector<double>& t, const VectorXd& v) { t.insert(t.end(), v.data(), v.data() + v.size()); }
@@ -189,7 +195,7 @@ long FirstDifference(const std::vector<double>& a, const std::vector<double>& b)
 // Also checks that the run from the other seed does differ without the load (the check can fail).
 void CheckResume(const Case& c) {
   SCOPED_TRACE(c.name);
-  Run a(c, 11);
+  LearningRun a(c, 11);
   std::vector<std::vector<double>> traces;
   std::vector<std::string> blobs(static_cast<std::size_t>(c.episodes) + 1);
   for (int ep = 0; ep < c.episodes; ++ep) {
@@ -201,7 +207,7 @@ void CheckResume(const Case& c) {
   }
   for (int k : c.checkpoints) {
     SCOPED_TRACE("checkpoint after episode " + std::to_string(k));
-    Run b(c, 987654321);
+    LearningRun b(c, 987654321);
     b.Load(blobs[static_cast<std::size_t>(k)]);
     EXPECT_EQ(b.Save(), blobs[static_cast<std::size_t>(k)]) << "saving the loaded run gives the same blob";
     for (int ep = k; ep < c.episodes; ++ep) {
@@ -217,7 +223,7 @@ void CheckResume(const Case& c) {
   }
   // Not loaded, the run from the other seed does not give A's episodes (for a learner at all).
   if (c.controller != "energy_pump") {
-    Run b(c, 987654321);
+    LearningRun b(c, 987654321);
     std::vector<double> t;
     b.Episode(t);
     for (int ep = 1; ep < c.episodes; ++ep) {
@@ -311,6 +317,13 @@ TEST(AgentState, HkActorCriticPretrainResumesBitIdenticallyAcrossTheSwitchWithEv
              p};
       c.checkpoints = {1, 2, 3};
       CheckResume(c);
+      // The switch (75 RL steps) falls in the second episode: before checkpoint 2, after checkpoint 1.
+      LearningRun run(c, 3);
+      std::vector<double> t;
+      run.Episode(t);
+      EXPECT_TRUE(std::isnan(run.Param("rl/propagation")(0, 0))) << c.name;
+      run.Episode(t);
+      EXPECT_EQ(run.Param("rl/propagation")(0, 0), 75.0) << c.name;
     }
   }
 }
@@ -371,14 +384,21 @@ TEST(AgentState, GaitMatrixResumesBitIdenticallyInEveryPhase) {
                           {"controller.eps_c", 0.1},
                           {"model.eps_a", 0.05},
                           {"model.units", std::int64_t{6}}};
-      CheckResume({"gait_matrix " + std::string(weighting) + " " + model,
+      const Case c{"gait_matrix " + std::string(weighting) + " " + model,
                    "hexapod",
                    "gait_matrix",
                    model,
                    "walk",
                    p,
                    5,
-                   {1, 2, 3, 4}});
+                   {1, 2, 3, 4}};
+      CheckResume(c);
+      // The state the checkpoints carry is not trivial: W_B after the designed phase, W̄_C after exploring.
+      LearningRun run(c, 3);
+      std::vector<double> t;
+      for (int ep = 0; ep < 4; ++ep) run.Episode(t);
+      EXPECT_GT(run.Param("gait/learned").cwiseAbs().maxCoeff(), 0.0) << c.name;
+      EXPECT_GT(run.Param("gait/reward_learned").cwiseAbs().maxCoeff(), 0.0) << c.name;
     }
   }
 }
@@ -387,7 +407,7 @@ TEST(AgentState, GaitMatrixResumesBitIdenticallyInEveryPhase) {
 // an exception, and so is a truncated blob; a blob with bytes left over too.
 TEST(AgentState, AnotherShapeAnotherLayoutAndATruncatedBlobAreRefused) {
   const Case base{"base", "pendulum", "hk_actor_critic", "linear", "swing_up", SwingUp({{"controller.eps_c", 0.1}})};
-  Run a(base, 1);
+  LearningRun a(base, 1);
   std::vector<double> t;
   a.Episode(t);
   const std::string blob = a.Save();
@@ -395,7 +415,7 @@ TEST(AgentState, AnotherShapeAnotherLayoutAndATruncatedBlobAreRefused) {
   Case other_net = base;
   other_net.params["controller.centres"] = std::int64_t{9};
   try {
-    Run(other_net, 2).Load(blob);
+    LearningRun(other_net, 2).Load(blob);
     ADD_FAILURE() << "another network was loaded";
   } catch (const std::runtime_error& e) {
     const std::string what = e.what();
@@ -404,17 +424,17 @@ TEST(AgentState, AnotherShapeAnotherLayoutAndATruncatedBlobAreRefused) {
   }
   Case other_model = base;
   other_model.model = "rls";
-  EXPECT_THROW(Run(other_model, 2).Load(blob), std::runtime_error);
+  EXPECT_THROW(LearningRun(other_model, 2).Load(blob), std::runtime_error);
   Case other_mode = base;
   other_mode.params["controller.mode"] = std::string("pretrain");
-  EXPECT_THROW(Run(other_mode, 2).Load(blob), std::runtime_error);
+  EXPECT_THROW(LearningRun(other_mode, 2).Load(blob), std::runtime_error);
   Case other_kind = base;
   other_kind.controller = "actor_critic";
   other_kind.model = "";
-  EXPECT_THROW(Run(other_kind, 2).Load(blob), std::runtime_error);
+  EXPECT_THROW(LearningRun(other_kind, 2).Load(blob), std::runtime_error);
 
   for (std::size_t n : {std::size_t{0}, std::size_t{10}, blob.size() / 3, blob.size() - 8, blob.size() - 1})
-    EXPECT_THROW(Run(base, 2).Load(blob.substr(0, n)), std::runtime_error) << n << " of " << blob.size();
-  EXPECT_THROW(Run(base, 2).Load(blob + std::string(8, '\0')), std::runtime_error);
-  EXPECT_NO_THROW(Run(base, 2).Load(blob));
+    EXPECT_THROW(LearningRun(base, 2).Load(blob.substr(0, n)), std::runtime_error) << n << " of " << blob.size();
+  EXPECT_THROW(LearningRun(base, 2).Load(blob + std::string(8, '\0')), std::runtime_error);
+  EXPECT_NO_THROW(LearningRun(base, 2).Load(blob));
 }
