@@ -8,6 +8,9 @@
 #include <cstring>
 #include <cstdlib>
 #include <filesystem>
+
+#include <fcntl.h>
+#include <unistd.h>
 #include <utility>
 #include <vector>
 
@@ -253,6 +256,100 @@ TrajectoryFile::TrajectoryFile(const std::string& final_path, const std::vector<
     impl_->series.push_back(std::move(out));
   }
   // Not flushed here: the file is flushed once, at Commit (docs/storage.md "Write protocol").
+}
+
+namespace {
+
+/// `from` copied to `to` so that a crash leaves either the old `to` or the whole copy: written as
+/// `to.tmp`, fsynced, renamed, and the directory fsynced.
+void CopyDurably(const std::string& from, const std::string& to) {
+  namespace fs = std::filesystem;
+  const std::string tmp = to + ".tmp";
+  std::error_code ec;
+  fs::copy_file(from, tmp, fs::copy_options::overwrite_existing, ec);
+  if (ec) throw StorageError("copying " + from + " to " + tmp + ": " + ec.message());
+  auto sync = [](const std::string& path, int flags) {
+    const int fd = ::open(path.c_str(), flags);
+    if (fd < 0 || ::fsync(fd) != 0) {
+      const std::string why = std::strerror(errno);
+      if (fd >= 0) ::close(fd);
+      throw StorageError("syncing " + path + ": " + why);
+    }
+    ::close(fd);
+  };
+  sync(tmp, O_RDONLY);
+  fs::rename(tmp, to, ec);
+  if (ec) throw StorageError("renaming " + tmp + ": " + ec.message());
+  const fs::path dir = fs::path(to).parent_path();
+  sync(dir.empty() ? std::string(".") : dir.string(), O_RDONLY | O_DIRECTORY);
+}
+
+Hid WriteAccess() {
+  Hid fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "H5Pcreate");
+  Check(H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_V110, H5F_LIBVER_V110), "H5Pset_libver_bounds");
+  return fapl;
+}
+
+}  // namespace
+
+TrajectoryFile::TrajectoryFile(const std::string& final_path, const std::vector<SeriesSpec>& series)
+    : impl_(std::make_unique<Impl>()), final_path_(final_path) {
+  errno = 0;
+  QuietHdf5();
+  impl_->tmp_path = final_path + ".tmp";
+  impl_->file = Hid(H5Fopen(impl_->tmp_path.c_str(), H5F_ACC_RDWR, WriteAccess().get()), H5Fclose,
+                    ("open " + impl_->tmp_path).c_str());
+  for (const auto& s : series) {
+    Impl::Series in;
+    in.spec = s;
+    const bool snapshot = s.rows > 0;
+    in.row_size = ValuesPerRow(s);
+    in.dataset = Hid(H5Dopen2(impl_->file.get(), s.name.c_str(), H5P_DEFAULT), H5Dclose,
+                     ("open dataset " + s.name + " in " + impl_->tmp_path).c_str());
+    Hid space(H5Dget_space(in.dataset.get()), H5Sclose, "H5Dget_space");
+    const int rank = snapshot ? 3 : (s.columns == 1 && s.column_names.empty() ? 1 : 2);
+    hsize_t dims[3] = {0, 0, 0};
+    if (H5Sget_simple_extent_ndims(space.get()) != rank || H5Sget_simple_extent_dims(space.get(), dims, nullptr) < 0 ||
+        (rank >= 2 && dims[1] != static_cast<hsize_t>(snapshot ? s.rows : s.columns)) ||
+        (rank == 3 && dims[2] != static_cast<hsize_t>(s.columns)))
+      throw StorageError(impl_->tmp_path + ": dataset " + s.name + " is not of the shape this trial records");
+    in.count = dims[0];
+    impl_->series.push_back(std::move(in));
+  }
+  if (!impl_->series.empty()) {  // the datasets carry deflate, as encoded blocks assume, or none has it
+    Hid dcpl(H5Dget_create_plist(impl_->series.front().dataset.get()), H5Pclose, "H5Dget_create_plist");
+    unsigned flags = 0;
+    std::size_t n = 0;
+    impl_->deflated =
+        H5Pget_filter_by_id2(dcpl.get(), H5Z_FILTER_DEFLATE, &flags, &n, nullptr, 0, nullptr, nullptr) >= 0;
+    H5Eclear2(H5E_DEFAULT);
+  }
+}
+
+std::unique_ptr<TrajectoryFile> TrajectoryFile::Resume(const std::string& final_path,
+                                                       const std::vector<SeriesSpec>& series,
+                                                       const std::string& copy_path) {
+  std::error_code ec;
+  std::filesystem::copy_file(copy_path, final_path + ".tmp", std::filesystem::copy_options::overwrite_existing, ec);
+  if (ec) throw StorageError("copying " + copy_path + " to " + final_path + ".tmp: " + ec.message());
+  try {
+    return std::unique_ptr<TrajectoryFile>(new TrajectoryFile(final_path, series));
+  } catch (...) {
+    std::filesystem::remove(final_path + ".tmp", ec);
+    throw;
+  }
+}
+
+void TrajectoryFile::SaveCopy(const std::string& copy_path) {
+  if (impl_->committed) throw std::logic_error("SaveCopy of a committed trajectory file");
+  errno = 0;
+  std::vector<SeriesSpec> specs;
+  for (const auto& s : impl_->series) specs.push_back(s.spec);
+  impl_->series.clear();
+  if (H5Fclose(impl_->file.Release()) < 0) ThrowHdf5("closing " + impl_->tmp_path);
+  CopyDurably(impl_->tmp_path, copy_path);
+  TrajectoryFile reopened(final_path_, specs);
+  impl_ = std::move(reopened.impl_);
 }
 
 int ChunkRows(const SeriesSpec& s) {

@@ -478,7 +478,11 @@ int main(int argc, char** argv) {
           "work in scratch and publish into the run directory: none, auto (node-local scratch when the "
           "run directory is on a network filesystem) or a directory")(
           "publish-every", po::value(&o.publish_every)->default_value(300.0),
-          "with --scratch: seconds between publications while the run goes on");
+          "with --scratch: seconds between publications while the run goes on")(
+          "checkpoint-every", po::value(&o.checkpoint_every)->default_value(300.0),
+          "learning runs: checkpoint their whole state at an episode boundary at most this often (wall "
+          "seconds; 0: after every episode), and on SIGINT/SIGTERM; a resumed learning run goes on from its "
+          "checkpoint");
       if (!resume)
         d.add_options()("shard", po::value<std::string>(),
                         "run only shard I of N (I/N, 0 <= I < N) of the trials, split by estimated cost (at the "
@@ -500,6 +504,7 @@ int main(int argc, char** argv) {
       if (o.threads < 0) return Usage("--threads must be >= 0");
       if (!(o.grace_seconds >= 0)) return Usage("--grace must be >= 0");
       if (!(o.publish_every > 0)) return Usage("--publish-every must be > 0");
+      if (!(o.checkpoint_every >= 0)) return Usage("--checkpoint-every must be >= 0");
       if (!resume && vm.count("rates") && !vm.count("shard"))
         return Usage("--rates FILE sets the rates of the shard split: it goes with --shard I/N");
       if (vm.count("shard")) {

@@ -29,6 +29,8 @@ void ProgressPrinter::Started(const engine::RunStart& s) {
   if (!rc.broken.empty())
     std::cerr << "note: " << rc.broken.size()
               << " done trial(s) have a missing or unreadable trajectory file; running them again\n";
+  if (rc.kept_checkpoints > 0 && !quiet_)
+    std::cerr << "homeo: " << rc.kept_checkpoints << " learning run(s) go on from their checkpoints\n";
   if (!quiet_)
     std::cerr << "homeo: study \"" << s.study << "\": " << s.total << " trials, " << s.already << " already finished, "
               << s.todo << " to run on " << s.threads << " thread(s) -> " << s.dir.string() << "\n";

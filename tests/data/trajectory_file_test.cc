@@ -2,6 +2,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -210,4 +211,56 @@ TEST(TrajectoryFile, TheSameContentWrittenLaterGivesTheSameBytes) {
   const std::string b = write("b.h5");
   ASSERT_FALSE(a.empty());
   EXPECT_TRUE(a == b) << "the files differ";
+}
+
+// A learning run's checkpoint keeps a copy of its file so far (SaveCopy); resumed from the copy,
+// the file goes on where the copy ends, whatever was appended after it, and ends with the rows an
+// uninterrupted file has, raw and encoded alike.
+TEST(TrajectoryFile, ResumedFromASavedCopyEqualsAnUninterruptedFile) {
+  const fs::path d = Tmp("resume");
+  std::vector<SeriesSpec> layout = Layout();
+  layout[0].chunk_rows = 2;  // "t" arrives in encoded blocks of 2 rows
+  const TrajectoryAttributes attrs{"k", 7, "s", "{}", "0.1", "m1"};
+  auto chunk = [&](int c) {
+    TrajectoryChunk ch;
+    ch.data = {{1.0 * c, 1.0 * c + 0.5}, {1.0 * c, 2, 3, -0.0 * c}, {1, 2, 3, 4, 5, std::nan("") + c}};
+    EncodeFullChunks(ch, layout, false);
+    return TakeForSending(ch);
+  };
+  const std::string whole = (d / "whole.h5").string(), resumed = (d / "resumed.h5").string();
+  {
+    TrajectoryFile f(whole, layout, attrs);
+    for (int c = 0; c < 5; ++c) f.Append(chunk(c));
+    f.Commit();
+  }
+  const std::string copy = (d / "k.ckpt.h5").string();
+  {
+    TrajectoryFile f(resumed, layout, attrs);
+    f.Append(chunk(0));
+    f.Append(chunk(1));
+    f.SaveCopy(copy);
+    EXPECT_FALSE(fs::exists(copy + ".tmp"));
+    f.Append(chunk(2));  // after the copy: lost with the process
+    f.Append(chunk(3));
+  }  // abandoned (a kill): the .tmp is gone
+  EXPECT_FALSE(fs::exists(resumed + ".tmp"));
+  {
+    auto f = TrajectoryFile::Resume(resumed, layout, copy);
+    EXPECT_EQ(f->Rows(), 4);
+    for (int c = 2; c < 5; ++c) f->Append(chunk(c));
+    f->SaveCopy(copy);  // a second checkpoint of a resumed file
+    f->Commit();
+  }
+  for (const char* ds : {"t", "x", "controller/C"}) {
+    std::vector<std::uint64_t> da, db;
+    const auto a = ReadDataset(whole, ds, &da), b = ReadDataset(resumed, ds, &db);
+    EXPECT_EQ(da, db) << ds;
+    ASSERT_EQ(a.size(), b.size()) << ds;
+    EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(double)), 0) << ds;
+  }
+  EXPECT_EQ(ReadRootAttribute(resumed, "key"), "k");
+  // A copy whose datasets are not the trial's is refused.
+  std::vector<SeriesSpec> other = layout;
+  other[1].columns = 3;
+  EXPECT_THROW(TrajectoryFile::Resume((d / "other.h5").string(), other, copy), StorageError);
 }

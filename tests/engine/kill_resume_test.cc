@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <iostream>
 #include <chrono>
 #include <csignal>
@@ -93,43 +94,155 @@ TEST(KillResume, RandomSigkillsLoseAndDuplicateNothing) {
   }
 }
 
-// Learning runs killed at random moments: a killed run starts again from its first episode on
-// resume (docs/rl.md), so each ends with its episodes stored once, bit-identical to a run that was
-// never interrupted.
-TEST(KillResume, LearningRunsRestartAndEndBitIdentical) {
-  const fs::path d = TempDir("kill_rl");
-  const std::string spec = (fs::path(HOMEO_SOURCE_DIR) / "tests/specs/kill-resume-rl.toml").string();
-  const std::string run = (d / "run").string();
-  std::mt19937 rng(20261216);
+namespace {
+
+/// The episode each learning run's checkpoint goes on with, by trial key (docs/storage.md
+/// "Checkpoints": the first line of checkpoints/KEY.ckpt).
+std::map<std::string, int> CheckpointEpisodes(const fs::path& run) {
+  std::map<std::string, int> out;
+  if (!fs::is_directory(run / "checkpoints")) return out;
+  for (const auto& e : fs::directory_iterator(run / "checkpoints")) {
+    if (e.path().extension() != ".ckpt") continue;
+    std::ifstream in(e.path());
+    std::string first;
+    std::getline(in, first);
+    const auto at = first.find(" episode=");
+    if (at != std::string::npos) out[e.path().stem().string()] = std::stoi(first.substr(at + 9));
+  }
+  return out;
+}
+
+/// Kills `homeo run SPEC --checkpoint-every 0` at random moments until `want` kills; after each, every
+/// learning run's checkpoint must be at or past the episode its checkpoint had after the kill before
+/// (a resumed run goes on from its checkpoint, never from its first episode, so it redoes at most
+/// the episodes since its last checkpoint: one interval). Returns the kills; `resumed` counts kills
+/// after which some run had got past a checkpoint made in an earlier attempt.
+int KillWithCheckpoints(const std::string& spec, const fs::path& run, const fs::path& log, std::uint32_t seed, int want,
+                        int min_ms, int max_ms, int& resumed) {
+  std::mt19937 rng(seed);
   int kills = 0;
-  for (int attempt = 0; attempt < 30 && kills < 5; ++attempt) {
-    const pid_t pid = Spawn({"run", spec, "--out", run, "--threads", "2", "-q"}, d / "log");
-    std::this_thread::sleep_for(std::chrono::milliseconds(std::uniform_int_distribution<int>(40, 400)(rng)));
+  resumed = 0;
+  std::map<std::string, int> before;
+  for (int attempt = 0; attempt < 40 && kills < want; ++attempt) {
+    const pid_t pid =
+        Spawn({"run", spec, "--out", run.string(), "--threads", "2", "--checkpoint-every", "0", "-q"}, log);
+    std::this_thread::sleep_for(std::chrono::milliseconds(std::uniform_int_distribution<int>(min_ms, max_ms)(rng)));
     int status = 0;
     if (waitpid(pid, &status, WNOHANG) == pid) break;
     kill(pid, SIGKILL);
     waitpid(pid, &status, 0);
     if (WIFEXITED(status) && WEXITSTATUS(status) == 0) break;
     ++kills;
+    const auto now = CheckpointEpisodes(run);
+    bool progressed = false;
+    for (const auto& [key, episode] : now) {
+      const auto it = before.find(key);
+      if (it == before.end()) continue;
+      EXPECT_GE(episode, it->second) << key << ": its checkpoint went back (the run started over)";
+      progressed = progressed || episode > it->second;
+    }
+    resumed += progressed ? 1 : 0;
+    before = now;
   }
-  std::cout << kills << " SIGKILLs\n";
-  EXPECT_GE(kills, 1);
-  ASSERT_EQ(Homeo("run " + spec + " --out " + run + " --threads 2 -q").code, 0);
-  const std::string ref = (d / "ref").string();
-  ASSERT_EQ(Homeo("run " + spec + " --out " + ref + " --threads 1 -q").code, 0);
-  const fs::path db = fs::path(run) / "results.sqlite";
+  return kills;
+}
+
+/// Episodes, metrics and every dataset of every trajectory of `run` equal `ref`'s, bit for bit.
+void ExpectSameLearningRuns(const fs::path& run, const fs::path& ref, std::size_t trials, const std::string& episodes) {
+  const fs::path db = run / "results.sqlite";
   EXPECT_EQ(Sql(db, "SELECT count(*), count(DISTINCT trial_key || '/' || episode) FROM episode_rows"),
-            (Rows{{"2400", "2400"}}));
+            (Rows{{episodes, episodes}}));
   const std::string q = "SELECT trial_key, episode, return, t_up, failed, steps FROM episode_rows ORDER BY 1, 2";
-  EXPECT_EQ(Sql(db, q), Sql(fs::path(ref) / "results.sqlite", q));
+  EXPECT_EQ(Sql(db, q), Sql(ref / "results.sqlite", q));
   const std::string m = "SELECT trial_key, name, value FROM metrics ORDER BY 1, 2";
-  EXPECT_EQ(Sql(db, m), Sql(fs::path(ref) / "results.sqlite", m));
+  EXPECT_EQ(Sql(db, m), Sql(ref / "results.sqlite", m));
+  const std::string t = "SELECT key, status, steps, trajectory_rows FROM trials ORDER BY 1";
+  EXPECT_EQ(Sql(db, t), Sql(ref / "results.sqlite", t));
   const auto a = AllTrajectories(run), b = AllTrajectories(ref);
-  ASSERT_EQ(a.size(), 8u);
-  for (const auto& [file, datasets] : a)
+  ASSERT_EQ(a.size(), trials);
+  ASSERT_EQ(b.size(), trials);
+  for (const auto& [file, datasets] : a) {
+    ASSERT_TRUE(b.count(file)) << file;
+    ASSERT_EQ(datasets.size(), b.at(file).size()) << file;
     for (const auto& [name, values] : datasets) {
       const auto& other = b.at(file).at(name);
       ASSERT_EQ(values.size(), other.size()) << file << " " << name;
       EXPECT_EQ(0, std::memcmp(values.data(), other.data(), values.size() * sizeof(double))) << file << " " << name;
     }
+  }
+  // Nothing of the checkpoints is left once every run ended.
+  EXPECT_TRUE(fs::is_empty(run / "checkpoints"));
+}
+
+}  // namespace
+
+// Learning runs SIGKILLed at random moments, each checkpointing after every episode: each resumes
+// from its checkpoint and ends with its episodes stored once, bit-identical to a run that was never
+// interrupted (docs/storage.md "Checkpoints").
+TEST(KillResume, LearningRunsResumeFromTheirCheckpointsBitIdentical) {
+  const fs::path d = TempDir("kill_rl");
+  const std::string spec = (fs::path(HOMEO_SOURCE_DIR) / "tests/specs/kill-resume-rl.toml").string();
+  const fs::path run = d / "run";
+  int resumed = 0;
+  const int kills = KillWithCheckpoints(spec, run, d / "log", 20261216, 6, 60, 500, resumed);
+  std::cout << kills << " SIGKILLs, " << resumed << " after a resumed run had checkpointed again\n";
+  EXPECT_GE(kills, 3);
+  EXPECT_GE(resumed, 1) << "no kill came after a run had gone on from its checkpoint";
+  const auto last = Homeo("run " + spec + " --out " + run.string() + " --threads 2");
+  ASSERT_EQ(last.code, 0) << last.output;
+  const fs::path ref = d / "ref";
+  ASSERT_EQ(Homeo("run " + spec + " --out " + ref.string() + " --threads 1 -q").code, 0);
+  ExpectSameLearningRuns(run, ref, 8, "2400");
+}
+
+// The same on the hexapod: the actor-critic and HK-RL (homeokinetic controller, forward model and
+// actor-critic, the ODE world started anew each episode).
+TEST(KillResume, HexapodLearningRunsResumeFromTheirCheckpointsBitIdentical) {
+  const fs::path d = TempDir("kill_rl_hex");
+  const std::string spec = (fs::path(HOMEO_SOURCE_DIR) / "tests/specs/kill-resume-hexapod.toml").string();
+  const fs::path run = d / "run";
+  int resumed = 0;
+  const int kills = KillWithCheckpoints(spec, run, d / "log", 20261225, 5, 150, 900, resumed);
+  std::cout << kills << " SIGKILLs, " << resumed << " after a resumed run had checkpointed again\n";
+  EXPECT_GE(kills, 2);
+  EXPECT_GE(resumed, 1) << "no kill came after a run had gone on from its checkpoint";
+  ASSERT_EQ(Homeo("run " + spec + " --out " + run.string() + " --threads 2 -q").code, 0);
+  const fs::path ref = d / "ref";
+  ASSERT_EQ(Homeo("run " + spec + " --out " + ref.string() + " --threads 2 -q").code, 0);
+  ExpectSameLearningRuns(run, ref, 2, "80");
+}
+
+// SIGTERM (Slurm's --signal, a pre-emption): the learning runs checkpoint at their next episode
+// boundary and the run exits 130 at once, without waiting for them; resumed, they end as an
+// uninterrupted run does. With --scratch the checkpoints are published into the run directory too.
+TEST(KillResume, SigtermCheckpointsLearningRunsAndTheyResumeFromThere) {
+  const fs::path d = TempDir("term_rl");
+  const std::string spec = (fs::path(HOMEO_SOURCE_DIR) / "tests/specs/kill-resume-rl.toml").string();
+  for (const bool scratch : {false, true}) {
+    const fs::path run = d / (scratch ? "staged" : "run");
+    std::vector<std::string> args = {"run",  spec, "--out", run.string(), "--threads", "2", "--checkpoint-every",
+                                     "1000", "-q"};
+    if (scratch) args.insert(args.end(), {"--scratch", (d).string()});
+    const pid_t pid = Spawn(args, d / "log");
+    std::this_thread::sleep_for(std::chrono::milliseconds(700));
+    int status = 0;
+    ASSERT_NE(waitpid(pid, &status, WNOHANG), pid) << "finished before it could be stopped: " << ReadAll(d / "log");
+    const auto t0 = std::chrono::steady_clock::now();
+    kill(pid, SIGTERM);
+    waitpid(pid, &status, 0);
+    const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ASSERT_TRUE(WIFEXITED(status)) << ReadAll(d / "log");
+    EXPECT_EQ(WEXITSTATUS(status), 130) << ReadAll(d / "log");
+    EXPECT_LT(took, 8.0) << "the learning runs were not stopped at their next episode";
+    const auto episodes = CheckpointEpisodes(run);
+    EXPECT_FALSE(episodes.empty()) << "no checkpoint in " << run;
+    for (const auto& [key, episode] : episodes) EXPECT_GT(episode, 0) << key;
+    const auto again = Homeo("resume " + run.string() + " --threads 2" + (scratch ? " --scratch " + d.string() : ""));
+    ASSERT_EQ(again.code, 0) << again.output;
+    EXPECT_NE(again.output.find("go on from their checkpoints"), std::string::npos) << again.output;
+  }
+  const fs::path ref = d / "ref";
+  ASSERT_EQ(Homeo("run " + spec + " --out " + ref.string() + " --threads 2 -q").code, 0);
+  ExpectSameLearningRuns(d / "run", ref, 8, "2400");
+  ExpectSameLearningRuns(d / "staged", ref, 8, "2400");
 }

@@ -60,17 +60,26 @@ std::string NetworkFilesystemRefusal(const fs::path& dir, const std::string& fs_
          "in node-local scratch and `homeo merge` folds them on the login node (docs/cluster.md)";
 }
 
+namespace {
+
+/// fsync of one file; StorageError when it cannot be opened or flushed.
+void FlushFile(const fs::path& p) {
+  const int fd = ::open(p.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0 || ::fsync(fd) != 0) {
+    const std::string why = std::strerror(errno);
+    if (fd >= 0) ::close(fd);
+    throw data::StorageError("cannot flush " + p.string() + ": " + why);
+  }
+  ::close(fd);
+}
+
+}  // namespace
+
 void CopyFileDurably(const fs::path& from, const fs::path& to) {
   std::error_code ec;
   fs::copy_file(from, to, fs::copy_options::overwrite_existing, ec);
   if (ec) throw data::StorageError("cannot copy " + from.string() + " to " + to.string() + ": " + ec.message());
-  const int fd = ::open(to.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0 || ::fsync(fd) != 0) {
-    const std::string why = std::strerror(errno);
-    if (fd >= 0) ::close(fd);
-    throw data::StorageError("cannot flush " + to.string() + ": " + why);
-  }
-  ::close(fd);
+  FlushFile(to);
 }
 
 void WriteFileAtomic(const fs::path& p, const std::string& text, bool executable) {
@@ -84,6 +93,21 @@ void WriteFileAtomic(const fs::path& p, const std::string& text, bool executable
   if (executable)
     fs::permissions(tmp, fs::perms::owner_exec | fs::perms::group_exec | fs::perms::others_exec, fs::perm_options::add);
   fs::rename(tmp, p);
+}
+
+void WriteFileDurably(const fs::path& p, const std::string& text) {
+  const fs::path tmp = p.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out << text;
+    out.flush();
+    if (!out) throw data::StorageError("cannot write " + tmp.string());
+  }
+  FlushFile(tmp);
+  std::error_code ec;
+  fs::rename(tmp, p, ec);
+  if (ec) throw data::StorageError("cannot rename " + tmp.string() + ": " + ec.message());
+  SyncDirectory(p.parent_path());
 }
 
 void SyncDirectory(const fs::path& dir) {

@@ -4,17 +4,23 @@
 // command is held for the task's control periods, then the task observes the new state. A
 // failure (the task's rule) gives the penalty reward for the penalty steps, then the episode
 // ends. Per episode: return, t_up, failed, steps, stored in the episodes table; per trial the
-// learning metrics. A killed learning run starts again from its first episode on resume.
+// learning metrics. A learning run checkpoints its whole state at episode boundaries (at most
+// every TrialOptions::checkpoint_every seconds, and when the run is asked to stop) and resumes
+// from its last checkpoint bit-identically (docs/storage.md "Checkpoints").
 
 #include "learning_run.h"
 
 #include <chrono>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <limits>
 #include <optional>
 
 #include "homeo/core/build_info.h"
 #include "homeo/core/rng.h"
+#include "homeo/learners/state.h"
 #include "homeo/run/run_dir.h"
 
 namespace homeo::engine {
@@ -27,7 +33,7 @@ class LearningRecorder {
  public:
   LearningRecorder(const Trial& trial, const StudySettings& study, const robots::World& world,
                    const learners::EpisodicAgent& agent, const std::vector<StateAxis>& axes, int map_points,
-                   std::size_t chunk_rows, TrajectorySink* sink)
+                   std::size_t chunk_rows, TrajectorySink* sink, const std::string* resume_copy)
       : key_(trial.key), sink_(sink), chunk_rows_(chunk_rows), axes_(axes), points_(map_points) {
     if (!sink_) return;
     const int cr = static_cast<int>(chunk_rows);
@@ -66,9 +72,29 @@ class LearningRecorder {
     data::TrajectoryAttributes attrs{trial.key,        trial.seed,           study.name, ParamsJson(trial.params),
                                      homeo::Version(), homeo::ModelVersion()};
     chunk_.data.resize(series_.size());
-    sink_->Open(key_, series_, attrs);
+    if (resume_copy)
+      sink_->Resume(key_, series_, *resume_copy);  // the file as the checkpoint left it
+    else
+      sink_->Open(key_, series_, attrs);
   }
   bool active() const { return sink_ != nullptr; }
+  TrajectorySink* sink() const { return sink_; }
+
+  /// The rows and snapshots not yet sent (a checkpoint keeps them: the file has only what was sent).
+  void VisitState(learners::StateArchive& a) {
+    a.Tag("learning-recorder");
+    std::uint64_t rows = rows_, series = chunk_.data.size();
+    a(rows);
+    a(series);
+    if (series != chunk_.data.size()) throw std::runtime_error("the checkpoint records another set of series");
+    rows_ = rows;
+    for (auto& d : chunk_.data) {
+      std::uint64_t n = d.size();
+      a(n);
+      if (a.loading()) d.resize(n);
+      a(d);
+    }
+  }
 
   void Row(double t, std::int64_t episode, const Eigen::VectorXd& s, const Eigen::VectorXd& x, const Eigen::VectorXd& y,
            double r, const Eigen::VectorXd& state, const learners::EpisodicAgent& agent) {
@@ -153,7 +179,54 @@ class LearningRecorder {
   Eigen::VectorXd policy_;
 };
 
+/// Where a learning run stands between two episodes, beside its agent, task and random streams.
+struct Progress {
+  std::int64_t next_episode = 0, control_steps = 0, checkpoints = 0;
+  double t_run = 0;  ///< simulated time over the whole run (s)
+  std::int64_t successes = 0, criterion_at = -1, failures = 0;
+  double sum_t_up = 0, sum_return = 0;
+  double wall_before = 0;  ///< wall seconds of the earlier sessions of this run
+  std::vector<data::EpisodeRecord> episodes;
+
+  void VisitState(learners::StateArchive& a) {
+    a.Tag("learning-run");
+    a(next_episode), a(control_steps), a(checkpoints), a(t_run);
+    a(successes), a(criterion_at), a(failures), a(sum_t_up), a(sum_return), a(wall_before);
+    std::uint64_t n = episodes.size();
+    a(n);
+    if (a.loading()) episodes.resize(n);
+    for (auto& e : episodes) a(e.episode), a(e.ret), a(e.t_up), a(e.failed), a(e.steps);
+  }
+};
+
+/// The first line of a checkpoint file, readable without the learners (publishing a stage copies
+/// the pair; tests and `homeo status` read the episode): "homeo-checkpoint 1 copy=NAME episode=E",
+/// NAME the trajectory's copy ("-": none), E the episode the run goes on with.
+constexpr const char* kCheckpointMagic = "homeo-checkpoint 1 copy=";
+
+/// Everything a learning run carries from one episode to the next, visited in one order both ways.
+void VisitRun(learners::StateArchive& a, const Trial& trial, Progress& p, Rng& world_rng, Rng& learner_rng,
+              Rng& task_rng, learners::EpisodicAgent& agent, Task& task, LearningRecorder& recorder) {
+  a.Tag(trial.key);
+  a.Tag(homeo::ModelVersion());
+  p.VisitState(a);
+  a(world_rng), a(learner_rng), a(task_rng);
+  agent.VisitState(a);
+  task.VisitState(a);
+  recorder.VisitState(a);
+}
+
 }  // namespace
+
+std::optional<std::string> CheckpointCopyOf(const std::string& text) {
+  const std::string magic = kCheckpointMagic;
+  const auto nl = text.find('\n');
+  if (text.compare(0, magic.size(), magic) != 0 || nl == std::string::npos) return std::nullopt;
+  const auto space = text.find(' ', magic.size());
+  if (space == std::string::npos || space > nl) return std::nullopt;
+  const std::string copy = text.substr(magic.size(), space - magic.size());
+  return copy == "-" ? std::string() : copy;
+}
 
 TrialRun RunLearningRun(const Trial& trial, const TrialOptions& opt, TrajectorySink* sink) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -180,26 +253,92 @@ TrialRun RunLearningRun(const Trial& trial, const TrialOptions& opt, TrajectoryS
   // The agent's body: the robot's, or the reduced one the task maps onto it (a virtual leg).
   const int an = task->AgentSensors(n), am = task->AgentMotors(m);
   auto agent = cfg.controller->MakeAgent(an, am, axes, dt, cfg.model.get(), learner_rng);
-  LearningRecorder recorder(trial, st, *world, *agent, axes, rules.map_points, opt.chunk_rows,
-                            opt.record ? sink : nullptr);
+  TrajectorySink* out = opt.record ? sink : nullptr;
+
+  // A checkpoint of this trial, when the sink keeps them: the run goes on from it.
+  const bool checkpointing = sink && sink->KeepsCheckpoints() && !opt.checkpoints.empty();
+  const std::filesystem::path state_file = opt.checkpoints / (trial.key + kCheckpointSuffix);
+  std::optional<std::string> saved, saved_copy;
+  if (checkpointing && std::filesystem::exists(state_file)) {
+    std::ifstream in(state_file, std::ios::binary);
+    std::ostringstream text;
+    text << in.rdbuf();
+    saved = text.str();
+    saved_copy = CheckpointCopyOf(*saved);
+    if (!in || !saved_copy)
+      throw std::runtime_error("checkpoint " + state_file.string() +
+                               " is not a homeo checkpoint: delete it to run the trial from its first episode");
+    if (!saved_copy->empty() && !std::filesystem::exists(opt.checkpoints / *saved_copy))
+      throw std::runtime_error("checkpoint " + state_file.string() + " names the trajectory copy " + *saved_copy +
+                               ", which is missing: delete the checkpoint to run the trial from its first episode");
+    if (saved_copy->empty() != (out == nullptr))
+      throw std::runtime_error("checkpoint " + state_file.string() + " was made by a run that " +
+                               (out ? "did not record" : "recorded") +
+                               " the trajectory: delete it to run the trial from its first episode");
+  }
+  LearningRecorder recorder(trial, st, *world, *agent, axes, rules.map_points, opt.chunk_rows, out,
+                            saved && !saved_copy->empty() ? &*saved_copy : nullptr);
   recorder.SetMotors(am);
   world.reset();
+
+  Progress p;
+  if (saved) {
+    try {
+      auto a = learners::StateArchive::Loader(saved->substr(saved->find('\n') + 1));
+      VisitRun(a, trial, p, rng, learner_rng, task_rng, *agent, *task, recorder);
+      a.Done();
+    } catch (const std::runtime_error& e) {
+      recorder.Abandon();
+      throw std::runtime_error("checkpoint " + state_file.string() + " does not fit this trial (" + e.what() +
+                               "): delete it to run the trial from its first episode");
+    }
+  }
+  // Checkpoints at episode boundaries: at most every checkpoint_every seconds, and when the run
+  // is asked to stop (then the run stops there; nothing since the last one is redone on resume).
+  auto last_checkpoint = std::chrono::steady_clock::now();
+  const double wall_at_start = p.wall_before;
+  auto checkpoint = [&] {
+    ++p.checkpoints;
+    p.wall_before = wall_at_start + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    auto a = learners::StateArchive::Saver();
+    VisitRun(a, trial, p, rng, learner_rng, task_rng, *agent, *task, recorder);
+    const std::string copy = out ? trial.key + "." + std::to_string(p.checkpoints) + ".h5" : std::string();
+    sink->Checkpoint(trial.key,
+                     std::string(kCheckpointMagic) + (copy.empty() ? "-" : copy) +
+                         " episode=" + std::to_string(p.next_episode) + "\n" + a.Blob(),
+                     copy);
+    last_checkpoint = std::chrono::steady_clock::now();
+  };
 
   Eigen::VectorXd x(n), y(m), s(static_cast<Eigen::Index>(axes.size())), state(layout.size()), ax(an), ay(am);
   y.setZero();
   ay.setZero();
   std::optional<std::string> failure;
-  std::int64_t control_steps = 0, fail_step = -1;
-  double t_run = 0;  // simulated time over the whole run (s)
-  int successes = 0, criterion_at = -1, failures = 0;
-  double sum_t_up = 0, sum_return = 0;
+  std::int64_t fail_step = -1, since_checkpoint = 0;
   auto& episodes = run.record.episodes;
+  episodes = std::move(p.episodes);  // those of the run so far, when resumed
   episodes.reserve(static_cast<std::size_t>(rules.episodes));
-  for (int ep = 0; ep < rules.episodes && !failure; ++ep) {
-    if (opt.abort && opt.abort->load(std::memory_order_relaxed)) {
+  for (auto ep = static_cast<int>(p.next_episode); ep < rules.episodes && !failure; ++ep) {
+    const bool abort = opt.abort && opt.abort->load(std::memory_order_relaxed);
+    const bool stopping = checkpointing && opt.stop && opt.stop->load(std::memory_order_relaxed);
+    if (abort || stopping) {
+      if (checkpointing && since_checkpoint > 0) {
+        p.next_episode = ep;
+        p.episodes = episodes;
+        checkpoint();
+      }
       run.interrupted = true;
       break;
     }
+    if (checkpointing && since_checkpoint > 0 &&
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - last_checkpoint).count() >=
+            opt.checkpoint_every) {
+      p.next_episode = ep;
+      p.episodes = episodes;
+      checkpoint();
+      since_checkpoint = 0;
+    }
+    ++since_checkpoint;
     world = task->StartEpisode(rng, task_rng);
     agent->BeginEpisode();
     const bool record =
@@ -225,17 +364,17 @@ TrialRun RunLearningRun(const Trial& trial, const TrialOptions& opt, TrajectoryS
         failure = "controller state is not finite";
         break;
       }
-      if (record) recorder.Row(t_run, ep, s, x, y, r, state, *agent);
+      if (record) recorder.Row(p.t_run, ep, s, x, y, r, state, *agent);
       for (int c = 0; c < rules.control_steps; ++c) {
         world->Act(y);
-        ++control_steps;
+        ++p.control_steps;
         if (auto fault = world->Check()) {
           failure = fault->reason;
           break;
         }
       }
       if (failure) break;
-      t_run += dt;
+      p.t_run += dt;
       world->Sense(x);
       world->State(state);
       task->Observe(state, x, s, r);
@@ -247,7 +386,7 @@ TrialRun RunLearningRun(const Trial& trial, const TrialOptions& opt, TrajectoryS
       ret += r * dt;
     }
     if (failure) {
-      fail_step = control_steps;
+      fail_step = p.control_steps;
       break;
     }
     data::EpisodeRecord e;
@@ -257,13 +396,13 @@ TrialRun RunLearningRun(const Trial& trial, const TrialOptions& opt, TrajectoryS
     e.failed = task->Failed();
     e.steps = k;
     episodes.push_back(e);
-    failures += e.failed ? 1 : 0;
-    sum_t_up += e.t_up;
-    sum_return += e.ret;
-    if (e.t_up > rules.success_time && ++successes == rules.criterion) criterion_at = ep + 1;
-    if (record) recorder.Snapshot(t_run, ep, *agent);
+    p.failures += e.failed ? 1 : 0;
+    p.sum_t_up += e.t_up;
+    p.sum_return += e.ret;
+    if (e.t_up > rules.success_time && ++p.successes == rules.criterion) p.criterion_at = ep + 1;
+    if (record) recorder.Snapshot(p.t_run, ep, *agent);
   }
-  SetOutcome(run, control_steps, failure, fail_step);
+  SetOutcome(run, p.control_steps, failure, fail_step);
   auto& rec = run.record;
   if (run.interrupted) {
     recorder.Abandon();
@@ -275,13 +414,15 @@ TrialRun RunLearningRun(const Trial& trial, const TrialOptions& opt, TrajectoryS
   double late = 0;
   const std::size_t late_n = std::min(episodes.size(), static_cast<std::size_t>(rules.late_episodes));
   for (std::size_t i = episodes.size() - late_n; i < episodes.size(); ++i) late += episodes[i].t_up;
-  const std::vector<double> values = {
-      criterion_at > 0 ? criterion_at : nan, late_n > 0 ? late / static_cast<double>(late_n) : nan,
-      count > 0 ? sum_t_up / count : nan,    count > 0 ? sum_return / count : nan,
-      static_cast<double>(successes),        static_cast<double>(failures)};
+  const std::vector<double> values = {p.criterion_at > 0 ? static_cast<double>(p.criterion_at) : nan,
+                                      late_n > 0 ? late / static_cast<double>(late_n) : nan,
+                                      count > 0 ? p.sum_t_up / count : nan,
+                                      count > 0 ? p.sum_return / count : nan,
+                                      static_cast<double>(p.successes),
+                                      static_cast<double>(p.failures)};
   const auto& names = LearningMetricNames();
   for (std::size_t i = 0; i < names.size(); ++i) rec.metrics.emplace_back(names[i], rec.failed ? nan : values[i]);
-  rec.wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  rec.wall_time = wall_at_start + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (recorder.active()) {
     rec.trajectory = RunDir::TrajectoryName(trial.key);
     recorder.Finish(data::TrialRecord(rec));

@@ -14,7 +14,12 @@ namespace homeo::engine {
 /// and step (`failed`, `error`, `error_step` of the record).
 void SetOutcome(TrialRun& run, std::int64_t steps, const std::optional<std::string>& failure, std::int64_t fail_step);
 
-/// Runs the episodes of a learning run; the same contract as RunTrial.
+/// The name of the trajectory copy a checkpoint file's text names ("" for none), or nullopt when
+/// the text is not a homeo checkpoint (docs/storage.md "Checkpoints").
+std::optional<std::string> CheckpointCopyOf(const std::string& text);
+
+/// Runs the episodes of a learning run; the same contract as RunTrial. With a sink that keeps
+/// checkpoints and TrialOptions::checkpoints set, it resumes from the trial's checkpoint there.
 TrialRun RunLearningRun(const Trial& trial, const TrialOptions& opt, TrajectorySink* sink);
 
 }  // namespace homeo::engine

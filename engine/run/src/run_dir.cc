@@ -1,6 +1,9 @@
 #include "homeo/run/run_dir.h"
 
+#include "learning_run.h"
+
 #include <charconv>
+#include <fstream>
 
 #include <fcntl.h>
 #include <sys/file.h>
@@ -24,6 +27,7 @@ namespace {
 constexpr const char* kResults = "results.sqlite";
 constexpr const char* kSpec = "study.toml";
 constexpr const char* kTrajectories = "trajectories";
+constexpr const char* kCheckpoints = "checkpoints";  // learning runs' checkpoints (docs/storage.md)
 constexpr const char* kLock = ".lock";
 constexpr const char* kRates = "rates.toml";  // the rate table a shard was split by
 constexpr const char* kSlurm = "slurm";       // a cluster run's scripts and manifest (docs/cluster.md)
@@ -126,6 +130,7 @@ void RefuseForeign(const fs::path& dir) {
   // (A first run killed before it created its database leaves only homeo files: that resumes.)
   if (fs::is_directory(dir) && !fs::exists(dir / kResults)) {
     static const std::set<std::string> ours = {kTrajectories,
+                                               kCheckpoints,
                                                kLock,
                                                kSpec,
                                                std::string(kSpec) + ".tmp",
@@ -172,6 +177,7 @@ RunDir RunDir::OpenForWriting(const fs::path& dir, const Spec& spec) {
   rd.lock_ = std::make_unique<Lock>(dir);
   if (!rd.lock_->held())
     throw RunDirError(dir.string() + " is in use by another homeo process (pid " + rd.lock_->busy_pid() + ")");
+  fs::create_directories(rd.Checkpoints());
   WriteFileAtomic(rd.SpecFile(), spec.text);
   rd.db_.emplace(data::ResultsDb::OpenWriter(rd.Results().string()));
   return rd;
@@ -190,6 +196,7 @@ fs::path RunDir::Results() const { return dir_ / kResults; }
 fs::path RunDir::SpecFile() const { return dir_ / kSpec; }
 fs::path RunDir::RatesFile() const { return dir_ / kRates; }
 fs::path RunDir::Trajectories() const { return dir_ / kTrajectories; }
+fs::path RunDir::Checkpoints() const { return dir_ / kCheckpoints; }
 fs::path RunDir::Trajectory(const std::string& key) const { return dir_ / TrajectoryName(key); }
 std::string RunDir::TrajectoryName(const std::string& key) { return std::string(kTrajectories) + "/" + key + ".h5"; }
 
@@ -240,6 +247,45 @@ void RunDir::CheckSplit(const Shard& shard, const SplitRates& split) {
                       ", not by " + SplitRatesText(split) +
                       ": the split would change and trials would move between shards. Run it with the table it "
                       "was split by (without --rates it uses its own copy), or give it another directory");
+}
+
+std::int64_t RunDir::CleanCheckpoints() {
+  // Kept: the checkpoint of a pending trial and the copy it names. Gone: temporaries, checkpoints
+  // of trials that ended or left the plan, copies no checkpoint names (a kill between a new copy
+  // and its checkpoint, or after the checkpoint and before the old copy was removed).
+  const fs::path dir = Checkpoints();
+  if (!fs::is_directory(dir)) return 0;
+  std::set<std::string> pending;
+  for (const auto& r : db().Query("SELECT key FROM trials WHERE active = 1 AND status = 'pending'").rows)
+    pending.insert(*r[0]);
+  std::set<std::string> named;
+  std::vector<fs::path> copies;
+  std::int64_t kept = 0;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const fs::path& f = e.path();
+    const std::string name = f.filename().string();
+    if (f.extension() == ".tmp") {
+      fs::remove(f, ec);
+    } else if (f.extension() == kCheckpointSuffix) {
+      const std::string key = f.stem().string();
+      std::ifstream in(f, std::ios::binary);
+      std::string first;
+      std::getline(in, first);
+      const auto copy = CheckpointCopyOf(first + "\n");
+      if (!pending.count(key) || !copy) {
+        fs::remove(f, ec);
+        continue;
+      }
+      ++kept;
+      if (!copy->empty()) named.insert(*copy);
+    } else {
+      copies.push_back(f);
+    }
+  }
+  for (const auto& f : copies)
+    if (!named.count(f.filename().string())) fs::remove(f, ec);
+  return kept;
 }
 
 int RunDir::KeyVersion() {
@@ -324,6 +370,7 @@ Reconciliation RunDir::Reconcile(const Spec& spec, const std::vector<Trial>& pla
       fs::remove(e.path());
       ++rc.removed_temporaries;
     }
+  rc.kept_checkpoints = CleanCheckpoints();
   std::map<std::string, const Trial*> by_key;
   for (const auto& t : plan) by_key.emplace(t.key, &t);
   for (const auto& t : d.DoneTrials()) {

@@ -1,9 +1,13 @@
 #include "homeo/run/stage.h"
 
 #include <cstdlib>
+#include <fstream>
+#include <map>
+#include <set>
 
 #include "homeo/data/storage_error.h"
 #include "homeo/run/filesystem.h"
+#include "learning_run.h"
 
 namespace fs = std::filesystem;
 
@@ -48,6 +52,42 @@ bool Lacks(const fs::path& from, const fs::path& to) {
   return fs::file_size(from, ec) != fs::file_size(to, ec);
 }
 
+/// The checkpoint files of `dir` (a run directory's checkpoints/) and the copy each names, read
+/// from its first line; a checkpoint being replaced may be missing its copy for a moment.
+std::map<std::string, std::string> CheckpointsIn(const fs::path& dir) {
+  std::map<std::string, std::string> out;
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return out;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    if (e.path().extension() != kCheckpointSuffix) continue;
+    std::ifstream in(e.path(), std::ios::binary);
+    std::string first;
+    std::getline(in, first);
+    if (const auto copy = CheckpointCopyOf(first + "\n")) out[e.path().filename().string()] = *copy;
+  }
+  return out;
+}
+
+/// Places the checkpoints of `from` (with the copies they name) into `to`, each copy before the
+/// checkpoint naming it, and removes from `to` what `from` no longer has (trials that ended).
+void PlaceCheckpoints(const fs::path& from, const fs::path& to) {
+  std::error_code ec;
+  if (!fs::is_directory(from, ec)) return;
+  fs::create_directories(to);
+  std::set<std::string> placed;
+  for (const auto& [name, copy] : CheckpointsIn(from)) {
+    if (!copy.empty()) {
+      if (!fs::exists(from / copy, ec)) continue;  // replaced meanwhile: the next publication takes it
+      if (Lacks(from / copy, to / copy)) PlaceFile(from / copy, to / copy, false);
+      placed.insert(copy);
+    }
+    PlaceFile(from / name, to / name, false);  // the same size as the last one: always placed
+    placed.insert(name);
+  }
+  for (const auto& e : fs::directory_iterator(to, ec))
+    if (!placed.count(e.path().filename().string())) fs::remove(e.path(), ec);
+}
+
 }  // namespace
 
 void SeedStage(RunDir& out, const fs::path& stage) {
@@ -67,6 +107,14 @@ void SeedStage(RunDir& out, const fs::path& stage) {
   fs::create_directories(stage / out.Trajectories().filename());
   for (const auto& t : EndedTrajectories(db))
     if (fs::exists(out.path() / t)) CopyFileDurably(out.path() / t, stage / t);
+  // Learning runs resume in the stage from the checkpoints published before.
+  const fs::path ckpt = stage / out.Checkpoints().filename();
+  fs::create_directories(ckpt);
+  for (const auto& [name, copy] : CheckpointsIn(out.Checkpoints())) {
+    if (!copy.empty() && !fs::exists(out.Checkpoints() / copy)) continue;
+    if (!copy.empty()) CopyFileDurably(out.Checkpoints() / copy, ckpt / copy);
+    CopyFileDurably(out.Checkpoints() / name, ckpt / name);
+  }
 }
 
 void Publish(const fs::path& stage, RunDir& out) {
@@ -77,6 +125,7 @@ void Publish(const fs::path& stage, RunDir& out) {
   from.db().SnapshotTo(snap.string());
   for (const auto& t : EndedTrajectories(snap))
     if (fs::exists(stage / t) && Lacks(stage / t, out.path() / t)) PlaceFile(stage / t, out.path() / t, false);
+  PlaceCheckpoints(from.Checkpoints(), out.Checkpoints());
   PlaceFile(from.SpecFile(), out.SpecFile(), false);
   if (fs::exists(from.RatesFile()))
     PlaceFile(from.RatesFile(), out.RatesFile(), false);  // before the database records it

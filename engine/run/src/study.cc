@@ -73,9 +73,13 @@ RunSummary RunIn(const fs::path& where, const Plan& plan, const RunRequest& req,
   std::atomic<std::int64_t> sim_steps{0}, run_done{0}, run_failed{0};
   std::atomic<double> cost_done{0};
   Writer writer([&dir](const std::string& key) { return dir.Trajectory(key).string(); }, &dir.db());
+  writer.KeepCheckpointsIn(dir.Checkpoints());
   TrialOptions topt;
   topt.study = &spec.study;
   topt.abort = &abort_running;
+  topt.checkpoints = dir.Checkpoints();
+  topt.checkpoint_every = req.checkpoint_every;
+  topt.stop = &stop_new;  // a learning run checkpoints at its next episode boundary and stops
   std::exception_ptr worker_error;
   std::mutex err_mu;
   std::atomic<bool> finished{false};

@@ -81,8 +81,18 @@ class TrajectoryFile {
   TrajectoryFile(const TrajectoryFile&) = delete;
   TrajectoryFile& operator=(const TrajectoryFile&) = delete;
 
+  /// Goes on with a file kept by SaveCopy (a learning run resumed from its checkpoint): copies
+  /// `copy_path` to `<final_path>.tmp` and opens it for appending. Its datasets must be those of
+  /// `series` (StorageError otherwise); appending continues after their rows.
+  static std::unique_ptr<TrajectoryFile> Resume(const std::string& final_path, const std::vector<SeriesSpec>& series,
+                                                const std::string& copy_path);
+
   /// Appends a chunk (data[i].size() must be a multiple of series i's row size); no flush.
   void Append(const TrajectoryChunk& chunk);
+  /// Keeps the file so far at `copy_path`: flushes and closes `<final>.tmp` (a closed HDF5 file is
+  /// whole), copies it to `copy_path` durably (`copy_path.tmp`, fsync, rename, fsync of its
+  /// directory) and opens `<final>.tmp` again to go on appending.
+  void SaveCopy(const std::string& copy_path);
   /// Flushes, closes and renames `<final>.tmp` to `<final>`. After it the object is inert.
   void Commit();
 
@@ -92,6 +102,7 @@ class TrajectoryFile {
 
  private:
   struct Impl;
+  TrajectoryFile(const std::string& final_path, const std::vector<SeriesSpec>& series);  ///< opens an existing .tmp
   std::unique_ptr<Impl> impl_;
   std::string final_path_;
 };

@@ -25,6 +25,9 @@ void CopyFileDurably(const std::filesystem::path& from, const std::filesystem::p
 /// Writes `text` to `path` atomically: to `path`.tmp, then renamed over `path`; `executable` adds
 /// the execute bits (scripts).
 void WriteFileAtomic(const std::filesystem::path& path, const std::string& text, bool executable = false);
+/// WriteFileAtomic, durably: the temporary is flushed to disk before the rename, and the directory
+/// after it (a crash leaves the old file or the new one, whole).
+void WriteFileDurably(const std::filesystem::path& path, const std::string& text);
 /// Flushes a directory's entries (renames into it) to disk; best effort.
 void SyncDirectory(const std::filesystem::path& dir);
 /// Puts a copy of `from` at `to` atomically: copies to `to`.tmp (a hard link when both are on

@@ -4,6 +4,7 @@
 // time and parameter snapshots), the chunk buffers and the sink they go to.
 
 #include <cstdint>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -19,6 +20,10 @@
 namespace homeo::engine {
 
 /// Receives a trial's trajectory as it is produced (the single writer behind a queue).
+/// A learning run's checkpoint in the run directory's checkpoints/: KEY.ckpt, the state, which
+/// names its trajectory file's copy KEY.N.h5 (docs/storage.md "Checkpoints").
+inline constexpr const char* kCheckpointSuffix = ".ckpt";
+
 class TrajectorySink {
  public:
   virtual ~TrajectorySink() = default;
@@ -29,6 +34,17 @@ class TrajectorySink {
   virtual void Finish(const std::string& key, data::TrajectoryChunk&& last, data::TrialRecord&& record) = 0;
   /// The trial was interrupted: drop its file, leave it pending.
   virtual void Abandon(const std::string& key) = 0;
+  /// Whether Checkpoint and Resume are kept (a run directory's writer); other sinks drop them.
+  virtual bool KeepsCheckpoints() const { return false; }
+  /// A learning run's checkpoint (docs/storage.md "Checkpoints"): after the chunks sent so far,
+  /// keep a copy of the trial's file as `copy` (a name in the checkpoint directory; empty: the
+  /// trial records no file), then `state` as the trial's checkpoint, which names that copy.
+  virtual void Checkpoint(const std::string& /*key*/, std::string&& /*state*/, const std::string& /*copy*/) {}
+  /// Opens the trial's file from the copy `copy` of its checkpoint, instead of a new one (Open).
+  virtual void Resume(const std::string& key, const std::vector<data::SeriesSpec>& series, const std::string& copy) {
+    (void)series;
+    throw std::logic_error("this trajectory sink cannot resume " + key + " from " + copy);
+  }
 };
 
 /// Records one trial. With a null sink it records nothing (every call is cheap).

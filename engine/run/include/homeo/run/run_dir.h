@@ -39,6 +39,7 @@ struct Reconciliation {
   std::vector<std::string> broken;      ///< done trials whose trajectory is missing or short: pending again
   std::set<std::string> done;           ///< done trials with a sound trajectory
   std::set<std::string> failed_before;  ///< trials that failed in an earlier run
+  std::int64_t kept_checkpoints = 0;    ///< learning runs that resume from a checkpoint
 };
 
 class RunDir {
@@ -71,6 +72,7 @@ class RunDir {
   std::filesystem::path SpecFile() const;                          ///< DIR/study.toml
   std::filesystem::path RatesFile() const;                         ///< DIR/rates.toml
   std::filesystem::path Trajectories() const;                      ///< DIR/trajectories
+  std::filesystem::path Checkpoints() const;                       ///< DIR/checkpoints (learning runs)
   std::filesystem::path Trajectory(const std::string& key) const;  ///< DIR/trajectories/KEY.h5
   /// A trial's trajectory file relative to the run directory (as stored in the trials table).
   static std::string TrajectoryName(const std::string& key);
@@ -94,6 +96,9 @@ class RunDir {
   /// (KeyVersion(); a new directory records it, meta `key_version`).
   Reconciliation Reconcile(const Spec& spec, const std::vector<Trial>& plan, const std::optional<Shard>& shard = {},
                            const SplitRates& split = {}, int key_version = kKeyVersion);
+  /// Removes from Checkpoints() what no pending trial resumes from (temporaries, checkpoints of
+  /// ended or removed trials, copies no checkpoint names); returns the checkpoints kept.
+  std::int64_t CleanCheckpoints();
   /// The version of this directory's trial keys (spec.h kKeyVersion): meta `key_version`; a
   /// directory with trials but without it was made by a homeo of version-1 keys; an empty one
   /// takes this homeo's. RunDirError for a version this homeo does not know.

@@ -30,6 +30,9 @@ struct RunRequest {
   /// "auto" or a directory).
   std::string scratch;
   double publish_every = 300;  ///< seconds between publications while a staged run goes on
+  /// Learning runs checkpoint at episode boundaries at most this often (wall seconds; 0: after
+  /// every episode), and when the run is asked to stop (docs/storage.md "Checkpoints").
+  double checkpoint_every = 300;
 };
 
 /// What a run is about to do.

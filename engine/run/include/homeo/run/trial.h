@@ -4,6 +4,7 @@
 // Recorder into a TrajectorySink.
 
 #include <atomic>
+#include <filesystem>
 #include <cstdint>
 #include <string>
 
@@ -19,6 +20,12 @@ struct TrialOptions {
   std::size_t chunk_rows = 4096;             ///< rows per chunk handed to the sink
   const std::atomic<bool>* abort = nullptr;  ///< when set, the trial stops and is abandoned
   bool record = true;                        ///< false: no trajectory (benchmarks)
+  /// Learning runs' checkpoints (RunDir::Checkpoints(); empty: none), written at episode
+  /// boundaries at most every `checkpoint_every` wall seconds (0: after every episode), and
+  /// when `stop` is set (then the run stops at that boundary and stays pending).
+  std::filesystem::path checkpoints;
+  double checkpoint_every = 300;
+  const std::atomic<bool>* stop = nullptr;
 };
 
 /// Outcome of RunTrial.

@@ -18,6 +18,7 @@
 #include "homeo/data/trajectory_file.h"
 #include <functional>
 
+#include "homeo/run/filesystem.h"
 #include "homeo/run/recorder.h"
 
 namespace homeo::engine {
@@ -61,8 +62,9 @@ class BoundedQueue {
 
 /// Messages from workers to the single writer thread.
 struct WriterMsg {
-  enum Kind { kOpen, kChunk, kFinish, kAbandon, kStop } kind = kStop;
+  enum Kind { kOpen, kChunk, kFinish, kAbandon, kCheckpoint, kResume, kStop } kind = kStop;
   std::string key;
+  std::string state, copy;  ///< kCheckpoint: the state to keep and its file's copy; kResume: the copy
   std::vector<data::SeriesSpec> series;
   data::TrajectoryAttributes attrs;
   data::TrajectoryChunk chunk;
@@ -110,6 +112,26 @@ class Writer final : public TrajectorySink {
     m.key = key;
     queue_.Push(std::move(m));
   }
+  /// Keeps learning runs' checkpoints in `dir` (RunDir::Checkpoints()); before any trial starts.
+  void KeepCheckpointsIn(std::filesystem::path dir) { checkpoints_ = std::move(dir); }
+  bool KeepsCheckpoints() const override { return !checkpoints_.empty(); }
+  void Checkpoint(const std::string& key, std::string&& state, const std::string& copy) override {
+    if (checkpoints_.empty()) return;
+    WriterMsg m;
+    m.kind = WriterMsg::kCheckpoint;
+    m.key = key;
+    m.state = std::move(state);
+    m.copy = copy;
+    queue_.Push(std::move(m));
+  }
+  void Resume(const std::string& key, const std::vector<data::SeriesSpec>& series, const std::string& copy) override {
+    WriterMsg m;
+    m.kind = WriterMsg::kResume;
+    m.key = key;
+    m.series = series;
+    m.copy = copy;
+    queue_.Push(std::move(m));
+  }
   void Stop() {
     if (thread_.joinable()) {
       WriterMsg stop;
@@ -150,10 +172,26 @@ class Writer final : public TrajectorySink {
         if (!txn_) txn_.emplace(*db_);  // one transaction per batch of finished trials
         db_->Record(m.record);
         pending_.push_back(m.record.failed);
+        ended_.push_back(m.key);
         break;
       }
       case WriterMsg::kAbandon:
         files_.erase(m.key);  // destructor removes the .tmp file
+        break;
+      case WriterMsg::kCheckpoint: {
+        // The copy first, then the state naming it (the commit point), then the copy it replaces.
+        auto it = files_.find(m.key);
+        if (!m.copy.empty() && it != files_.end()) it->second->SaveCopy((checkpoints_ / m.copy).string());
+        WriteFileDurably(checkpoints_ / (m.key + kCheckpointSuffix), m.state);
+        std::string& last = copies_[m.key];
+        std::error_code ec;
+        if (!last.empty() && last != m.copy) std::filesystem::remove(checkpoints_ / last, ec);
+        last = m.copy;
+        break;
+      }
+      case WriterMsg::kResume:
+        files_[m.key] = data::TrajectoryFile::Resume(path_of_(m.key), m.series, (checkpoints_ / m.copy).string());
+        copies_[m.key] = m.copy;
         break;
       case WriterMsg::kStop:
         break;
@@ -165,6 +203,17 @@ class Writer final : public TrajectorySink {
     txn_.reset();
     for (bool f : pending_) (f ? nfailed_ : done_).fetch_add(1);
     pending_.clear();
+    // An ended trial's checkpoint is not needed once its record is committed.
+    if (!checkpoints_.empty())
+      for (const auto& key : ended_) {
+        std::error_code ec;
+        std::filesystem::remove(checkpoints_ / (key + kCheckpointSuffix), ec);
+        if (auto c = copies_.find(key); c != copies_.end()) {
+          if (!c->second.empty()) std::filesystem::remove(checkpoints_ / c->second, ec);
+          copies_.erase(c);
+        }
+      }
+    ended_.clear();
   }
   void Loop() {
     bool stop = false;
@@ -212,6 +261,9 @@ class Writer final : public TrajectorySink {
   std::map<std::string, std::unique_ptr<data::TrajectoryFile>> files_;
   std::optional<data::Transaction> txn_;  ///< open while a batch is being recorded
   std::vector<bool> pending_;
+  std::vector<std::string> ended_;             ///< keys of pending_, whose checkpoints go after the commit
+  std::filesystem::path checkpoints_;          ///< empty: checkpoints are not kept
+  std::map<std::string, std::string> copies_;  ///< a trial's file copy of its last checkpoint
   std::atomic<std::int64_t> done_{0}, nfailed_{0};
   mutable std::mutex mu_;
   std::string error_;
