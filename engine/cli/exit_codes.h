@@ -13,6 +13,7 @@ enum ExitCode : int {
   kExitBadInput = 2,      ///< bad spec, command line or run directory
   kExitTrialsFailed = 3,  ///< finished, some trials failed
   kExitClaimsFailed = 3,  ///< homeo check: some claim failed or lacks data (docs/claims.md)
+  kExitDiffers = 3,       ///< homeo verify: a trial differs; homeo reproduction --check: the page does
   kExitInterrupted = 130,
 };
 

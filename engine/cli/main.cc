@@ -36,6 +36,7 @@
 #include "homeo/run/run_dir.h"
 #include "homeo/run/study.h"
 #include "homeo/spec/schema.h"
+#include "archive_commands.h"
 #include "cluster_commands.h"
 #include "command_line.h"
 #include "progress.h"
@@ -63,6 +64,10 @@ commands:
                          Pareto fronts and hypervolumes of the parameter points of DIR
   report DIR             write DIR/report/index.html and report.md with tables and plots
   check DIR              test the study's claims ([[claim]]) on the results of DIR
+  archive RUN DEST --spec FILE
+                         keep a finished run in the reproduction archive (no trajectories)
+  verify DIR             re-run trials of a run or archive entry and compare them bit for bit
+  reproduction ROOT      write the reproduction page from the archive (claims, tables)
   bench                  throughput of the controller step and of whole trials
   spec-doc               print the spec reference (docs/spec.md)
   version                print versions of homeo and its libraries
@@ -553,6 +558,9 @@ int main(int argc, char** argv) {
       return StatusCommand(dir);
     }
     if (cmd == "merge") return MergeMain(args);
+    if (cmd == "archive") return ArchiveMain(args);
+    if (cmd == "verify") return VerifyMain(args);
+    if (cmd == "reproduction") return ReproductionMain(args);
     if (cmd == "slurm") return SlurmMain(args);
     if (cmd == "query") {
       // SQL that starts with a comment ("-- ...") is not an option: a leading space keeps the

@@ -3,6 +3,7 @@ add_library(homeo_report
   src/pareto.cc
   src/report.cc
   src/claims.cc
+  src/reproduction.cc
   src/gnuplot.cc
   src/render_markdown.cc
   src/render_html.cc

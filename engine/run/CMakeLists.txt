@@ -9,6 +9,8 @@ add_library(homeo_run
   src/stage.cc
   src/merge.cc
   src/rates.cc
+  src/archive.cc
+  src/verify.cc
 )
 add_library(homeo::run ALIAS homeo_run)
 target_include_directories(homeo_run PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

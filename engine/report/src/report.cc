@@ -781,6 +781,10 @@ class Drawer {
     }
     std::vector<std::uint64_t> dims;
     std::vector<double> raw;
+    if (!fs::exists(file))
+      throw NoData("it needs the trajectory " + fs::path(file).filename().string() +
+                   ", which this directory does not have (an archived study keeps none: run its spec locally "
+                   "and report that run)");
     try {
       raw = data::ReadDataset(file, name, &dims);
     } catch (const std::exception&) {

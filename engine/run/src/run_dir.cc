@@ -17,6 +17,7 @@
 #include "homeo/data/storage_error.h"
 #include "homeo/core/build_info.h"
 #include "homeo/data/trajectory_file.h"
+#include "homeo/run/archive.h"
 #include "homeo/run/filesystem.h"
 
 namespace fs = std::filesystem;
@@ -126,6 +127,12 @@ namespace {
 
 void RefuseForeign(const fs::path& dir) {
   if (fs::exists(dir) && !fs::is_directory(dir)) throw RunDirError(dir.string() + " exists and is not a directory");
+  // An archive entry has its results without trajectories: a run there would redo every trial.
+  if (fs::exists(dir / kArchiveFile))
+    throw RunDirError(dir.string() + " is an archived study (" + kArchiveFile +
+                      "), which homeo does not write into: run its spec into another directory, or re-run some "
+                      "of its trials with `homeo verify " +
+                      dir.string() + "`");
   // A directory with anything but homeo's own files and no results database is someone else's.
   // (A first run killed before it created its database leaves only homeo files: that resumes.)
   if (fs::is_directory(dir) && !fs::exists(dir / kResults)) {

@@ -92,6 +92,13 @@ Schema BuildSchema() {
       {"max", "real", "range: min or max", "highest allowed group mean"},
       {"query_b", "string", "greater, less", "the other side B of the comparison, of the same shape as query"},
   };
+  // The keys of a [[table]] (docs/reproduction.md).
+  s.table = {
+      {"name", "string", "yes", "unique in the study; lowercase letters, digits, '_' and '-'"},
+      {"title", "string", "yes", "the table's heading on the reproduction page"},
+      {"query", "string", "yes", "one read-only SQL statement on the run's results; its columns and rows as they come"},
+      {"note", "string", "", "a line under the table"},
+  };
   return s;
 }
 
@@ -302,7 +309,26 @@ relation = "decreasing"
 
 A claim with too few values is MISSING: neither passed nor failed, and `homeo check` exits 3 as
 for a failed one. A failing `query` is reported with the claim (exit 2).
+
+## [[table]]
+
+A table of the study's results for its reproduction page: `homeo reproduction` runs each
+`query` on the archived results and shows its columns and rows as they come (round in SQL:
+`round(avg(coverage), 3)`). Tables are analysis, not parameters: they change no trial key.
+
+```toml
+[[table]]
+name = "by-alpha"
+title = "Coverage by terrain difficulty"
+query = "SELECT \"robot.terrain.difficulty\" AS alpha, round(avg(coverage), 3) AS coverage, count(*) AS n FROM results GROUP BY 1"
+```
+
+| key | type | required | meaning |
+|---|---|---|---|
 )";
+  for (const auto& k : s.table)
+    o << "| `" << k.key << "` | " << k.type << " | " << (k.required.empty() ? "no" : k.required) << " | " << k.doc
+      << " |\n";
   return o.str();
 }
 

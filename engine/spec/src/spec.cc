@@ -564,6 +564,59 @@ void ParseClaims(const toml::node& node, const SourceLoc& loc, const std::string
   }
 }
 
+/// The [[table]] tables (docs/reproduction.md): name, title, query, note.
+void ParseTables(const toml::node& node, const SourceLoc& loc, const std::string& file, std::vector<TableSpec>& out) {
+  auto arr = node.as_array();
+  if (!arr || !arr->is_array_of_tables() || arr->empty())
+    Fail(loc, "table", "expected an array of tables ([[table]]), found " + Found(node));
+  const auto schema = GetSchema();
+  std::vector<std::string> keys;
+  for (const auto& k : schema->table) keys.push_back(k.key);
+  std::map<std::string, SourceLoc> names;
+  for (std::size_t i = 0; i < arr->size(); ++i) {
+    const auto& t = *arr->get(i)->as_table();
+    TableSpec ts;
+    ts.loc = Loc(file, t.source());
+    const std::string where = "table[" + std::to_string(i) + "]";
+    std::map<std::string, SourceLoc> at;
+    for (auto&& [k, node2] : t) {
+      const std::string key(k.str());
+      const std::string path = where + "." + key;
+      const SourceLoc vloc = Loc(file, node2.source());
+      at[key] = vloc;
+      if (std::find(keys.begin(), keys.end(), key) == keys.end())
+        Fail(Loc(file, k.source()), path, "unknown key" + Suggest(key, keys));
+      auto str = node2.as_string();
+      if (!str) Fail(vloc, path, "expected a string, found " + Found(node2));
+      const std::string v = str->get();
+      if (v.find_first_not_of(" \t\r\n") == std::string::npos)
+        Fail(vloc, path, "expected a non-empty string, found \"\"");
+      if (key == "name") {
+        const bool ok = std::all_of(v.begin(), v.end(), [](unsigned char ch) {
+          return (ch >= 'a' && ch <= 'z') || std::isdigit(ch) || ch == '_' || ch == '-';
+        });
+        if (!ok || v.size() > 100)
+          Fail(vloc, path, "expected a name of lowercase letters, digits, '_' and '-', found string \"" + v + "\"");
+        ts.name = v;
+      } else if (key == "title") {
+        ts.title = v;
+      } else if (key == "query") {
+        ts.query = v;
+      } else if (key == "note") {
+        ts.note = v;
+      }
+    }
+    for (const char* key : {"name", "title", "query"})
+      if (!at.count(key)) Fail(ts.loc, where + "." + key, "required key is missing");
+    auto [it, fresh] = names.emplace(ts.name, at["name"]);
+    if (!fresh)
+      Fail(at["name"], where + ".name",
+           "expected a name unique in the study, found string \"" + ts.name + "\" again (first at line " +
+               std::to_string(it->second.line) + ", column " + std::to_string(it->second.column) + ")");
+    out.push_back(std::move(ts));
+  }
+}
+
 /// Best-effort key path of a line that failed to parse: the last [table] header above it and the
 /// bare key at the start of the line ("study.seed"), or "" when neither can be told.
 std::string SyntaxErrorKeyPath(const std::string& text, int line) {
@@ -735,10 +788,12 @@ Spec ParseSpecText(const std::string& text, const std::string& file) {
       ParseReport(*t, file, spec.report);
     } else if (key == "claim") {
       ParseClaims(node, loc, file, spec.claims);
+    } else if (key == "table") {
+      ParseTables(node, loc, file, spec.tables);
     } else {
       Fail(loc, key,
            "unknown section" +
-               Suggest(key, {"study", "robot", "controller", "model", "task", "sweep", "report", "claim"}));
+               Suggest(key, {"study", "robot", "controller", "model", "task", "sweep", "report", "claim", "table"}));
     }
   }
   if (!has_name)

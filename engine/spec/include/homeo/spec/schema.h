@@ -40,6 +40,7 @@ struct Schema {
   std::vector<FieldDef> study;
   std::vector<SectionDef> sections;
   std::vector<ClaimKeyDef> claim;
+  std::vector<ClaimKeyDef> table;  ///< the keys of a [[table]]
   const SectionDef* Section(const std::string& name) const;
   /// Field of section `s` applicable to kind `kind`, or nullptr.
   const FieldDef* Field(const std::string& path, const std::string& kind) const;

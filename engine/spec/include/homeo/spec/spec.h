@@ -112,6 +112,17 @@ struct ClaimSpec {
   SourceLoc loc;
 };
 
+/// One [[table]]: a table of the study's results for its reproduction page (`homeo
+/// reproduction`, docs/reproduction.md): a read-only SQL statement whose columns and rows are
+/// shown as they come. Analysis, not parameters: never part of a trial key.
+struct TableSpec {
+  std::string name;   ///< unique in the study, [a-z0-9_-]+
+  std::string title;  ///< the table's heading
+  std::string query;  ///< read-only SQL
+  std::string note;   ///< a line under the table (optional)
+  SourceLoc loc;
+};
+
 /// A parsed, validated spec.
 struct Spec {
   std::string file;  ///< path as given
@@ -125,6 +136,7 @@ struct Spec {
   SourceLoc sweep_loc;  ///< the [sweep] table (size errors point here)
   ReportSettings report;
   std::vector<ClaimSpec> claims;
+  std::vector<TableSpec> tables;
 };
 
 /// A trial's robot, controller and model as typed configurations of their kinds, bound once
