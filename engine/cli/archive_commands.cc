@@ -18,7 +18,7 @@ using namespace homeo::engine;
 namespace homeo::cli {
 namespace {
 
-const char* kArchiveHelp = R"(homeo archive RUN_DIR DEST --spec FILE [--command TEXT] [--machine TEXT]
+const char* kArchiveHelp = R"(homeo archive RUN_DIR DEST --spec FILE [--command TEXT] [--machine TEXT] [--wall-seconds S]
 
 Keeps the finished run RUN_DIR as the archive entry DEST (e.g. data/reproduction/<study>): its
 results database without trajectories (vacuumed), the spec it ran and archive.toml (homeo's
@@ -65,7 +65,8 @@ int ArchiveMain(const std::vector<std::string>& args) {
       "dest", po::value(&dest)->required(), "the archive entry to write")(
       "spec", po::value(&r.spec)->required(), "the shipped spec the run came from (its path as the entry records it)")(
       "command", po::value(&r.command), "how the run was produced (default: homeo run SPEC)")(
-      "machine", po::value(&r.machine), "where (default: this host and its cores)");
+      "machine", po::value(&r.machine), "where (default: this host and its cores)")(
+      "wall-seconds", po::value(&r.wall_seconds)->default_value(0.0), "the run's wall time, as you measured it");
   pos.add("run", 1).add("dest", 1);
   if (!Parse(args, d, pos, vm, kArchiveHelp, code)) return code;
   r.run = run;

@@ -79,6 +79,13 @@ std::string CoreTime(double seconds) {
   return ShortestText(std::round(seconds / 360) / 10) + " core-hours";
 }
 
+std::string WallTime(double s) {
+  const auto t = static_cast<long long>(std::llround(s));
+  if (t < 120) return std::to_string(t) + " s";
+  if (t < 7200) return std::to_string(t / 60) + " min " + std::to_string(t % 60) + " s";
+  return std::to_string(t / 3600) + " h " + std::to_string(t / 60 % 60) + " min";
+}
+
 std::string Csv(const std::string& s) {
   if (s.find_first_of(",\"\n") == std::string::npos) return s;
   std::string out = "\"";
@@ -132,7 +139,8 @@ std::string ReproductionMarkdown(const fs::path& root) {
       << a.spec_hash << ")\n"
       << "- trials: " << a.trials << " (" << a.done << " done, " << a.failed << " failed), " << e.spec.study.repetitions
       << " per parameter point\n"
-      << "- produced with `" << a.command << "` on " << a.machine << ": " << CoreTime(a.core_seconds)
+      << "- produced with `" << a.command << "` on " << a.machine << ": "
+      << (a.wall_seconds > 0 ? WallTime(a.wall_seconds) + " wall, " : std::string()) << CoreTime(a.core_seconds)
       << " of trials, finished " << a.first_finished.substr(0, 10)
       << (a.last_finished.substr(0, 10) != a.first_finished.substr(0, 10) ? " to " + a.last_finished.substr(0, 10)
                                                                           : std::string())

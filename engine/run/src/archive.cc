@@ -59,6 +59,7 @@ std::string ArchiveText(const ArchiveInfo& a) {
     << "\narchived_at = " << Quoted(a.archived_at) << "\ncommand = " << Quoted(a.command)
     << "\nmachine = " << Quoted(a.machine) << "\ntrials = " << a.trials << "\ndone = " << a.done
     << "\nfailed = " << a.failed << "\ncore_seconds = " << RealText(a.core_seconds)
+    << "\nwall_seconds = " << RealText(a.wall_seconds)
     << "\nfirst_finished = " << Quoted(a.first_finished) << "\nlast_finished = " << Quoted(a.last_finished) << "\n";
   return o.str();
 }
@@ -117,6 +118,7 @@ ArchiveInfo ArchiveRun(const ArchiveRequest& req) {
   } else {
     a.machine = req.machine;
   }
+  a.wall_seconds = req.wall_seconds;
   a.trials = counts.done + counts.failed;
   a.done = counts.done;
   a.failed = counts.failed;
@@ -177,6 +179,7 @@ std::optional<ArchiveInfo> ReadArchiveInfo(const fs::path& dir) {
   a.done = t["done"].value_or(std::int64_t{0});
   a.failed = t["failed"].value_or(std::int64_t{0});
   a.core_seconds = t["core_seconds"].value_or(0.0);
+  a.wall_seconds = t["wall_seconds"].value_or(0.0);
   a.first_finished = t["first_finished"].value_or(std::string());
   a.last_finished = t["last_finished"].value_or(std::string());
   return a;

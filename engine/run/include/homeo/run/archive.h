@@ -35,6 +35,7 @@ struct ArchiveRequest {
   std::filesystem::path dest;  ///< the entry, e.g. data/reproduction/<study> (replaced when it exists)
   std::string spec;            ///< the shipped spec the run came from, as the entry records it
   std::string command, machine;
+  double wall_seconds = 0;  ///< the run's wall time, as measured by whoever ran it (0: not given)
 };
 
 /// Writes the archive entry `req.dest` from the run `req.run`: refuses a run with pending trials
