@@ -24,6 +24,7 @@ struct ArchiveInfo {
   std::string machine;      ///< where (the archiver's words, or this host and its cores)
   std::int64_t trials = 0, done = 0, failed = 0;
   double core_seconds = 0;                    ///< the sum of the trials' wall times
+  double wall_seconds = 0;                    ///< the run's wall time as the archiver measured it (0: not given)
   std::string first_finished, last_finished;  ///< UTC, of the trials
 };
 
