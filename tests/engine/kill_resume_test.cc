@@ -246,3 +246,33 @@ TEST(KillResume, SigtermCheckpointsLearningRunsAndTheyResumeFromThere) {
   ExpectSameLearningRuns(d / "run", ref, 8, "2400");
   ExpectSameLearningRuns(d / "staged", ref, 8, "2400");
 }
+
+// A checkpoint that does not fit its trial (here: cut short) fails that trial with what to do, and
+// goes with the record; --retry-failed runs the trial from its first episode, as an uninterrupted
+// run gives it.
+TEST(KillResume, ACheckpointThatDoesNotFitFailsItsTrialAndRetryRunsItAfresh) {
+  const fs::path d = TempDir("bad_ckpt");
+  const std::string spec = (fs::path(HOMEO_SOURCE_DIR) / "tests/specs/kill-resume-rl.toml").string();
+  const fs::path run = d / "run";
+  const pid_t pid =
+      Spawn({"run", spec, "--out", run.string(), "--threads", "2", "--checkpoint-every", "1000", "-q"}, d / "log");
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  kill(pid, SIGTERM);
+  ASSERT_EQ(WaitExit(pid), 130) << ReadAll(d / "log");
+  const auto episodes = CheckpointEpisodes(run);
+  ASSERT_FALSE(episodes.empty());
+  const fs::path bad = run / "checkpoints" / (episodes.begin()->first + ".ckpt");
+  fs::resize_file(bad, fs::file_size(bad) - 9);
+  const auto again = Homeo("resume " + run.string() + " --threads 2 -q");
+  EXPECT_EQ(again.code, 3) << again.output;
+  const auto failed = Sql(run / "results.sqlite", "SELECT key, error FROM trials WHERE status = 'failed'");
+  ASSERT_EQ(failed.size(), 1u);
+  EXPECT_EQ(failed[0][0], episodes.begin()->first);
+  EXPECT_NE(failed[0][1].find("does not fit this trial"), std::string::npos) << failed[0][1];
+  EXPECT_NE(failed[0][1].find("--retry-failed"), std::string::npos) << failed[0][1];
+  EXPECT_FALSE(fs::exists(bad));
+  ASSERT_EQ(Homeo("resume " + run.string() + " --threads 2 --retry-failed -q").code, 0);
+  const fs::path ref = d / "ref";
+  ASSERT_EQ(Homeo("run " + spec + " --out " + ref.string() + " --threads 2 -q").code, 0);
+  ExpectSameLearningRuns(run, ref, 8, "2400");
+}

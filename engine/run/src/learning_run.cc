@@ -259,22 +259,24 @@ TrialRun RunLearningRun(const Trial& trial, const TrialOptions& opt, TrajectoryS
   const bool checkpointing = sink && sink->KeepsCheckpoints() && !opt.checkpoints.empty();
   const std::filesystem::path state_file = opt.checkpoints / (trial.key + kCheckpointSuffix);
   std::optional<std::string> saved, saved_copy;
+  // A checkpoint that cannot be used fails its trial, and the writer removes it with the record.
+  const auto unusable = [&](const std::string& why) {
+    return std::runtime_error("checkpoint " + state_file.string() + " " + why +
+                              "; the trial is recorded as failed and the checkpoint removed: --retry-failed runs it "
+                              "from its first episode");
+  };
   if (checkpointing && std::filesystem::exists(state_file)) {
     std::ifstream in(state_file, std::ios::binary);
     std::ostringstream text;
     text << in.rdbuf();
     saved = text.str();
     saved_copy = CheckpointCopyOf(*saved);
-    if (!in || !saved_copy)
-      throw std::runtime_error("checkpoint " + state_file.string() +
-                               " is not a homeo checkpoint: delete it to run the trial from its first episode");
+    if (!in || !saved_copy) throw unusable("is not a homeo checkpoint");
     if (!saved_copy->empty() && !std::filesystem::exists(opt.checkpoints / *saved_copy))
-      throw std::runtime_error("checkpoint " + state_file.string() + " names the trajectory copy " + *saved_copy +
-                               ", which is missing: delete the checkpoint to run the trial from its first episode");
+      throw unusable("names the trajectory copy " + *saved_copy + ", which is missing");
     if (saved_copy->empty() != (out == nullptr))
-      throw std::runtime_error("checkpoint " + state_file.string() + " was made by a run that " +
-                               (out ? "did not record" : "recorded") +
-                               " the trajectory: delete it to run the trial from its first episode");
+      throw unusable(std::string("was made by a run that ") + (out ? "did not record" : "recorded") +
+                     " the trajectory");
   }
   LearningRecorder recorder(trial, st, *world, *agent, axes, rules.map_points, opt.chunk_rows, out,
                             saved && !saved_copy->empty() ? &*saved_copy : nullptr);
@@ -289,8 +291,7 @@ TrialRun RunLearningRun(const Trial& trial, const TrialOptions& opt, TrajectoryS
       a.Done();
     } catch (const std::runtime_error& e) {
       recorder.Abandon();
-      throw std::runtime_error("checkpoint " + state_file.string() + " does not fit this trial (" + e.what() +
-                               "): delete it to run the trial from its first episode");
+      throw unusable("does not fit this trial (" + std::string(e.what()) + ")");
     }
   }
   // Checkpoints at episode boundaries: at most every checkpoint_every seconds, and when the run

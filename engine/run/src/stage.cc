@@ -76,9 +76,16 @@ void PlaceCheckpoints(const fs::path& from, const fs::path& to) {
   fs::create_directories(to);
   std::set<std::string> placed;
   for (const auto& [name, copy] : CheckpointsIn(from)) {
+    // The writer may replace a checkpoint while this runs: a copy that vanished is taken by the
+    // next publication, and the checkpoint naming it is not placed before its copy.
     if (!copy.empty()) {
-      if (!fs::exists(from / copy, ec)) continue;  // replaced meanwhile: the next publication takes it
-      if (Lacks(from / copy, to / copy)) PlaceFile(from / copy, to / copy, false);
+      if (!fs::exists(from / copy, ec)) continue;
+      try {
+        if (Lacks(from / copy, to / copy)) PlaceFile(from / copy, to / copy, false);
+      } catch (const std::exception&) {
+        if (fs::exists(from / copy, ec)) throw;
+        continue;
+      }
       placed.insert(copy);
     }
     PlaceFile(from / name, to / name, false);  // the same size as the last one: always placed
