@@ -112,7 +112,8 @@ std::map<std::string, int> CheckpointEpisodes(const fs::path& run) {
   return out;
 }
 
-/// Kills `homeo run SPEC --checkpoint-every 0` at random moments until `want` kills; after each, every
+/// Kills `homeo run SPEC --checkpoint-every 0` at random moments (up to `max_ms` after each attempt
+/// first checkpointed past the last) until `want` kills; after each, every
 /// learning run's checkpoint must be at or past the episode its checkpoint had after the kill before
 /// (a resumed run goes on from its checkpoint, never from its first episode, so it redoes at most
 /// the episodes since its last checkpoint: one interval). Returns the kills; `resumed` counts kills
@@ -126,8 +127,25 @@ int KillWithCheckpoints(const std::string& spec, const fs::path& run, const fs::
   for (int attempt = 0; attempt < 40 && kills < want; ++attempt) {
     const pid_t pid =
         Spawn({"run", spec, "--out", run.string(), "--threads", "2", "--checkpoint-every", "0", "-q"}, log);
-    std::this_thread::sleep_for(std::chrono::milliseconds(std::uniform_int_distribution<int>(min_ms, max_ms)(rng)));
+    // Killed at a random moment after this attempt has checkpointed past where the last one left
+    // (on a loaded machine a fixed delay may end an attempt before it did anything).
     int status = 0;
+    bool exited = false;
+    for (int waited = 0; waited < 30000; waited += 5) {
+      if (waitpid(pid, &status, WNOHANG) == pid) {
+        exited = true;
+        break;
+      }
+      bool moved = false;
+      for (const auto& [key, episode] : CheckpointEpisodes(run)) {
+        const auto it = before.find(key);
+        moved = moved || it == before.end() || episode > it->second;
+      }
+      if (moved) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    if (exited) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(std::uniform_int_distribution<int>(min_ms, max_ms)(rng)));
     if (waitpid(pid, &status, WNOHANG) == pid) break;
     kill(pid, SIGKILL);
     waitpid(pid, &status, 0);
@@ -184,7 +202,7 @@ TEST(KillResume, LearningRunsResumeFromTheirCheckpointsBitIdentical) {
   const std::string spec = (fs::path(HOMEO_SOURCE_DIR) / "tests/specs/kill-resume-rl.toml").string();
   const fs::path run = d / "run";
   int resumed = 0;
-  const int kills = KillWithCheckpoints(spec, run, d / "log", 20261216, 6, 60, 500, resumed);
+  const int kills = KillWithCheckpoints(spec, run, d / "log", 20261216, 6, 0, 200, resumed);
   std::cout << kills << " SIGKILLs, " << resumed << " after a resumed run had checkpointed again\n";
   EXPECT_GE(kills, 3);
   EXPECT_GE(resumed, 1) << "no kill came after a run had gone on from its checkpoint";
@@ -202,7 +220,7 @@ TEST(KillResume, HexapodLearningRunsResumeFromTheirCheckpointsBitIdentical) {
   const std::string spec = (fs::path(HOMEO_SOURCE_DIR) / "tests/specs/kill-resume-hexapod.toml").string();
   const fs::path run = d / "run";
   int resumed = 0;
-  const int kills = KillWithCheckpoints(spec, run, d / "log", 20261225, 5, 150, 900, resumed);
+  const int kills = KillWithCheckpoints(spec, run, d / "log", 20261225, 5, 0, 300, resumed);
   std::cout << kills << " SIGKILLs, " << resumed << " after a resumed run had checkpointed again\n";
   EXPECT_GE(kills, 2);
   EXPECT_GE(resumed, 1) << "no kill came after a run had gone on from its checkpoint";

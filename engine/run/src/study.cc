@@ -72,8 +72,7 @@ RunSummary RunIn(const fs::path& where, const Plan& plan, const RunRequest& req,
   std::atomic<bool> stop_new{false}, abort_running{false};
   std::atomic<std::int64_t> sim_steps{0}, run_done{0}, run_failed{0};
   std::atomic<double> cost_done{0};
-  Writer writer([&dir](const std::string& key) { return dir.Trajectory(key).string(); }, &dir.db());
-  writer.KeepCheckpointsIn(dir.Checkpoints());
+  Writer writer([&dir](const std::string& key) { return dir.Trajectory(key).string(); }, &dir.db(), dir.Checkpoints());
   TrialOptions topt;
   topt.study = &spec.study;
   topt.abort = &abort_running;

@@ -76,8 +76,10 @@ class Writer final : public TrajectorySink {
  public:
   /// `path_of(key)` is where a trial's trajectory file goes (RunDir::Trajectory); `db` may be
   /// null: trajectories only (benchmarks).
-  Writer(std::function<std::string(const std::string&)> path_of, data::ResultsDb* db)
-      : path_of_(std::move(path_of)), db_(db) {
+  /// `checkpoints`: where learning runs' checkpoints are kept (RunDir::Checkpoints(); empty: none).
+  Writer(std::function<std::string(const std::string&)> path_of, data::ResultsDb* db,
+         std::filesystem::path checkpoints = {})
+      : path_of_(std::move(path_of)), db_(db), checkpoints_(std::move(checkpoints)) {
     thread_ = std::thread([this] { Loop(); });
   }
   ~Writer() override { Stop(); }
@@ -112,8 +114,6 @@ class Writer final : public TrajectorySink {
     m.key = key;
     queue_.Push(std::move(m));
   }
-  /// Keeps learning runs' checkpoints in `dir` (RunDir::Checkpoints()); before any trial starts.
-  void KeepCheckpointsIn(std::filesystem::path dir) { checkpoints_ = std::move(dir); }
   bool KeepsCheckpoints() const override { return !checkpoints_.empty(); }
   void Checkpoint(const std::string& key, std::string&& state, const std::string& copy) override {
     if (checkpoints_.empty()) return;
@@ -256,13 +256,13 @@ class Writer final : public TrajectorySink {
 
   std::function<std::string(const std::string&)> path_of_;
   data::ResultsDb* db_;
+  const std::filesystem::path checkpoints_;  ///< empty: checkpoints are not kept
   BoundedQueue<WriterMsg> queue_{256};
   std::thread thread_;
   std::map<std::string, std::unique_ptr<data::TrajectoryFile>> files_;
   std::optional<data::Transaction> txn_;  ///< open while a batch is being recorded
   std::vector<bool> pending_;
   std::vector<std::string> ended_;             ///< keys of pending_, whose checkpoints go after the commit
-  std::filesystem::path checkpoints_;          ///< empty: checkpoints are not kept
   std::map<std::string, std::string> copies_;  ///< a trial's file copy of its last checkpoint
   std::atomic<std::int64_t> done_{0}, nfailed_{0};
   mutable std::mutex mu_;
