@@ -285,6 +285,10 @@ int StatusCommand(const std::string& dir) {
       for (const auto& f : s.last_failures)
         std::cout << "  " << f.key << " at step " << f.step << ": " << f.error << "\n";
     }
+    if (!s.checkpoints.empty()) {
+      std::cout << "learning runs going on from a checkpoint: " << s.checkpoints.size() << "\n";
+      for (const auto& [key, episode] : s.checkpoints) std::cout << "  " << key << " at episode " << episode << "\n";
+    }
     if (manifest) PrintShards(dir, *manifest);
     return kExitOk;
   } catch (...) {

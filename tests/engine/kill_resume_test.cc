@@ -255,6 +255,13 @@ TEST(KillResume, SigtermCheckpointsLearningRunsAndTheyResumeFromThere) {
     const auto episodes = CheckpointEpisodes(run);
     EXPECT_FALSE(episodes.empty()) << "no checkpoint in " << run;
     for (const auto& [key, episode] : episodes) EXPECT_GT(episode, 0) << key;
+    const auto st = Homeo("status " + run.string());
+    EXPECT_NE(st.output.find("learning runs going on from a checkpoint: " + std::to_string(episodes.size())),
+              std::string::npos)
+        << st.output;
+    EXPECT_NE(st.output.find(episodes.begin()->first + " at episode " + std::to_string(episodes.begin()->second)),
+              std::string::npos)
+        << st.output;
     const auto again = Homeo("resume " + run.string() + " --threads 2" + (scratch ? " --scratch " + d.string() : ""));
     ASSERT_EQ(again.code, 0) << again.output;
     EXPECT_NE(again.output.find("go on from their checkpoints"), std::string::npos) << again.output;

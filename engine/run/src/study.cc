@@ -6,7 +6,10 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cstdlib>
+#include <fstream>
 #include <mutex>
 #include <optional>
 #include <thread>
@@ -18,6 +21,7 @@
 #include "homeo/run/stage.h"
 #include "homeo/run/trial.h"
 #include "homeo/run/writer.h"
+#include "learning_run.h"
 
 namespace fs = std::filesystem;
 
@@ -285,6 +289,18 @@ StatusReport ReadStatus(const fs::path& path, int failures) {
   r.counts = dir.db().Counts();
   r.study = dir.db().StudyName().value_or("?");
   r.last_failures = dir.db().LastFailures(failures);
+  std::error_code ec;
+  if (fs::is_directory(dir.Checkpoints(), ec))
+    for (const auto& e : fs::directory_iterator(dir.Checkpoints(), ec)) {
+      if (e.path().extension() != kCheckpointSuffix) continue;
+      std::ifstream in(e.path(), std::ios::binary);
+      std::string first;
+      std::getline(in, first);
+      const auto at = first.find(" episode=");
+      if (!CheckpointCopyOf(first + "\n") || at == std::string::npos) continue;
+      r.checkpoints.emplace_back(e.path().stem().string(), std::strtoll(first.c_str() + at + 9, nullptr, 10));
+    }
+  std::sort(r.checkpoints.begin(), r.checkpoints.end());
   return r;
 }
 

@@ -108,6 +108,8 @@ struct StatusReport {
   std::string study;
   data::StatusCounts counts;
   std::vector<data::FailureRow> last_failures;
+  /// Learning runs with a checkpoint: key and the episode they go on with (docs/storage.md).
+  std::vector<std::pair<std::string, std::int64_t>> checkpoints;
 };
 StatusReport ReadStatus(const std::filesystem::path& dir, int failures = 10);
 
