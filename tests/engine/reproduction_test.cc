@@ -1,0 +1,59 @@
+// The committed reproduction archive (docs/reproduction.md "The archive"): the committed page is
+// what `homeo reproduction` gives from it, every entry ran the spec that ships today, and a sample
+// of its trials gives every archived value again, bit for bit (`homeo verify`).
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <iostream>
+
+#include "util.h"
+
+using namespace homeo_test;
+
+namespace {
+
+std::string SpecOf(const fs::path& entry) {
+  std::ifstream in(entry / "archive.toml");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("spec = \"", 0) == 0) return line.substr(8, line.size() - 9);
+  return "";
+}
+
+}  // namespace
+
+// The committed reproduction page is what the committed archive gives, and every archived study
+// ran the spec that ships with homeo today (a changed spec must be run and archived again).
+TEST(Reproduction, CommittedPageIsWhatTheArchiveGives) {
+  const auto r = Homeo("reproduction data/reproduction --check docs/reproduction-status.md", HOMEO_SOURCE_DIR);
+  EXPECT_EQ(r.code, 0) << r.output;
+}
+
+TEST(Reproduction, EveryArchivedStudyRanTheShippedSpec) {
+  const fs::path root = fs::path(HOMEO_SOURCE_DIR) / "data/reproduction";
+  int entries = 0;
+  for (const auto& e : fs::directory_iterator(root)) {
+    if (!fs::exists(e.path() / "archive.toml")) continue;
+    ++entries;
+    const std::string spec = SpecOf(e.path());
+    ASSERT_FALSE(spec.empty()) << e.path();
+    ASSERT_TRUE(fs::exists(fs::path(HOMEO_SOURCE_DIR) / spec)) << spec;
+    EXPECT_EQ(ReadAll(fs::path(HOMEO_SOURCE_DIR) / spec), ReadAll(e.path() / "study.toml"))
+        << spec << " is not the spec archived in " << e.path()
+        << ": run it and archive it again (docs/reproduction.md)";
+  }
+  EXPECT_GT(entries, 0);
+}
+
+// A science regression test on a sample of the archive: this homeo gives every archived value
+// again, bit for bit (two trials of every study, those estimated under 15 core-seconds).
+TEST(Reproduction, ASampleOfTheArchiveVerifiesBitForBit) {
+  const fs::path root = fs::path(HOMEO_SOURCE_DIR) / "data/reproduction";
+  for (const auto& e : fs::directory_iterator(root)) {
+    if (!fs::exists(e.path() / "archive.toml")) continue;
+    const auto v = Homeo("verify " + e.path().string() + " --sample 2 --max-seconds 15 -q");
+    EXPECT_EQ(v.code, 0) << v.output;
+    std::cout << v.output;
+  }
+}
