@@ -18,7 +18,8 @@ using namespace homeo::engine;
 namespace homeo::cli {
 namespace {
 
-const char* kArchiveHelp = R"(homeo archive RUN_DIR DEST --spec FILE [--command TEXT] [--machine TEXT] [--wall-seconds S]
+const char* kArchiveHelp =
+    R"(homeo archive RUN_DIR DEST --spec FILE [--command TEXT] [--machine TEXT] [--wall-seconds S]
 
 Keeps the finished run RUN_DIR as the archive entry DEST (e.g. data/reproduction/<study>): its
 results database without trajectories (vacuumed), the spec it ran and archive.toml (homeo's

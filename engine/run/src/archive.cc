@@ -59,8 +59,8 @@ std::string ArchiveText(const ArchiveInfo& a) {
     << "\narchived_at = " << Quoted(a.archived_at) << "\ncommand = " << Quoted(a.command)
     << "\nmachine = " << Quoted(a.machine) << "\ntrials = " << a.trials << "\ndone = " << a.done
     << "\nfailed = " << a.failed << "\ncore_seconds = " << RealText(a.core_seconds)
-    << "\nwall_seconds = " << RealText(a.wall_seconds)
-    << "\nfirst_finished = " << Quoted(a.first_finished) << "\nlast_finished = " << Quoted(a.last_finished) << "\n";
+    << "\nwall_seconds = " << RealText(a.wall_seconds) << "\nfirst_finished = " << Quoted(a.first_finished)
+    << "\nlast_finished = " << Quoted(a.last_finished) << "\n";
   return o.str();
 }
 
