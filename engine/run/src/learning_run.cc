@@ -12,6 +12,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -226,6 +227,16 @@ std::optional<std::string> CheckpointCopyOf(const std::string& text) {
   if (space == std::string::npos || space > nl) return std::nullopt;
   const std::string copy = text.substr(magic.size(), space - magic.size());
   return copy == "-" ? std::string() : copy;
+}
+
+std::optional<CheckpointHeader> ReadCheckpointHeader(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string first;
+  std::getline(in, first);
+  const auto copy = CheckpointCopyOf(first + "\n");
+  const auto at = first.find(" episode=");
+  if (!copy || at == std::string::npos) return std::nullopt;
+  return CheckpointHeader{*copy, std::strtoll(first.c_str() + at + 9, nullptr, 10)};
 }
 
 TrialRun RunLearningRun(const Trial& trial, const TrialOptions& opt, TrajectorySink* sink) {

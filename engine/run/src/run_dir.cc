@@ -276,16 +276,13 @@ std::int64_t RunDir::CleanCheckpoints() {
       fs::remove(f, ec);
     } else if (f.extension() == kCheckpointSuffix) {
       const std::string key = f.stem().string();
-      std::ifstream in(f, std::ios::binary);
-      std::string first;
-      std::getline(in, first);
-      const auto copy = CheckpointCopyOf(first + "\n");
-      if (!pending.count(key) || !copy) {
+      const auto header = ReadCheckpointHeader(f);
+      if (!pending.count(key) || !header) {
         fs::remove(f, ec);
         continue;
       }
       ++kept;
-      if (!copy->empty()) named.insert(*copy);
+      if (!header->copy.empty()) named.insert(header->copy);
     } else {
       copies.push_back(f);
     }

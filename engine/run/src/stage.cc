@@ -60,10 +60,7 @@ std::map<std::string, std::string> CheckpointsIn(const fs::path& dir) {
   if (!fs::is_directory(dir, ec)) return out;
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     if (e.path().extension() != kCheckpointSuffix) continue;
-    std::ifstream in(e.path(), std::ios::binary);
-    std::string first;
-    std::getline(in, first);
-    if (const auto copy = CheckpointCopyOf(first + "\n")) out[e.path().filename().string()] = *copy;
+    if (const auto header = ReadCheckpointHeader(e.path())) out[e.path().filename().string()] = header->copy;
   }
   return out;
 }

@@ -293,12 +293,8 @@ StatusReport ReadStatus(const fs::path& path, int failures) {
   if (fs::is_directory(dir.Checkpoints(), ec))
     for (const auto& e : fs::directory_iterator(dir.Checkpoints(), ec)) {
       if (e.path().extension() != kCheckpointSuffix) continue;
-      std::ifstream in(e.path(), std::ios::binary);
-      std::string first;
-      std::getline(in, first);
-      const auto at = first.find(" episode=");
-      if (!CheckpointCopyOf(first + "\n") || at == std::string::npos) continue;
-      r.checkpoints.emplace_back(e.path().stem().string(), std::strtoll(first.c_str() + at + 9, nullptr, 10));
+      if (const auto header = ReadCheckpointHeader(e.path()))
+        r.checkpoints.emplace_back(e.path().stem().string(), header->episode);
     }
   std::sort(r.checkpoints.begin(), r.checkpoints.end());
   return r;
