@@ -126,13 +126,77 @@ TEST(TrialKeys, ChangingADefaultChangesTheKeysOfTrialsAtIt) {
   }
   const KindRegistration r = RegisterRobotKind(BeamLater<ShiftedBeamParams>());
   const auto after = KeysAndSeeds(kBeamStudy);
-  // Points written with damping 0.5 now differ from the default (0.7): it enters their keys. Points
-  // at 2.0 keep theirs. (A default that changes behaviour is a model-version change: every key.)
+  // Without KeyedAt, points written with damping 0.5 now differ from the default (0.7): it enters
+  // their keys although they behave as before. Points at 2.0 keep theirs. (The next test declares
+  // the old default, as a changed default must.)
   const auto trials = Expand(ParseSpecText(kBeamStudy, "s.toml"));
   for (std::size_t i = 0; i < trials.size(); ++i) {
     const bool at_old_default = std::get<double>(trials[i].params.at("robot.damping")) == 0.5;
     EXPECT_EQ(after[i].first != before[i].first, at_old_default) << i;
   }
+}
+
+/// The later version again, its default damping changed and declared (KeyedAt) as it was.
+RobotKind BeamShiftedAndKeyedAtTheOld() {
+  return MakeKind<RobotKind, BeamOf<ShiftedBeamParams>>("robot", "beam", [](auto& v, auto& p) {
+    v.Real("stiffness", p.stiffness, 0, 100, "1/s²", "spring constant");
+    v.Real("damping", p.damping, 0, 10, "1/s", "damping (0.5 until a later release)");
+    v.KeyedAt("damping", Value{0.5});
+    v.Real("mass", p.mass, 0.1, 10, "kg", "added later, default keeps the old behaviour");
+    v.Choice("mode", p.mode, {"free", "clamped"}, "added later");
+  });
+}
+
+// A changed default declared with the value it had (FieldDef::key_default, docs/storage.md): the
+// trials whose behaviour is unchanged keep their keys and seeds, whether they wrote the old
+// default, another value or a new field; those at the new default, and only those, are new trials.
+TEST(TrialKeys, AChangedDefaultDeclaredWithItsOldValueReKeysOnlyTheTrialsItChanges) {
+  const std::string unswept = "[study]\nname = \"beam\"\nseed = 7\nduration = 1.0\n[robot]\nkind = \"beam\"\n";
+  std::vector<std::pair<std::string, std::uint64_t>> before, before_unswept, before_07;
+  {
+    const KindRegistration r = RegisterRobotKind(BeamLater());
+    before = KeysAndSeeds(kBeamStudy);
+    before_unswept = KeysAndSeeds(unswept);
+    before_07 = KeysAndSeeds(unswept + "damping = 0.7\n");
+  }
+  const KindRegistration r = RegisterRobotKind(BeamShiftedAndKeyedAtTheOld());
+  const FieldDef* f = GetSchema()->Field("robot.damping", "beam");
+  ASSERT_NE(f, nullptr);
+  EXPECT_EQ(std::get<double>(f->default_value), 0.7);
+  ASSERT_TRUE(f->key_default.has_value());
+  // The sweep writes damping 0.5 and 2.0: both behave as before, so every key and seed stays.
+  EXPECT_EQ(KeysAndSeeds(kBeamStudy), before);
+  // Damping 0.5 written out is the study of before that left it out.
+  EXPECT_EQ(KeysAndSeeds(unswept + "damping = 0.5\n"), before_unswept);
+  // Left out, damping is now 0.7: a new trial, the one that wrote 0.7 before.
+  const auto now_unswept = KeysAndSeeds(unswept);
+  EXPECT_NE(now_unswept, before_unswept);
+  EXPECT_EQ(now_unswept, before_07);
+  EXPECT_EQ(KeysAndSeeds(unswept + "damping = 0.7\n"), before_07);
+  // The canonical text names the new default, which is not the one keys compare with.
+  const Spec spec = ParseSpecText(unswept, "s.toml");
+  EXPECT_NE(CanonicalPoint(spec, Expand(spec)[0].params).find("robot.damping=0.7\n"), std::string::npos);
+}
+
+// The actor-critic's exploration noise changed its default on 2026-12-25 (white noise at 1 s to a
+// fresh N(0,1) each RL step, docs/rl.md): a spec that wrote either reading keeps its keys.
+TEST(TrialKeys, TheActorCriticNoiseDefaultKeepsTheKeysOfSpecsThatWroteTheirNoise) {
+  const std::string base =
+      "[study]\nname = \"ac\"\n[robot]\nkind = \"pendulum\"\n[controller]\nkind = \"actor_critic\"\n";
+  const auto canon = [&](const std::string& extra) {
+    const Spec spec = ParseSpecText(base + extra + "[task]\nkind = \"swing_up\"\n", "s.toml");
+    return CanonicalPoint(spec, Expand(spec)[0].params);
+  };
+  // Written as the old default: nothing of the noise enters the key, as before the change.
+  EXPECT_EQ(canon("noise = \"white\"\nnoise_tau = 1.0\n").find("noise"), std::string::npos);
+  // Written as the studies wrote the settled reading: both enter, as they did.
+  const std::string settled = canon("noise = \"per_step\"\nnoise_tau = 0.02\n");
+  EXPECT_NE(settled.find("controller.noise=\"per_step\"\n"), std::string::npos);
+  EXPECT_NE(settled.find("controller.noise_tau=0.02\n"), std::string::npos);
+  // Left out: today's default (τ_n 0: the RL step) is not the old one, so it enters the key.
+  const std::string left_out = canon("");
+  EXPECT_NE(left_out.find("controller.noise=\"per_step\"\n"), std::string::npos);
+  EXPECT_NE(left_out.find("controller.noise_tau=0.0\n"), std::string::npos);
 }
 
 TEST(TrialKeys, ADefaultWrittenOutIsTheSameTrialAndTheCanonicalTextLeavesDefaultsOut) {

@@ -4,9 +4,13 @@
 
 #include <gtest/gtest.h>
 
+#include <sqlite3.h>
+
 #include <fstream>
 #include <iostream>
+#include <set>
 
+#include "homeo/spec/spec.h"
 #include "util.h"
 
 using namespace homeo_test;
@@ -54,6 +58,33 @@ TEST(Reproduction, EveryArchivedStudyRanTheShippedSpec) {
         << spec << " is not the spec archived in " << e << ": run it and archive it again (docs/reproduction.md)";
   }
   EXPECT_GT(entries, 0);
+}
+
+// Every archived trial is a trial of its spec's plan with this homeo, and a whole entry holds the
+// plan exactly: a changed default that re-keyed trials whose behaviour it did not change (or a
+// model-version change) fails here, study by study, before any trial is re-run.
+TEST(Reproduction, EveryArchivedTrialKeepsItsKey) {
+  for (const auto& e : Entries()) {
+    std::set<std::string> planned, archived;
+    for (const auto& t : homeo::engine::Expand(homeo::engine::ParseSpecFile((e / "study.toml").string()),
+                                               std::numeric_limits<std::int64_t>::max()))
+      planned.insert(t.key);
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open_v2((e / "results.sqlite").string().c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK)
+        << e;
+    sqlite3_stmt* st = nullptr;
+    ASSERT_EQ(sqlite3_prepare_v2(db, "SELECT key FROM trials WHERE active = 1", -1, &st, nullptr), SQLITE_OK) << e;
+    while (sqlite3_step(st) == SQLITE_ROW) archived.insert(reinterpret_cast<const char*>(sqlite3_column_text(st, 0)));
+    sqlite3_finalize(st);
+    sqlite3_close(db);
+    ASSERT_FALSE(archived.empty()) << e;
+    for (const auto& k : archived) {
+      EXPECT_TRUE(planned.count(k)) << e << ": trial " << k << " is not in the plan";
+    }
+    if (e.parent_path().parent_path().filename() != "staging") {
+      EXPECT_EQ(archived.size(), planned.size()) << e << " does not hold its whole plan";
+    }
+  }
 }
 
 // A science regression test on a sample of the archive: this homeo gives every archived value

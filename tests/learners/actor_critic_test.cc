@@ -718,6 +718,7 @@ TEST(ActorCritic, U12NoiseStatistics) {
     Rng rng(51);
     ActorCriticParams p;
     p.noise_mode = mode;
+    p.noise_tau = 1.0;  // the known answers are at τ_n = 1 s
     p.critic_rate = 0;
     p.actor_rate = 0;
     ActorCritic ac(p, SingleBasis(), 1, rng);
@@ -806,6 +807,8 @@ TEST(ActorCritic, UnitNoiseHasSdOneAtEveryCorrelationTime) {
 TEST(ActorCritic, BeginEpisodeResetsTraceNoiseAndPairingButKeepsWeights) {
   Rng rng(61);
   ActorCriticParams p;
+  p.noise_mode = NoiseMode::kWhite;  // a gain other than 1, so that the check below sees it
+  p.noise_tau = 1.0;
   ActorCritic ac(p, PendulumNet(), 1, rng);
   Pendulum plant;
   VectorXd u;

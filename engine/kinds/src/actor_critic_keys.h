@@ -21,8 +21,8 @@ struct ActorCriticKeys {
   double actor_rate = 5.0;
   double sigma0 = 0.5;
   double v0 = 0.0, v1 = 1.0;
-  double noise_tau = 1.0;
-  std::string noise = "white";
+  double noise_tau = 0.0;  // 0: the task's RL step
+  std::string noise = "per_step";
   int centres = 15;
   double width = 1.0;
   double init_weights = 0.0;
@@ -39,12 +39,17 @@ struct ActorCriticKeys {
     v.Real("sigma0", sigma0, 0, 100, "", "exploration scale σ₀ (eq 5.24; 0.5)");
     v.Real("v0", v0, -1000, 1000, "", "σ schedule σ = σ₀·clip((V₁ − V)/(V₁ − V₀), 0, 1): V₀ (Doya 0, the thesis −1)");
     v.Real("v1", v1, -1000, 1000, "", "σ schedule: V₁ (1), must exceed v0");
-    v.Real("noise_tau", noise_tau, 0.001, 1000, "s", "time constant τ_n of the exploration noise (eq 5.23; 1)");
+    v.Real("noise_tau", noise_tau, 0, 1000, "s",
+           "time constant τ_n of the exploration noise (eq 5.23); 0, the default: the task's RL step, so that the "
+           "default noise is a fresh N(0,1) each step (docs/rl.md \"The noise's correlation time\"); until "
+           "2026-12-25 the default was 1 s");
+    v.KeyedAt("noise_tau", Value{1.0});
     v.Choice("noise", noise, {"white", "per_step", "unit"},
              "exploration noise N(t) of eq 5.23: \"white\", continuous white noise of unit intensity (its sd does "
-             "not depend on Δt); \"per_step\", N(0,1) drawn afresh each step; \"unit\", the same filter scaled "
-             "to a stationary sd of 1 at every noise_tau, so that noise_tau sets only the correlation time "
-             "(docs/rl.md)");
+             "not depend on Δt); \"per_step\", N(0,1) drawn afresh each step (the default; until 2026-12-25 "
+             "\"white\"); \"unit\", the same filter scaled to a stationary sd of 1 at every noise_tau, so that "
+             "noise_tau sets only the correlation time (docs/rl.md)");
+    v.KeyedAt("noise", Value{std::string("white")});
     v.Int("centres", centres, 2, 200, "", "NGnet centres per state axis (15: a 15 × 15 grid over (θ, ω))");
     v.Real("width", width, 0.05, 20, "", "Gaussian width per axis in grid spacings (1)");
     v.Real("init_weights", init_weights, 0, 100, "",
@@ -59,7 +64,7 @@ struct ActorCriticKeys {
   /// One NGnet axis per task state axis, `centres` each; a factored network of one part per
   /// group when the axes are in more than one group (StateAxis::group, consecutive axes).
   learners::Ngnet Net(const std::vector<StateAxis>& state) const;
-  /// κ and τ_n below the RL step (the trace and the noise decay by 1 − Δt/κ, 1 − Δt/τ_n).
+  /// κ and a nonzero τ_n below the RL step (the trace and the noise decay by 1 − Δt/κ, 1 − Δt/τ_n).
   std::optional<ControllerConfig::Misfit> CheckRlStep(double dt) const;
 };
 
@@ -79,7 +84,7 @@ inline learners::ActorCriticParams ActorCriticKeys::Params(double dt, int parts)
   p.sigma0 = sigma0;
   p.v0 = v0;
   p.v1 = v1;
-  p.noise_tau = noise_tau;
+  p.noise_tau = noise_tau > 0 ? noise_tau : dt;
   p.noise_mode = noise == "white"      ? learners::NoiseMode::kWhite
                  : noise == "per_step" ? learners::NoiseMode::kPerStep
                                        : learners::NoiseMode::kUnit;
@@ -110,7 +115,8 @@ inline std::optional<ControllerConfig::Misfit> ActorCriticKeys::CheckRlStep(doub
   };
   const std::string expected = "expected at least the task's RL step " + text(dt) + " s, found ";
   if (kappa < dt) return ControllerConfig::Misfit{"controller.kappa", expected + text(kappa)};
-  if (noise_tau < dt) return ControllerConfig::Misfit{"controller.noise_tau", expected + text(noise_tau)};
+  if (noise_tau > 0 && noise_tau < dt)
+    return ControllerConfig::Misfit{"controller.noise_tau", expected + text(noise_tau)};
   return std::nullopt;
 }
 

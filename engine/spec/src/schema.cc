@@ -14,7 +14,8 @@ Schema BuildSchema() {
   Schema s;
   auto study = [&](const char* name, FieldType t, Value def, double lo, double hi, bool range, const char* unit,
                    const char* doc) {
-    s.study.push_back({std::string("study.") + name, t, std::move(def), lo, hi, range, {}, "", unit, doc});
+    s.study.push_back(
+        {std::string("study.") + name, t, std::move(def), lo, hi, range, {}, "", unit, doc, std::nullopt});
   };
   const StudySettings d;
   study("name", FieldType::kString, Value{std::string()}, 0, 0, false, "",

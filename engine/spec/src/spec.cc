@@ -670,13 +670,14 @@ std::string StudyCanon(const Spec& spec, const Schema& schema, int key_version) 
                                   [&, p = path](const FieldDef& f) { return f.path == p; });
     if (def == schema.study.end()) throw std::logic_error(std::string("no schema field ") + path);
     const std::string text = ValueText(value);
-    if (text != ValueText(def->default_value)) canon += std::string(path) + "=" + text + "\n";
+    if (text != ValueText(def->KeyDefault())) canon += std::string(path) + "=" + text + "\n";
   }
   return canon + "version=" + homeo::ModelVersion() + "\n";
 }
 
 /// The parameters of one point that enter a trial key: version 1 every one, version 2 those not at
-/// their default (a section's kind at the section's default kind, a field at its kind's default).
+/// their default (a section's kind at the section's default kind, a field at its kind's default,
+/// or at the default it had when keys were made where that has changed: FieldDef::key_default).
 std::string ParamsCanon(const Schema& schema, const ParamSet& params, int key_version) {
   std::string canon;
   for (const auto& [path, value] : params) {
@@ -691,7 +692,7 @@ std::string ParamsCanon(const Schema& schema, const ParamSet& params, int key_ve
         const auto kind = params.find(sec + ".kind");
         const FieldDef* f = kind == params.end() ? nullptr : schema.Field(path, std::get<std::string>(kind->second));
         if (!f) throw std::logic_error("no schema field for " + path);
-        if (text == ValueText(f->default_value)) continue;
+        if (text == ValueText(f->KeyDefault())) continue;
       }
     }
     canon += path + "=" + text + "\n";

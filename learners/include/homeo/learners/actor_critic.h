@@ -96,9 +96,9 @@ struct ActorCriticParams {
   double actor_rate = 5.0;    ///< η_A
   double sigma0 = 0.5;        ///< σ_0
   double v0 = 0.0, v1 = 1.0;  ///< σ schedule: σ = σ_0·clip((V_1 − V)/(V_1 − V_0), 0, 1)
-  double noise_tau = 1.0;     ///< τ_n (s)
-  NoiseMode noise_mode = NoiseMode::kWhite;
-  double init_weights = 0.0;  ///< critic and actor weights start uniform in ±init_weights (0: zeros)
+  double noise_tau = 0.02;    ///< τ_n (s); at τ_n = Δt the per-step noise is a fresh N(0,1) each step
+  NoiseMode noise_mode = NoiseMode::kPerStep;  ///< the settled reading (docs/rl.md "The noise's correlation time")
+  double init_weights = 0.0;                   ///< critic and actor weights start uniform in ±init_weights (0: zeros)
 };
 
 /// The learner of one learning run: it keeps its weights across episodes; BeginEpisode resets

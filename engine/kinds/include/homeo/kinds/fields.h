@@ -8,6 +8,8 @@
 #include <cstdint>
 #include <initializer_list>
 #include <map>
+#include <optional>
+#include <stdexcept>
 #include <string>
 #include <variant>
 #include <vector>
@@ -37,6 +39,12 @@ struct FieldDef {
   std::string kind;                  ///< the section kind it belongs to ("" = every kind)
   std::string unit;
   std::string doc;
+  /// Set when the default has changed since trial keys were made (key version 2): the value that
+  /// counts as "at the default" for the key, so that a trial keeps its key exactly when its
+  /// behaviour is unchanged (docs/storage.md "Trial keys that survive a changed default").
+  std::optional<Value> key_default;
+  /// The value a trial key compares with: key_default if set, else default_value.
+  const Value& KeyDefault() const { return key_default ? *key_default : default_value; }
 };
 
 /// Archive that lists a parameter struct's fields with its default values.
@@ -44,18 +52,38 @@ struct FieldCollector {
   std::string prefix, kind;
   std::vector<FieldDef>* out;
   void Real(const char* name, double& ref, double lo, double hi, const char* unit, const char* doc) {
-    out->push_back({prefix + name, FieldType::kReal, Value{ref}, lo, hi, true, {}, kind, unit, doc});
+    out->push_back({prefix + name, FieldType::kReal, Value{ref}, lo, hi, true, {}, kind, unit, doc, std::nullopt});
   }
   void Int(const char* name, int& ref, double lo, double hi, const char* unit, const char* doc) {
-    out->push_back({prefix + name, FieldType::kInt, Value{std::int64_t{ref}}, lo, hi, true, {}, kind, unit, doc});
+    out->push_back(
+        {prefix + name, FieldType::kInt, Value{std::int64_t{ref}}, lo, hi, true, {}, kind, unit, doc, std::nullopt});
   }
   void Bool(const char* name, bool& ref, const char* doc) {
-    out->push_back({prefix + name, FieldType::kBool, Value{ref}, 0, 0, false, {}, kind, "", doc});
+    out->push_back({prefix + name, FieldType::kBool, Value{ref}, 0, 0, false, {}, kind, "", doc, std::nullopt});
   }
   /// A string that must be one of `choices` (the parser rejects any other).
   void Choice(const char* name, std::string& ref, std::initializer_list<const char*> choices, const char* doc) {
-    out->push_back(
-        {prefix + name, FieldType::kChoice, Value{ref}, 0, 0, false, {choices.begin(), choices.end()}, kind, "", doc});
+    out->push_back({prefix + name,
+                    FieldType::kChoice,
+                    Value{ref},
+                    0,
+                    0,
+                    false,
+                    {choices.begin(), choices.end()},
+                    kind,
+                    "",
+                    doc,
+                    std::nullopt});
+  }
+  /// Field `name` (declared before) had the default `earlier` when trial keys were made: a trial
+  /// whose value is `earlier` keeps its key, and one at today's default is keyed by its value.
+  void KeyedAt(const char* name, Value earlier) {
+    for (auto& f : *out)
+      if (f.path == prefix + name) {
+        f.key_default = std::move(earlier);
+        return;
+      }
+    throw std::logic_error(std::string("KeyedAt: no field ") + prefix + name + " declared before it");
   }
 };
 
@@ -86,6 +114,7 @@ struct FieldBinder {
     if (const Value* v = Find(name))
       if (auto s = std::get_if<std::string>(v)) ref = *s;
   }
+  void KeyedAt(const char*, const Value&) {}
 };
 
 /// The fields of parameter struct P under `prefix` for section kind `kind`, read from `visit`.
