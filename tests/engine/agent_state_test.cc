@@ -393,6 +393,14 @@ TEST(AgentState, GaitMatrixResumesBitIdenticallyInEveryPhase) {
                    5,
                    {1, 2, 3, 4}};
       CheckResume(c);
+      // With the options against latching: restarts in progress, the guided phase's homeokinesis.
+      Case opts = c;
+      opts.name += " restart guided";
+      opts.params["controller.restart_after"] = 0.04;
+      opts.params["controller.learn_while_moving"] = true;
+      opts.params["controller.reward_phase"] = std::string("guided");
+      opts.params["controller.rho_learned"] = 3.0;
+      CheckResume(opts);
       // The state the checkpoints carry is not trivial: W_B after the designed phase, W̄_C after exploring.
       LearningRun run(c, 3);
       std::vector<double> t;

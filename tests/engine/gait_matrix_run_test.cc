@@ -184,6 +184,69 @@ TEST(GaitMatrixRun, PhasesRunInOrderWithTheirMatricesAndGains) {
   EXPECT_LT((read - wb).norm(), 1e-12);
 }
 
+// The options tried against latching (docs/gait-matrix.md "Keeping the loops walking"): a closed
+// loop whose command stopped changing for restart_after is restarted (random targets in ±0.5
+// held for 0.5 s, counted per phase); the learned matrices' gains set rho_learned; the guided
+// reward phase keeps homeokinesis driving and learning, its command biased by g_C·W̄_C·x.
+TEST(GaitMatrixRun, LatchedLoopsRestartAndTheGuidedPhaseKeepsHomeokinesisDriving) {
+  const fs::path d = TempDir("gait-restart");
+  Write(d / "s.toml", std::string(kHeader) +
+                          "restart_after = 0.1\nrho_learned = 3.0\nlearn_while_moving = true\n"
+                          "reward_phase = \"guided\"\n"
+                          "[task]\nkind = \"walk\"\nepisodes = 6\nepisode_time = 4.0\nstart_range = 0.5\n");
+  const auto r = Homeo("run " + (d / "s.toml").string() + " --out " + (d / "run").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto files = Sql(d / "run" / "results.sqlite", "SELECT trajectory FROM trials");
+  ASSERT_EQ(files.size(), 1u);
+  const auto sets = AllDatasets(d / "run" / files[0][0]);
+  ASSERT_TRUE(sets.count("gait/restarts"));
+  const auto &restarts = sets.at("gait/restarts"), &gains = sets.at("gait/gains");
+  ASSERT_EQ(restarts.size(), 6u * 4);
+  // Counts per phase, over the run: never in the explore phase (homeokinesis is not restarted).
+  for (std::size_t k = 1; k < 6; ++k)
+    for (std::size_t p = 0; p < 4; ++p) EXPECT_GE(restarts[k * 4 + p], restarts[(k - 1) * 4 + p]);
+  EXPECT_EQ(restarts[5 * 4 + 2], 0.0);
+  const double total = restarts[5 * 4 + 0] + restarts[5 * 4 + 1] + restarts[5 * 4 + 3];
+  EXPECT_GT(total, 0.0);
+  // The learned matrices' gains give them spectral radius 3; the designed one keeps rho = 10.
+  EXPECT_DOUBLE_EQ(gains[0], 10.0);
+  const Eigen::MatrixXd wb = Snapshot(sets.at("gait/learned"), 1), wc = Snapshot(sets.at("gait/reward_learned"), 5);
+  EXPECT_NEAR(gains[3 + 1] * wb.eigenvalues().cwiseAbs().maxCoeff(), 3.0, 1e-9);
+  EXPECT_NEAR(gains[5 * 3 + 2] * wc.eigenvalues().cwiseAbs().maxCoeff(), 3.0, 1e-9);
+  // Every restart holds one command within ±0.5 for 25 RL steps (0.5 s): in the closed-loop phases,
+  // runs of 25 equal rows inside ±0.5 are as many as the restarts (a latched loop sits at the limits).
+  const auto &y = sets.at("y"), &ep = sets.at("episode");
+  int held = 0;
+  for (std::size_t k = 0; k + 25 <= ep.size();) {
+    const auto row = RowOf(y, 12, k);
+    bool inside = std::all_of(row.begin(), row.end(), [](double v) { return std::abs(v) <= 0.5; });
+    std::size_t n = 1;
+    while (k + n < ep.size() && ep[k + n] == ep[k] && RowOf(y, 12, k + n) == row) ++n;
+    if (inside && n >= 25 && ep[k] != 2 && ep[k] != 3 && ep[k] != 4) {
+      held += static_cast<int>(n / 25);
+      EXPECT_EQ(n % 25, 0u) << "row " << k;
+    }
+    k += n;
+  }
+  EXPECT_EQ(held, static_cast<int>(total));
+  // The guided phase: homeokinesis learns on (its C changes in episode 5) and the command is not
+  // the plain closed loop's.
+  const auto& c = sets.at("hk/controller/C");
+  EXPECT_NE(Snapshot(c, 4), Snapshot(c, 5));
+  const auto& x = sets.at("x");
+  int differ = 0, rows5 = 0;
+  for (std::size_t k = 0; k < ep.size(); ++k) {
+    if (ep[k] != 5) continue;
+    ++rows5;
+    const auto xr = RowOf(x, 12, k), yr = RowOf(y, 12, k);
+    Eigen::VectorXd plain;
+    homeo::learners::ClosedLoop(wc, gains[5 * 3 + 2], Eigen::Map<const Eigen::VectorXd>(xr.data(), 12), plain);
+    if ((Eigen::Map<const Eigen::VectorXd>(yr.data(), 12) - plain).cwiseAbs().maxCoeff() > 1e-9) ++differ;
+  }
+  EXPECT_EQ(rows5, 200);
+  EXPECT_GT(differ, rows5 / 2);
+}
+
 TEST(GaitMatrixRun, ScheduleAndRobotThatDoNotFitAreRefusedAtSpecTime) {
   const fs::path d = TempDir("gait-bad");
   Write(d / "a.toml", std::string(kHeader) + "[task]\nkind = \"walk\"\nepisodes = 5\n");

@@ -7,8 +7,13 @@
 //   "explore"        the homeokinetic controller drives, while eq 5.20 (with the reward) learns the
 //                    reward-weighted matrix and eq 5.21 averages it into W̄_C;
 //   "reward_learned" y = clip(g_C·W̄_C·x), W̄_C as the last explore phase left it.
-// Each gain g sets the spectral radius of g·W to controller.rho. The matrices and gains are
-// recorded at every recorded episode's end (gait/…), the homeokinetic matrices as hk/….
+// Each gain g sets the spectral radius of g·W to controller.rho (the learned ones to rho_learned
+// when set). Options tried against the latching loops (docs/gait-matrix.md "Keeping the loops
+// walking"): restart_after (a closed loop whose command stopped changing is restarted from random
+// targets), learn_while_moving (eq 5.19 learns only while the designed loop moves) and
+// reward_phase = "guided" (homeokinesis keeps driving, biased by g_C·W̄_C·x). The matrices, gains
+// and restart counts are recorded at every recorded episode's end (gait/…), the homeokinetic
+// matrices as hk/….
 
 #include <algorithm>
 #include <cmath>
@@ -37,6 +42,10 @@ struct GaitMatrixKeys {
   double tau_w = 500;
   double eps_w = 0.01;
   std::string weighting = "as_printed";
+  double rho_learned = 0;
+  double restart_after = 0;
+  bool learn_while_moving = false;
+  std::string reward_phase = "closed_loop";
   learners::HomeokineticParams hk;
 
   template <class V>
@@ -60,6 +69,19 @@ struct GaitMatrixKeys {
     v.Choice("weighting", weighting, {"as_printed", "reward_weighted_corr"},
              "the reward-weighted matrix: \"as_printed\", eq 5.20 (divided by the sd of r⁺; 0 while r⁺ does not "
              "vary); \"reward_weighted_corr\", the correlation under reward-weighted time (docs/gait-matrix.md)");
+    v.Real("rho_learned", rho_learned, 0, 100, "",
+           "closed-loop spectral radius of the learned matrices W_B and W̄_C (0: rho, as the designed matrix)");
+    v.Real("restart_after", restart_after, 0, 1e6, "s",
+           "a closed loop whose command has changed by at most 0.01 in every output for this long (latched) is "
+           "restarted: the next 0.5 s hold servo targets uniform in ±0.5, drawn from the agent's generator (0: never; "
+           "counted in gait/restarts)");
+    v.Bool("learn_while_moving", learn_while_moving,
+           "eq 5.19 learns W_B only in RL steps in which the designed loop's command changed within the last 0.5 s "
+           "(false: every step of the designed phase)");
+    v.Choice("reward_phase", reward_phase, {"closed_loop", "guided"},
+             "phase 4: \"closed_loop\", y = clip(g_C·W̄_C·x); \"guided\", homeokinesis keeps driving and learning "
+             "from where the explore phase left it, biased by the matrix: y = clip(y_HK + g_C·W̄_C·x) (Sec 5.4: the "
+             "guidance matrix introduces a bias into the self-organising system)");
     hk.Visit(v);
   }
 };
@@ -67,9 +89,16 @@ struct GaitMatrixKeys {
 class GaitAgent final : public learners::EpisodicAgent {
  public:
   GaitAgent(const GaitMatrixKeys& k, std::vector<Phase> phases, std::unique_ptr<learners::HomeokineticController> hk,
-            int n, int m)
+            int n, int m, double dt, Rng& rng)
       : phases_(std::move(phases)),
         rho_(k.rho),
+        rho_learned_(k.rho_learned > 0 ? k.rho_learned : k.rho),
+        restart_steps_(k.restart_after > 0 ? std::max<long>(1, std::lround(k.restart_after / dt)) : 0),
+        hold_steps_(std::max<long>(1, std::lround(kRestartHold / dt))),
+        moving_steps_(std::max<long>(1, std::lround(kMovingWindow / dt))),
+        learn_while_moving_(k.learn_while_moving),
+        guided_(k.reward_phase == "guided"),
+        rng_(rng),
         weighting_(k.weighting == "as_printed" ? learners::RewardWeighting::kAsPrinted
                                                : learners::RewardWeighting::kRewardWeightedCorr),
         hk_(std::move(hk)),
@@ -79,12 +108,15 @@ class GaitAgent final : public learners::EpisodicAgent {
         reward_corr_(n, m, k.tau_w),
         average_(m, n, k.eps_w),
         w_reward_(m, n),
-        gains_(Eigen::MatrixXd::Constant(1, 3, std::numeric_limits<double>::quiet_NaN())) {
+        gains_(Eigen::MatrixXd::Constant(1, 3, std::numeric_limits<double>::quiet_NaN())),
+        restarts_(Eigen::MatrixXd::Zero(1, 4)),
+        target_(Eigen::VectorXd::Zero(m)) {
     gains_(0, 0) = learners::ClosedLoopGain(designed_, rho_);
     params_ = {{"gait/designed", &designed_},
                {"gait/learned", &learned_},
                {"gait/reward_learned", &average_.Value()},
-               {"gait/gains", &gains_}};
+               {"gait/gains", &gains_},
+               {"gait/restarts", &restarts_}};
     for (const auto& nm : hk_->Parameters()) params_.push_back({"hk/" + nm.name, nm.value});
   }
 
@@ -94,23 +126,33 @@ class GaitAgent final : public learners::EpisodicAgent {
     // A closed-loop phase takes its matrix as the learning phases left it, and its gain then.
     if (phase_ == Phase::kLearned) {
       corr_.Correlation(learned_);
-      gains_(0, 1) = learners::ClosedLoopGain(learned_, rho_);
+      gains_(0, 1) = learners::ClosedLoopGain(learned_, rho_learned_);
     } else if (phase_ == Phase::kRewardLearned) {
-      gains_(0, 2) = learners::ClosedLoopGain(average_.Value(), rho_);
+      gains_(0, 2) = learners::ClosedLoopGain(average_.Value(), rho_learned_);
     }
     have_last_ = false;
+    still_ = 0;
+    hold_left_ = 0;
+    have_prev_y_ = false;
   }
 
   void Step(const Eigen::VectorXd& x, const Eigen::VectorXd& /*s*/, double r, Eigen::VectorXd& y) override {
     // The learning phases pair x(t) with the command computed from it, y(t); the reward of that
     // step is the one observed after it, so the pair waits one step for it.
+    if (hold_left_ > 0) {  // a restart in progress: hold the random targets, learn nothing
+      --hold_left_;
+      y = target_;
+      return;
+    }
     switch (phase_) {
       case Phase::kDesigned:
         learners::ClosedLoop(designed_, gains_(0, 0), x, y);
-        corr_.Update(x, y, 0.0);
+        Watch(y);
+        if (!learn_while_moving_ || still_ < moving_steps_) corr_.Update(x, y, 0.0);
         break;
       case Phase::kLearned:
         learners::ClosedLoop(learned_, gains_(0, 1), x, y);
+        Watch(y);
         break;
       case Phase::kExplore:
         if (have_last_) Learn(r);
@@ -120,9 +162,17 @@ class GaitAgent final : public learners::EpisodicAgent {
         have_last_ = true;
         break;
       case Phase::kRewardLearned:
-        learners::ClosedLoop(average_.Value(), gains_(0, 2), x, y);
+        if (guided_) {
+          hk_->Step(x, y);
+          y.noalias() += gains_(0, 2) * average_.Value() * x;
+          y = y.cwiseMax(-1.0).cwiseMin(1.0);
+        } else {
+          learners::ClosedLoop(average_.Value(), gains_(0, 2), x, y);
+        }
+        Watch(y);
         break;
     }
+    if (restart_steps_ > 0 && still_ >= restart_steps_) Restart(y);
   }
 
   void EndEpisode(const Eigen::VectorXd& /*s*/, double r) override {
@@ -161,9 +211,41 @@ class GaitAgent final : public learners::EpisodicAgent {
       throw std::runtime_error("gait_matrix agent: loaded phase " + std::to_string(static_cast<int>(phase_)) +
                                " is not one of the four phases");
     a(have_last_);
+    a(restarts_);
+    a(target_);
+    a.Resizable(prev_y_);
+    a(still_);
+    a(hold_left_);
+    a(have_prev_y_);
+    a(rng_);
   }
 
  private:
+  static constexpr double kRestartHold = 0.5;   // s: a restart holds its random targets this long
+  static constexpr double kRestartRange = 0.5;  // the targets are uniform in ±this
+  static constexpr double kMovingWindow = 0.5;  // s: "moving" = the command changed within this window
+  static constexpr double kStillTolerance = 0.01;
+
+  /// Counts the RL steps since the command last changed by more than kStillTolerance in an output.
+  void Watch(const Eigen::VectorXd& y) {
+    if (have_prev_y_ && (y - prev_y_).cwiseAbs().maxCoeff() <= kStillTolerance)
+      ++still_;
+    else
+      still_ = 0;
+    prev_y_ = y;
+    have_prev_y_ = true;
+  }
+
+  /// A latched loop: replace this step's command by random targets and hold them.
+  void Restart(Eigen::VectorXd& y) {
+    for (Eigen::Index i = 0; i < target_.size(); ++i) target_[i] = rng_.Uniform(-kRestartRange, kRestartRange);
+    y = target_;
+    hold_left_ = hold_steps_ - 1;
+    still_ = 0;
+    have_prev_y_ = false;
+    restarts_(0, static_cast<Eigen::Index>(phase_)) += 1;
+  }
+
   void Learn(double r) {
     reward_corr_.Update(last_x_, last_y_, r);
     reward_corr_.RewardWeighted(weighting_, w_reward_);
@@ -171,14 +253,21 @@ class GaitAgent final : public learners::EpisodicAgent {
   }
 
   const std::vector<Phase> phases_;
-  const double rho_;
+  const double rho_, rho_learned_;
+  const long restart_steps_, hold_steps_, moving_steps_;
+  const bool learn_while_moving_, guided_;
+  Rng& rng_;
   const learners::RewardWeighting weighting_;
   std::unique_ptr<learners::HomeokineticController> hk_;
   Eigen::MatrixXd designed_, learned_;
   learners::CorrelationEstimator corr_, reward_corr_;
   learners::MatrixAverage average_;
   Eigen::MatrixXd w_reward_;
-  Eigen::MatrixXd gains_;  // 1 × 3: g of the designed, learned and reward-learned matrices (NaN before use)
+  Eigen::MatrixXd gains_;     // 1 × 3: g of the designed, learned and reward-learned matrices (NaN before use)
+  Eigen::MatrixXd restarts_;  // 1 × 4: restarts of a latched loop per phase, counted over the run
+  Eigen::VectorXd target_, prev_y_;
+  long still_ = 0, hold_left_ = 0;
+  bool have_prev_y_ = false;
   Eigen::VectorXd last_x_, last_y_;
   std::vector<learners::NamedMatrix> params_;
   std::size_t episode_ = 0;
@@ -217,7 +306,7 @@ class GaitMatrix final : public ControllerConfigOf<GaitMatrixKeys> {
     p.m = m;
     p.learn_start_steps = std::lround(p.learn_start / dt);  // the homeokinetic part steps once per RL step
     auto hk = std::make_unique<learners::HomeokineticController>(p, model->MakeModel(n, m, rng));
-    return std::make_unique<GaitAgent>(params, phases_, std::move(hk), n, m);
+    return std::make_unique<GaitAgent>(params, phases_, std::move(hk), n, m, dt, rng);
   }
 
  private:
