@@ -295,6 +295,9 @@ TEST(AgentState, HkActorCriticDualResumesBitIdenticallyWithEveryModel) {
     for (const auto& [k, v] : extra) p[k] = v;
     CheckResume(
         {"hk_actor_critic dual " + Describe(model, extra), "pendulum", "hk_actor_critic", model, "swing_up", p});
+    p["controller.probe_tau"] = 0.5;  // the centred probe carries its running mean
+    CheckResume({"hk_actor_critic dual probe_tau " + Describe(model, extra), "pendulum", "hk_actor_critic", model,
+                 "swing_up", p});
   }
 }
 

@@ -111,6 +111,39 @@ TEST(HkActorCritic, DualModeProbesWithTheHomeokineticCommandAndTheModelLearnsFro
   EXPECT_GT(Param(agent, "rl/actor_w").cwiseAbs().maxCoeff(), 0.0);
 }
 
+// probe_tau: the actor's probe is y_HK less its running mean ȳ ← ȳ + (Δt/probe_tau)(y_HK − ȳ)
+// from 0. With the actor and critic frozen (A = 0, V = 0, so σ = σ₀/2) the command is
+// s(σ₀/2·(y_HK − ȳ)) at every step, ȳ kept across episodes; the homeokinetic part is unchanged.
+TEST(HkActorCritic, ProbeTauCentresTheProbeOnItsRunningMean) {
+  constexpr double kTau = 0.5;
+  Made m = Make({{"controller.mode", std::string("dual")},
+                 {"controller.v0", -1.0},
+                 {"controller.sigma0", 0.5},
+                 {"controller.actor_rate", 0.0},
+                 {"controller.critic_rate", 0.0},
+                 {"controller.probe_tau", kTau}});
+  auto& agent = *m.agent;
+  Stream st;
+  VectorXd x, s, y(1), y_ref(1);
+  double r = 0, mean = 0, centred_sum = 0, raw_sum = 0;
+  for (int ep = 0; ep < 2; ++ep) {
+    agent.BeginEpisode();
+    for (int k = 0; k < 200; ++k) {
+      st.Next(x, s, r);
+      agent.Step(x, s, r, y);
+      m.reference->Step(x, y_ref);
+      mean += kDt / kTau * (y_ref[0] - mean);
+      ASSERT_EQ(y[0], homeo::learners::Squash(0.25 * (y_ref[0] - mean))) << "episode " << ep << " step " << k;
+      centred_sum += y_ref[0] - mean;
+      raw_sum += y_ref[0];
+    }
+    agent.EndEpisode(s, r);
+  }
+  EXPECT_EQ(Param(agent, "hk/controller/C"), m.reference->C());
+  // The stream's y_HK has a mean away from 0, which the centred probe does not.
+  EXPECT_LT(std::abs(centred_sum), 0.5 * std::abs(raw_sum)) << centred_sum << " " << raw_sum;
+}
+
 // Pre-training: before the set time the robot gets the homeokinetic command itself and σ is
 // reported 0; at the switch every visited basis' actor column is kept or negated by the sign
 // of V(c_k) − threshold, the threshold being the mean value over the pre-training states under

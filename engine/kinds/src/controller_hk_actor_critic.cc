@@ -34,6 +34,7 @@ struct HkActorCriticKeys {
   double pretrain_rate = 0.1;
   std::string prop_threshold = "zero";
   std::string pretrain_target = "s_inverse";
+  double probe_tau = 0;
   learners::HomeokineticParams hk;
 
   template <class V>
@@ -58,6 +59,10 @@ struct HkActorCriticKeys {
              "mode \"pretrain\": what the actor is fitted to: \"s_inverse\", s⁻¹(y_HK) with |y_HK| clipped to 0.99, "
              "so that the actor's squashed output reproduces the homeokinetic command at the switch; \"y\", y_HK "
              "itself as eq 5.16 prints it");
+    v.Real("probe_tau", probe_tau, 0, 1e6, "s",
+           "mode \"dual\": the probe is y_HK less its running mean, ȳ ← ȳ + (Δt/probe_tau)·(y_HK − ȳ) from 0, kept "
+           "across episodes, so that the actor's rule sees a zero-mean probe (0: y_HK itself, as the thesis; "
+           "docs/rl.md)");
     hk.Visit(v);
   }
 };
@@ -71,9 +76,12 @@ class HkAgent final : public learners::EpisodicAgent {
         mean_threshold_(k.prop_threshold == "mean_visited"),
         rate_(k.pretrain_rate),
         switch_steps_(std::llround(k.pretrain_time / p.dt)),
+        probe_rate_(k.probe_tau > 0 ? std::min(1.0, p.dt / k.probe_tau) : 0.0),
         hk_(std::move(hk)),
         ac_(p, std::move(net), m, rng),
         y_hk_(Eigen::VectorXd::Zero(m)),
+        probe_mean_(Eigen::VectorXd::Zero(m)),
+        probe_(Eigen::VectorXd::Zero(m)),
         target_(m),
         visits_(Eigen::VectorXd::Zero(ac_.Net().Size())),
         propagation_(Eigen::MatrixXd::Constant(1, 3, std::numeric_limits<double>::quiet_NaN())) {
@@ -88,7 +96,13 @@ class HkAgent final : public learners::EpisodicAgent {
   void Step(const Eigen::VectorXd& x, const Eigen::VectorXd& s, double r, Eigen::VectorXd& y) override {
     if (!pretrain_) {
       hk_->Step(x, y_hk_);
-      ac_.StepWithProbe(s, r, y_hk_, y);
+      if (probe_rate_ > 0) {
+        probe_mean_ += probe_rate_ * (y_hk_ - probe_mean_);
+        probe_ = y_hk_ - probe_mean_;
+        ac_.StepWithProbe(s, r, probe_, y);
+      } else {
+        ac_.StepWithProbe(s, r, y_hk_, y);
+      }
     } else if (steps_ < switch_steps_) {
       hk_->Step(x, y_hk_);
       for (Eigen::Index j = 0; j < y_hk_.size(); ++j)
@@ -130,6 +144,10 @@ class HkAgent final : public learners::EpisodicAgent {
     a(propagation_);
     a(steps_);
     a(switched_);
+    if (probe_rate_ > 0) {  // only then: a checkpoint of the plain mode keeps its layout
+      a(probe_mean_);
+      a(probe_);
+    }
   }
 
  private:
@@ -155,9 +173,10 @@ class HkAgent final : public learners::EpisodicAgent {
   const bool pretrain_, inverse_target_, mean_threshold_;
   const double rate_;
   const long long switch_steps_;
+  const double probe_rate_;  // Δt/probe_tau, 0: the probe is y_HK itself
   std::unique_ptr<learners::HomeokineticController> hk_;
   learners::ActorCritic ac_;
-  Eigen::VectorXd y_hk_, target_, visits_;
+  Eigen::VectorXd y_hk_, probe_mean_, probe_, target_, visits_;
   Eigen::MatrixXd critic_;
   Eigen::MatrixXd propagation_;  // 1 × 3: RL steps before the switch, threshold, bases negated (NaN before)
   std::vector<learners::NamedMatrix> params_;
