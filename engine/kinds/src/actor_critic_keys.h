@@ -56,7 +56,7 @@ struct ActorCriticKeys {
            "critic and actor weights start uniform in ±init_weights (0: zeros, as for Doya's task)");
   }
 
-  /// Throws std::invalid_argument for v1 ≤ v0 (the ranges cannot say it).
+  /// Throws KeyError at controller.v1 for v1 ≤ v0 (the ranges cannot say it).
   void Check() const;
   /// The learner's parameters at RL step dt; with a factored network of `parts` parts the critic
   /// rate is divided by `parts` (the activations sum to the number of parts).
@@ -70,8 +70,8 @@ struct ActorCriticKeys {
 
 inline void ActorCriticKeys::Check() const {
   if (v1 <= v0)
-    throw std::invalid_argument("controller.v1 must exceed controller.v0, found v0 = " + std::to_string(v0) +
-                                ", v1 = " + std::to_string(v1));
+    throw KeyError("controller.v1", "controller.v1 must exceed controller.v0, found v0 = " + std::to_string(v0) +
+                                        ", v1 = " + std::to_string(v1));
 }
 
 inline learners::ActorCriticParams ActorCriticKeys::Params(double dt, int parts) const {

@@ -957,9 +957,31 @@ std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials, int key_ver
             const auto model = controller && controller->has_model ? FindModelKind(kinds["model"]) : nullptr;
             if (!config.robot_kind || !controller || (controller->has_model && !model))
               throw std::logic_error("a kind was unregistered while a spec using it was expanded");
-            config.robot = config.robot_kind->bind(params);
-            config.controller = controller->bind(params);
-            if (model) config.model = model->bind(params);
+            // A kind's own checks across its fields (v1 > v0, an RL step that fits the control
+            // period) throw while it binds: a spec error at the key they name (KeyError, or a
+            // message that starts with the key), else at the section's kind.
+            const auto blame = [&](const std::string& section, const std::invalid_argument& e) {
+              const auto* ke = dynamic_cast<const KeyError*>(&e);
+              const std::string msg = e.what();
+              std::string path = ke ? ke->path() : msg.substr(0, msg.find(' '));
+              if (path.rfind(section + ".", 0) != 0) path = section + ".kind";
+              auto it = merged.find(path);
+              if (it == merged.end()) it = merged.find(section + ".kind");
+              const bool named = msg.rfind(path + " ", 0) == 0;  // "task.rl_step must be …": say it once
+              Fail(it != merged.end() ? it->second->value_loc : SourceLoc{spec.file, 1, 1}, path,
+                   named ? msg.substr(path.size() + 1) : msg);
+            };
+            const auto bind = [&](const std::string& section, const auto& kind) {
+              try {
+                return kind->bind(params);
+              } catch (const std::invalid_argument& e) {
+                blame(section, e);  // throws the spec error
+                throw;
+              }
+            };
+            config.robot = bind("robot", config.robot_kind);
+            config.controller = bind("controller", controller);
+            if (model) config.model = bind("model", model);
             if (controller->episodic) {
               const auto task = FindTaskKind(kinds["task"]);
               if (!task) throw std::logic_error("a kind was unregistered while a spec using it was expanded");
@@ -971,7 +993,7 @@ std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials, int key_ver
                      "expected robot.kind " + ok + " for task.kind = \"" + kinds["task"] + "\", found robot.kind = \"" +
                          kinds["robot"] + "\"");
               }
-              config.task = task->bind(params);
+              config.task = bind("task", task);
               auto misfit = config.controller->CheckRules(config.task->Rules());
               if (!misfit)
                 misfit = CheckLearningBody(*config.robot, *config.controller, config.model.get(), *config.task);
