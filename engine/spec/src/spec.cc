@@ -960,16 +960,20 @@ std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials, int key_ver
             // A kind's own checks across its fields (v1 > v0, an RL step that fits the control
             // period) throw while it binds: a spec error at the key they name (KeyError, or a
             // message that starts with the key), else at the section's kind.
+            // A spec error at the key `path` where the spec gives it, else (a default value) at its
+            // section's kind.
+            const auto fail_at = [&](const std::string& path, const std::string& msg) {
+              auto it = merged.find(path);
+              if (it == merged.end()) it = merged.find(path.substr(0, path.find('.')) + ".kind");
+              Fail(it != merged.end() ? it->second->value_loc : SourceLoc{spec.file, 1, 1}, path, msg);
+            };
             const auto blame = [&](const std::string& section, const std::invalid_argument& e) {
               const auto* ke = dynamic_cast<const KeyError*>(&e);
               const std::string msg = e.what();
               std::string path = ke ? ke->path() : msg.substr(0, msg.find(' '));
               if (path.rfind(section + ".", 0) != 0) path = section + ".kind";
-              auto it = merged.find(path);
-              if (it == merged.end()) it = merged.find(section + ".kind");
               const bool named = msg.rfind(path + " ", 0) == 0;  // "task.rl_step must be …": say it once
-              Fail(it != merged.end() ? it->second->value_loc : SourceLoc{spec.file, 1, 1}, path,
-                   named ? msg.substr(path.size() + 1) : msg);
+              fail_at(path, named ? msg.substr(path.size() + 1) : msg);
             };
             const auto bind = [&](const std::string& section, const auto& kind) {
               try {
@@ -997,13 +1001,7 @@ std::vector<Trial> Expand(const Spec& spec, std::int64_t max_trials, int key_ver
               auto misfit = config.controller->CheckRules(config.task->Rules());
               if (!misfit)
                 misfit = CheckLearningBody(*config.robot, *config.controller, config.model.get(), *config.task);
-              if (misfit) {
-                // At the key itself, or (a default value) at its section's kind.
-                auto it = merged.find(misfit->path);
-                if (it == merged.end()) it = merged.find(misfit->path.substr(0, misfit->path.find('.')) + ".kind");
-                Fail(it != merged.end() ? it->second->value_loc : SourceLoc{spec.file, 1, 1}, misfit->path,
-                     misfit->message);
-              }
+              if (misfit) fail_at(misfit->path, misfit->message);
             }
             for (std::int64_t r = 0; r < spec.study.repetitions; ++r) {
               Trial t;
